@@ -39,6 +39,13 @@ def user_errors(func):
             return func(*args, **kwargs)
         except HexpipeError as exc:
             fail(str(exc))
+        except ImportError as exc:  # an optional extra is not installed (hexpipe.extras)
+            from hexpipe.extras import from_import_error
+
+            missing = from_import_error(exc)
+            if missing is None:
+                raise
+            fail(str(missing))
         except KeyboardInterrupt:
             typer.secho("interrupted", err=True)
             raise typer.Exit(130) from None
@@ -527,6 +534,16 @@ def demo_cmd(
     from hexpipe import demo
 
     demo.run(out, model, terrain, seconds)
+
+
+# ---- section: packaging (issue 15) -----------------------------------------------------------
+# The base install runs on the robot's Python 3.8: typer evaluates the annotations above
+# (`Path | None`), which 3.8 cannot; hexpipe.compat rewrites them (a no-op on 3.10+).
+# Keep this after every command is registered.
+from hexpipe.compat import fix_typer_app  # noqa: E402
+
+fix_typer_app(app)
+# ---- end section: packaging ------------------------------------------------------------------
 
 
 def main() -> None:  # pragma: no cover - entry point

@@ -20,6 +20,7 @@ from typing import Any, Literal, TypeVar
 
 import yaml
 
+from hexpipe.compat import type_hints
 from hexpipe.errors import HexpipeError
 
 T = TypeVar("T")
@@ -89,7 +90,7 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
         if not isinstance(value, dict):
             raise _bad(where, value, f"a mapping of {_type_name(tp)} keys")
         return from_dict(tp, value, where)
-    if origin in (typing.Union, types.UnionType):
+    if origin in (typing.Union, getattr(types, "UnionType", typing.Union)):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:
             if type(None) in typing.get_args(tp):
@@ -175,7 +176,7 @@ def from_dict(cls: type[T], data: dict | None, where: str = "config") -> T:
     if data is not None and not isinstance(data, dict):
         raise _bad(where, data, f"a mapping of {_type_name(cls)} keys")
     data = dict(data or {})
-    hints = typing.get_type_hints(cls, include_extras=False)
+    hints = type_hints(cls)  # typing.get_type_hints, also on the robot's Python 3.8
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:

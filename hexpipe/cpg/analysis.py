@@ -66,8 +66,8 @@ def gait_metrics(t_s: np.ndarray, joints_rad: np.ndarray, t_from_s: float | None
         "n_periods": len(periods),
         "period_s": period,
         "period_spread_s": float(periods.max() - periods.min()),
-        "stance_fraction": dict(zip(LEGS, stance.tolist(), strict=True)),
-        "swing_offsets": dict(zip(LEGS, offsets, strict=True)),
+        "stance_fraction": dict(zip(LEGS, stance.tolist())),
+        "swing_offsets": dict(zip(LEGS, offsets)),
         "phase_diffs_rad": diffs.tolist(),
     }
 

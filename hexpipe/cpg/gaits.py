@@ -105,7 +105,7 @@ class Gait:
     def to_dict(self) -> dict:
         return {"name": self.name, "phase_diffs_rad": list(self.phase_diffs_rad),
                 "duty": self.duty, "rate_cpm": self.rate_cpm, "period_s": self.period_s,
-                "swing_offsets": dict(zip(LEGS, self.swing_offsets(), strict=True))}
+                "swing_offsets": dict(zip(LEGS, self.swing_offsets()))}
 
 
 def gait_from_offsets(name: str, swing_offsets: tuple[float, ...], duty: float,

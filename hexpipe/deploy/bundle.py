@@ -4,7 +4,7 @@ Layout (all listed in MANIFEST.sha256, `sha256sum -c` format, sorted):
   policy.onnx                 the policy (exported with parity on the fly from a model dir)
   runtime.yaml                rates, gait, calibration file, runner command (the resolved config)
   servo_calibration.yaml      when one is known (hiwonder default or --calibration)
-  wheels/hexpipe-*.whl        this hexpipe, plus requirements-robot.txt (the `robot` extra)
+  wheels/hexpipe-*.whl        this hexpipe, plus requirements-robot.txt (its base requirements)
   runner.sh, runner.argv      the on-robot runner and the command it runs, one argument a line
   check_engine_parity.py      robot-side check of a TensorRT engine against parity/
   parity/                     seeded observations (raw float32) and the ONNX outputs for them
@@ -257,9 +257,10 @@ def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
             raise HexpipeError(f"wheel {whl} does not exist; pass a built hexpipe .whl")
         (stage / "wheels").mkdir()
         shutil.copyfile(whl, stage / "wheels" / whl.name)
-        reqs = wheel_mod.extra_requirements(whl, "robot")
+        reqs = wheel_mod.extra_requirements(whl)
         (stage / "requirements-robot.txt").write_text(
-            "# pip install --user wheels/*.whl -r requirements-robot.txt\n"
+            "# the base install (the robot runtime); offline: hexpipe deploy --setup\n"
+            "# python3 -m venv venv && venv/bin/pip install wheels/*.whl\n"
             + "".join(r + "\n" for r in reqs))
 
         scripts = Path(__file__).resolve().parent / "scripts"

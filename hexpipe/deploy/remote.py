@@ -90,5 +90,5 @@ def run_script(target: SshTarget, name: str, args: list[str], timeout_s: float =
         raise HexpipeError(ssh_failure_message(target, proc.stderr))
     if check and proc.returncode != 0:
         error = result.get("error") or (proc.stderr.strip().splitlines() or ["no message"])[-1]
-        raise HexpipeError(f"{name.removesuffix('.sh')} failed on {target.describe()}: {error}")
+        raise HexpipeError(f"{name[:-3] if name.endswith('.sh') else name} failed on {target.describe()}: {error}")
     return result

@@ -49,7 +49,7 @@ def validate_port(port: int) -> int:
 def validate_remote_dir(path: str) -> str:
     """A remote directory: absolute, or relative to the remote home (`~/x` means `x`)."""
     raw = path
-    path = path.removeprefix("~/")
+    path = path[2:] if path.startswith("~/") else path
     path = path.rstrip("/") or path
     parts = [p for p in path.split("/") if p not in ("", ".")]
     if (not _REMOTE_DIR_RE.match(path) or path.startswith("-") or ".." in parts or not parts):

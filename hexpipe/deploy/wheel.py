@@ -95,8 +95,9 @@ def build_wheel(cache_dir: Path, root: Path | None = None) -> Path:
 _EXTRA_RE = re.compile(r"""extra\s*==\s*["']([A-Za-z0-9_.-]+)["']""")
 
 
-def extra_requirements(wheel: Path, extra: str = "robot") -> list[str]:
-    """The requirements of `extra`, read from the wheel's own METADATA (what will install)."""
+def extra_requirements(wheel: Path, extra: str | None = None) -> list[str]:
+    """The requirements of `extra` (None: the base install, the robot runtime), read from the
+    wheel's own METADATA (what will install)."""
     with zipfile.ZipFile(wheel) as zf:
         names = [n for n in zf.namelist() if n.endswith(".dist-info/METADATA")]
         if not names:
@@ -108,6 +109,7 @@ def extra_requirements(wheel: Path, extra: str = "robot") -> list[str]:
             continue
         req, _, marker = line.split(":", 1)[1].strip().partition(";")
         found = _EXTRA_RE.search(marker)
-        if found and found.group(1) == extra:
-            reqs.append(req.strip())
+        if (found.group(1) if found else None) == extra:
+            reqs.append(req.strip() + (f"; {marker.strip()}" if marker.strip() and
+                                       not found else ""))
     return reqs

@@ -117,7 +117,7 @@ def run(gait: str = "tripod", seconds: float = 10.0, out: Path = Path("cpg.csv")
         "config": config,
         "transition_to": None if g1 is None else g1.to_dict(),
         "metrics": metrics,
-        "max_step_change_rad": dict(zip(JOINT_NAMES, jumps.tolist(), strict=True)),
+        "max_step_change_rad": dict(zip(JOINT_NAMES, jumps.tolist())),
         "files": {"csv": str(out), "json": str(sidecar_path),
                   "plot": None if plot is None else str(plot)},
     }
@@ -179,7 +179,7 @@ def plot_traces(path: Path, t: np.ndarray, q: np.ndarray, stance: np.ndarray, co
 def _shade(ax, t: np.ndarray, mask: np.ndarray, color: str, y: tuple | None = None) -> None:
     """Shade the time intervals where ``mask`` is true (full height, or a bar at y)."""
     edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(int), [0]))))
-    for a, b in zip(edges[0::2], edges[1::2], strict=True):
+    for a, b in zip(edges[0::2], edges[1::2]):
         t_a, t_b = t[a], t[min(b, len(t) - 1)]
         if y is None:
             ax.axvspan(t_a, t_b, color=color, lw=0)
