@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	@$(BIN)/pip install -q --upgrade pip
 	@# The CPU torch wheel first: an unpinned torch would pull a multi-GB CUDA build.
 	@$(BIN)/pip install -q torch==2.13.0
-	@$(BIN)/pip install -q -e '.[dev]'
+	@$(BIN)/pip install -q -e '.[all,dev]'
 	@touch $(STAMP)
 
 install: $(STAMP)
