@@ -54,21 +54,42 @@ def user_errors(func):
 
 
 # ---- section: robot + terrain (issue 2) -------------------------------------------------------
-@app.command("robot")
+robot_app = typer.Typer(no_args_is_help=False, invoke_without_command=True,
+                        help="The JetHexa: model files (MJCF, URDF), numbers, bring-up.")
+app.add_typer(robot_app, name="robot")
+
+
+@robot_app.callback()
 @user_errors
 def robot_cmd(
+    ctx: typer.Context,
     out: Path | None = typer.Option(None, "--out", help="Write the JetHexa MJCF here."),
     scene: bool = typer.Option(False, "--scene", help="Also write a flat scene.xml beside it."),
     info: bool = typer.Option(False, "--info", help="Print mass, size, ranges, servo limits."),
+    urdf: Path | None = typer.Option(None, "--urdf", help="Write the JetHexa URDF here (same "
+                                     "spec as the MJCF)."),
+    joint_names: str = typer.Option("hexpipe", "--joint-names", help="URDF joint names: "
+                                    "hexpipe (LF_hip) or jethexa (coxa_joint_LF)."),
 ) -> None:
-    """Write the JetHexa MJCF (--out robot.xml) or print its key numbers (--info)."""
+    """Write the JetHexa MJCF (--out robot.xml), URDF (--urdf robot.urdf) or print its key
+    numbers (--info); bring-up: `robot scan`, `robot check`, `robot calibrate`."""
+    if ctx.invoked_subcommand is not None:
+        return
     from hexpipe.stages import robot as stage
 
-    if out is None and not info:
-        fail("give --out robot.xml to write the model, or --info to print its numbers")
+    if out is None and not info and urdf is None:
+        fail("give --out robot.xml to write the model, --urdf robot.urdf, or --info to print "
+             "its numbers (bring-up: hexpipe robot scan | check | calibrate)")
     if out is not None:
         for path in stage.write(out, with_scene=scene):
             typer.echo(f"wrote {path}")
+    if urdf is not None:
+        from hexpipe.robot.urdf import JOINT_NAME_STYLES, robot_urdf
+
+        if joint_names not in JOINT_NAME_STYLES:
+            fail(f"--joint-names {joint_names!r}: use one of {', '.join(JOINT_NAME_STYLES)}")
+        urdf.write_text(robot_urdf(joint_names=joint_names))
+        typer.echo(f"wrote {urdf}")
     if info:
         from rich.console import Console
         from rich.table import Table
