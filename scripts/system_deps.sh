@@ -6,9 +6,11 @@
 #   nodejs npm            Foxglove's TypeScript MCAP reader (@mcap/core) in the recording test
 set -euo pipefail
 need=()
-for pkg in libosmesa6 libegl1 openssh-server openssh-client rsync liburdfdom-tools nodejs npm; do
+for pkg in libosmesa6 libegl1 openssh-server openssh-client rsync liburdfdom-tools; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need+=("$pkg")
 done
+# node may come from elsewhere (nodesource, nvm): only its absence asks for the Debian one
+{ command -v node && command -v npm; } >/dev/null 2>&1 || need+=(nodejs npm)
 [ ${#need[@]} -eq 0 ] && exit 0
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 echo "installing system packages: ${need[*]}"
