@@ -557,6 +557,26 @@ def demo_cmd(
     demo.run(out, model, terrain, seconds)
 
 
+# ---- section: recordings for ROS tools (issue 15) --------------------------------------------
+@app.command("export-log")
+@user_errors
+def export_log_cmd(
+    log: Path = typer.Argument(..., help="A hexpipe .mcap recording."),
+    to: str = typer.Option(..., "--to", help="ros1 (a .bag file) or ros2 (a bag folder)."),
+    out: Path | None = typer.Option(None, "--out", "-o",
+                                    help="Output (default: LOG.bag or LOG_ros2/)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing output."),
+) -> None:
+    """Convert a whole recording to a ROS 1 or ROS 2 bag (JSON topics as std_msgs/String)."""
+    from hexpipe.logs.export import export_log
+
+    result = export_log(log, to, out, force=force)
+    total = sum(result["messages"].values())
+    typer.echo(f"wrote {result['out']} ({to}): {total} messages on "
+               f"{len(result['messages'])} topics")
+# ---- end section: recordings for ROS tools ---------------------------------------------------
+
+
 # ---- section: packaging (issue 15) -----------------------------------------------------------
 # The base install runs on the robot's Python 3.8: typer evaluates the annotations above
 # (`Path | None`), which 3.8 cannot; hexpipe.compat rewrites them (a no-op on 3.10+).

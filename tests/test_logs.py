@@ -82,9 +82,13 @@ def test_ros_tools_decode_hexpipe_mcap(tmp_path: Path) -> None:
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
 
+    from hexpipe.logs.export import export_log
+
     path = tmp_path / "run.mcap"
     _record(path, ticks=20)
-    with AnyReader([path]) as reader:
+    # rosbags cannot open an MCAP with jsonschema records: export-log makes the ROS 2 bag
+    bag = Path(export_log(path, "ros2")["out"])
+    with AnyReader([bag]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         assert types[topics.JOINT_STATES] == "sensor_msgs/msg/JointState"
         assert types[topics.IMU] == "sensor_msgs/msg/Imu"
@@ -353,7 +357,7 @@ def test_inspect_summary_and_cli(tmp_path: Path) -> None:
     rows = {r["topic"]: r for r in summary["topics"]}
     assert rows["/joint_states"]["type"] == "sensor_msgs/msg/JointState"
     assert rows["/imu"]["count"] == 100 and rows["/imu"]["rate_hz"] == pytest.approx(50.0)
-    assert rows[topics.OBSERVATION]["type"] == "json"
+    assert rows[topics.OBSERVATION]["type"] == "hexpipe.observation"  # its jsonschema record
     assert summary["duration_s"] == pytest.approx(99 * 0.02)
     assert summary["metadata"] == ["hexpipe.run", "physics"]
     from hexpipe.cli import app

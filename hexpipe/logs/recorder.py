@@ -3,11 +3,17 @@
 What goes in (see hexpipe.logs.topics):
 - `/joint_states`, `/joint_commands`: sensor_msgs/msg/JointState (ros2msg schema, CDR), the 18
   joints by hexpipe name; `/imu`: sensor_msgs/msg/Imu, acceleration with gravity in it.
-- `/hexpipe/*`: JSON messages. By default these channels are *schemaless JSON* (schema id 0,
-  which Foxglove reads) with their JSON Schema kept in the channel metadata under
-  `jsonschema`: rosbags 0.11 (and tools built on it) fail on a whole file as soon as it holds a
-  `jsonschema` Schema record (KeyError in its MCAP reader). `embed_json_schemas=True` writes
-  real jsonschema records for Foxglove's typed panels, at the cost of rosbags compatibility.
+- `/hexpipe/*`: JSON messages, each channel with a real `jsonschema` Schema record describing
+  its fields (hexpipe.logs.json_schemas: given, or inferred from the first message), so
+  Foxglove types them. rosbags 0.11 (and `rosbags-convert`) cannot read a file holding a
+  jsonschema record (KeyError in its MCAP reader): `hexpipe export-log --to ros1|ros2` converts
+  a whole recording (JSON topics as std_msgs/msg/String). `embed_json_schemas=False` writes the
+  old schemaless channels (schema in the channel metadata) that rosbags reads directly.
+- The robot model (`robot_model=True`): `/robot_description` (std_msgs/msg/String, the URDF of
+  hexpipe.robot.urdf, once), `/tf_static` (feet, IMU; once) and `/tf` (tf2_msgs/msg/TFMessage,
+  every joint from each `/joint_states` message), so Foxglove's 3D panel shows the robot.
+- Times: every stamp is shifted by `time_offset_ns` (the runtime passes Unix time minus its
+  monotonic clock on the robot, so log times are Unix ns; the sim keeps simulation time).
 - Run metadata (policy sha256, config, backend, physical parameters) as MCAP metadata records;
   non-string values are JSON-encoded (hexpipe.logs.metadata_codec).
 
@@ -30,22 +36,28 @@ from typing import Any
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from hexpipe.logs import topics
+from hexpipe.logs import json_schemas, topics
 from hexpipe.logs.metadata_codec import encode_metadata, to_jsonable
 from hexpipe.logs.ros2_messages import (
     IMU_MSGDEF,
     IMU_TYPE,
     JOINT_STATE_MSGDEF,
     JOINT_STATE_TYPE,
+    STRING_MSGDEF,
+    STRING_TYPE,
+    TF_MESSAGE_MSGDEF,
+    TF_MESSAGE_TYPE,
     encode_imu,
     encode_joint_state,
+    encode_string,
+    encode_tf_message,
 )
+from hexpipe.robot.names import JOINT_NAMES
 
 RUN_METADATA_NAME = "hexpipe.run"
 LIBRARY_NAME = "hexpipe"
 # Bytes a Message record adds to its payload (opcode, length, channel, sequence, two times).
 _MESSAGE_OVERHEAD_BYTES = 1 + 8 + 2 + 4 + 8 + 8
-_GENERIC_JSON_SCHEMA = {"type": "object"}
 
 
 def _json_dumps(obj: Any) -> bytes:
@@ -82,7 +94,9 @@ class McapRecorder:
         compression: "zstd", "lz4" or "none".
         fsync: os.fsync after every chunk (power-loss safety; slower).
         embed_json_schemas: write jsonschema Schema records (see module docstring).
-        json_schemas: JSON Schema per hexpipe topic (default: a generic object schema).
+        json_schemas: JSON Schema per hexpipe topic (default: inferred from the first message).
+        robot_model: write /robot_description, /tf_static and /tf (see module docstring).
+        time_offset_ns: added to every stamp and log time [ns].
 
     Timestamps: `stamp_ns` is the sample time [ns] (header stamp of ROS messages); it is also
     the MCAP log time unless `log_time_ns` is given.
@@ -96,8 +110,10 @@ class McapRecorder:
         chunk_period_s: float = 0.5,
         compression: str = "zstd",
         fsync: bool = False,
-        embed_json_schemas: bool = False,
+        embed_json_schemas: bool = True,
         json_schemas: dict[str, dict] | None = None,
+        robot_model: bool = True,
+        time_offset_ns: int = 0,
     ) -> None:
         compressions = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                         "none": CompressionType.NONE}
@@ -112,6 +128,13 @@ class McapRecorder:
         self._fsync = fsync
         self._embed_json_schemas = embed_json_schemas
         self._json_schemas = dict(json_schemas or {})
+        self._time_offset_ns = int(time_offset_ns)
+        self._tf_model = None
+        self._robot_model_pending = robot_model
+        if robot_model:
+            from hexpipe.robot.urdf import TransformModel
+
+            self._tf_model = TransformModel()
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         # The inner writer's own size cut is only a backstop: we cut chunks ourselves (by size
         # and age) so that every finished chunk is flushed to the OS immediately.
@@ -146,11 +169,19 @@ class McapRecorder:
         """One sensor_msgs/msg/JointState: position [rad], velocity [rad/s], effort [N*m]."""
         if len(position) != len(names):
             raise ValueError(f"{len(names)} joint names but {len(position)} positions")
-        data = encode_joint_state(stamp_ns, names, np.asarray(position, dtype=float),
+        data = encode_joint_state(stamp_ns + self._time_offset_ns, names, np.asarray(position, dtype=float),
                                   None if velocity is None else np.asarray(velocity, dtype=float),
                                   None if effort is None else np.asarray(effort, dtype=float))
         channel = self._ros_channel(topic, JOINT_STATE_TYPE, JOINT_STATE_MSGDEF)
         self._add(channel, stamp_ns, data, log_time_ns)
+        if (self._tf_model is not None and topic == topics.JOINT_STATES
+                and set(names) == set(JOINT_NAMES)):
+            order = None if tuple(names) == JOINT_NAMES else [list(names).index(n)
+                                                                for n in JOINT_NAMES]
+            q = np.asarray(position, dtype=float)
+            tf = self._tf_model.transforms(q if order is None else q[order])
+            self._add(self._ros_channel(topics.TF, TF_MESSAGE_TYPE, TF_MESSAGE_MSGDEF), stamp_ns,
+                      encode_tf_message(stamp_ns + self._time_offset_ns, tf), log_time_ns)
 
     def write_imu(
         self,
@@ -164,7 +195,7 @@ class McapRecorder:
     ) -> None:
         """One sensor_msgs/msg/Imu: quaternion (w, x, y, z) or None, gyro [rad/s], accel
         [m/s^2] including gravity (as the sensor reports it)."""
-        data = encode_imu(stamp_ns, None if quat_wxyz is None else np.asarray(quat_wxyz),
+        data = encode_imu(stamp_ns + self._time_offset_ns, None if quat_wxyz is None else np.asarray(quat_wxyz),
                           np.asarray(gyro), np.asarray(accel), frame_id)
         channel = self._ros_channel(topic, IMU_TYPE, IMU_MSGDEF)
         self._add(channel, stamp_ns, data, log_time_ns)
@@ -172,7 +203,8 @@ class McapRecorder:
     def write_json(self, topic: str, stamp_ns: int, obj: dict[str, Any],
                    log_time_ns: int | None = None) -> None:
         """One JSON message (a dict; numpy arrays allowed; NaN/inf are stored as null)."""
-        self._add(self._json_channel(topic), stamp_ns, _json_dumps(obj), log_time_ns)
+        data = _json_dumps(obj)
+        self._add(self._json_channel(topic, data), stamp_ns, data, log_time_ns)
 
     def add_metadata(self, name: str, values: dict[str, Any]) -> None:
         """One MCAP metadata record (written and flushed at once, outside any chunk)."""
@@ -227,11 +259,14 @@ class McapRecorder:
             self._ros_schema_ids[msgtype] = schema_id
         return self._register_channel(topic, "cdr", schema_id, {})
 
-    def _json_channel(self, topic: str) -> int:
+    def _json_channel(self, topic: str, first_message: bytes) -> int:
         channel = self._channel_ids.get(topic)
         if channel is not None:
             return channel
-        schema_text = json.dumps(self._json_schemas.get(topic, _GENERIC_JSON_SCHEMA))
+        schema = self._json_schemas.get(topic)
+        if schema is None:
+            schema = json_schemas.infer(topic, json.loads(first_message))
+        schema_text = json.dumps(schema)
         if self._embed_json_schemas:
             name = "hexpipe" + topic.replace("/hexpipe", "", 1).replace("/", ".")
             schema_id = self._writer.register_schema(name, "jsonschema", schema_text.encode())
@@ -246,9 +281,23 @@ class McapRecorder:
         self._sequence[channel] = 0
         return channel
 
+    def _write_robot_model(self, stamp_ns: int) -> None:
+        """/robot_description and /tf_static, once, at the first message's time."""
+        from hexpipe.robot.urdf import robot_urdf
+
+        self._robot_model_pending = False
+        channel = self._ros_channel(topics.ROBOT_DESCRIPTION, STRING_TYPE, STRING_MSGDEF)
+        self._add(channel, stamp_ns, encode_string(robot_urdf()), None)
+        channel = self._ros_channel(topics.TF_STATIC, TF_MESSAGE_TYPE, TF_MESSAGE_MSGDEF)
+        self._add(channel, stamp_ns, encode_tf_message(stamp_ns + self._time_offset_ns,
+                                                       self._tf_model.static_transforms()), None)
+
     def _add(self, channel: int, stamp_ns: int, data: bytes, log_time_ns: int | None) -> None:
         self._check_open()
-        log_ns = int(stamp_ns if log_time_ns is None else log_time_ns)
+        if self._robot_model_pending:
+            self._write_robot_model(stamp_ns if log_time_ns is None else log_time_ns)
+        log_ns = int(stamp_ns if log_time_ns is None else log_time_ns) + self._time_offset_ns
+        stamp_ns = int(stamp_ns) + self._time_offset_ns
         self._writer.add_message(channel_id=channel, log_time=log_ns, data=data,
                                  publish_time=int(stamp_ns), sequence=self._sequence[channel])
         self._sequence[channel] += 1

@@ -251,3 +251,46 @@ class JointStateDecoder:
             arrays.append(np.frombuffer(body, dtype="<f8", count=n, offset=pos))
             pos += 8 * n
         return DecodedJointState(_Header(_Stamp(sec, nanosec), frame_id), self._names, *arrays)
+
+
+# ---- tf2_msgs/msg/TFMessage and std_msgs/msg/String (robot model in recordings) -------------
+
+TF_MESSAGE_TYPE = "tf2_msgs/msg/TFMessage"
+STRING_TYPE = "std_msgs/msg/String"
+
+TF_MESSAGE_MSGDEF = _concat(
+    "geometry_msgs/TransformStamped[] transforms\n",
+    [
+        ("geometry_msgs/TransformStamped",
+         "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n"),
+        ("std_msgs/Header", _HEADER_MSG),
+        ("builtin_interfaces/Time", _TIME_MSG),
+        ("geometry_msgs/Transform",
+         "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n"),
+        ("geometry_msgs/Vector3", _VECTOR3_MSG),
+        ("geometry_msgs/Quaternion", _QUATERNION_MSG),
+    ],
+)
+STRING_MSGDEF = "string data\n"
+
+
+def encode_tf_message(stamp_ns: int, transforms: Sequence[tuple]) -> bytes:
+    """CDR bytes of a tf2_msgs/msg/TFMessage: `transforms` are (parent, child, xyz [m],
+    quat (x, y, z, w)), all stamped `stamp_ns`."""
+    buf = _CdrBuffer()
+    buf.align(4)
+    buf.raw(struct.pack("<I", len(transforms)))
+    for parent, child, xyz, quat_xyzw in transforms:
+        buf.header(stamp_ns, parent)
+        buf.align(4)
+        buf.raw(_string_bytes(child))
+        buf.float64_array(np.asarray(xyz, dtype=float).reshape(3))
+        buf.float64_array(np.asarray(quat_xyzw, dtype=float).reshape(4))
+    return buf.bytes()
+
+
+def encode_string(text: str) -> bytes:
+    """CDR bytes of a std_msgs/msg/String."""
+    buf = _CdrBuffer()
+    buf.raw(_string_bytes(text))
+    return buf.bytes()

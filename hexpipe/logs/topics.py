@@ -5,6 +5,9 @@ from __future__ import annotations
 JOINT_STATES = "/joint_states"  # sensor_msgs/msg/JointState, measured (servo readback)
 JOINT_COMMANDS = "/joint_commands"  # sensor_msgs/msg/JointState, commanded targets
 IMU = "/imu"  # sensor_msgs/msg/Imu, accel with gravity as the IMU reports it
+TF = "/tf"  # tf2_msgs/msg/TFMessage: every joint's transform, from /joint_states
+TF_STATIC = "/tf_static"  # tf2_msgs/msg/TFMessage, once: the fixed frames (feet, imu)
+ROBOT_DESCRIPTION = "/robot_description"  # std_msgs/msg/String, once: the URDF
 
 OBSERVATION = "/hexpipe/observation"  # JSON: the policy's observation vector and its parts
 ACTION = "/hexpipe/action"  # JSON: the policy's raw action and the mapped CPG command

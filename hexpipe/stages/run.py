@@ -13,8 +13,8 @@ config, the policy's metadata, the backend description and, at the end, the loop
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -165,7 +165,14 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
     if cfg.record:
         from hexpipe.logs.recorder import McapRecorder
 
-        recorder = McapRecorder(cfg.record, metadata=run_meta)
+        # Robot: log times in Unix ns (lines up with other recordings); the loop keeps its
+        # monotonic clock, and the offset between the two is in the metadata. Sim: sim time.
+        offset_ns = 0
+        if cfg.backend != "sim":
+            offset_ns = time.time_ns() - time.monotonic_ns()
+        run_meta["clock"] = {"log_time": "unix" if offset_ns else "sim",
+                             "monotonic_to_log_offset_ns": offset_ns}
+        recorder = McapRecorder(cfg.record, metadata=run_meta, time_offset_ns=offset_ns)
         if policy_meta:
             recorder.add_metadata("hexpipe.policy", policy_meta)
     loop = ControlLoop(backend, cpg, safety, estimator, rate_hz=rate_hz,
@@ -185,7 +192,9 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
                "duration_s": result.duration_s, "rate_hz": rate_hz, "timing": result.timing,
                "safety": result.safety, "record": cfg.record, "config": run_meta}
     if cfg.record:
-        summary_path(cfg.record).write_text(json.dumps(summary, indent=2, default=_jsonable))
+        from hexpipe import jsonio
+
+        summary_path(cfg.record).write_text(jsonio.dumps(summary, indent=2, default=_jsonable))
     return summary
 
 

@@ -1,0 +1,72 @@
+"""JSON Schemas of hexpipe's JSON channels, so Foxglove (and any jsonschema tool) can type them.
+
+A channel's schema is inferred from its first message (field names and JSON types; numbers may
+be null, which is how a NaN is stored) and carries a description of the known fields. Nothing is
+`required` and extra fields are allowed, so later messages with more fields still validate.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+DRAFT = "https://json-schema.org/draft/2020-12/schema"
+
+DESCRIPTIONS: dict[str, dict[str, str]] = {
+    "/hexpipe/observation": {
+        "": "The policy's observation vector and the estimator's parts of it.",
+        "obs": "Observation vector (46 floats, the layout of hexpipe.control.observation).",
+        "stance": "Stance flag per leg (LF, RF, LM, RM, LR, RR).",
+        "lin_vel_est_mps": "Estimated body linear velocity [m/s] (body frame).",
+        "v_leg_mps": "Leg-odometry body velocity [m/s].",
+        "tilt_deg": "Body tilt from vertical [deg].",
+    },
+    "/hexpipe/action": {
+        "": "The policy's raw action and the CPG command it maps to.",
+        "action": "Raw policy action (tanh-squashed, in [-1, 1]).",
+        "rate_cpm": "Gait rate command [cycles/min].",
+        "hip_scale": "Hip amplitude scale per side.",
+        "policy": "True when a policy ran (false: open-loop CPG).",
+        "safety_state": "State of the safety layer.",
+    },
+    "/hexpipe/cpg_state": {
+        "": "CPG oscillator states, gait parameters and the joint targets [rad].",
+        "targets_rad": "Joint targets from the CPG, 18 joints in hexpipe order [rad].",
+    },
+    "/hexpipe/safety": {"": "Safety layer events: state changes, trips and their reasons."},
+    "/hexpipe/ground_truth": {"": "Sim only: world position, velocity and contacts."},
+}
+
+
+def _schema_of(value: Any) -> dict:
+    if isinstance(value, bool):
+        return {"type": "boolean"}
+    if isinstance(value, int):
+        return {"type": ["number", "null"]}
+    if isinstance(value, float):
+        return {"type": ["number", "null"]}
+    if value is None:
+        return {}  # unknown yet: any value
+    if isinstance(value, str):
+        return {"type": "string"}
+    if isinstance(value, dict):
+        return {"type": "object",
+                "properties": {str(k): _schema_of(v) for k, v in value.items()}}
+    if isinstance(value, (list, tuple)):
+        items = [_schema_of(v) for v in value]
+        if items and all(i == items[0] for i in items):
+            return {"type": "array", "items": items[0]}
+        return {"type": "array"}
+    return {}
+
+
+def infer(topic: str, message: dict) -> dict:
+    """The JSON Schema of `topic` from its first (already JSON-decoded) message."""
+    schema = _schema_of(message)
+    schema = {"$schema": DRAFT, "title": topic, **schema}
+    notes = DESCRIPTIONS.get(topic, {})
+    if notes.get(""):
+        schema["description"] = notes[""]
+    for name, prop in schema.get("properties", {}).items():
+        if name in notes:
+            prop["description"] = notes[name]
+    return schema
