@@ -13,6 +13,7 @@ from pathlib import Path
 
 import typer
 
+from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -241,12 +242,11 @@ def plot_training_cmd(
     out: Path = typer.Option(Path("curves.png"), "--out"),
 ) -> None:
     """Reward against env steps for several runs; mean and band over seeds."""
-    import json
 
     from hexpipe.learn.curves import plot_training
 
     result = plot_training(runs, out, smooth, source)
-    (out.with_suffix(".json")).write_text(json.dumps(result, indent=2))
+    (out.with_suffix(".json")).write_text(jsonio.dumps(result, indent=2))
     for row in result["runs"]:
         typer.echo(f"{row['label']:<12} seed {row['seed']}: best {row['best_reward']:.1f}, "
                    f"steps to threshold {row['steps_to_threshold']}")
@@ -345,9 +345,8 @@ def inspect_cmd(
 
     summary = inspect(path)
     if as_json:
-        import json
 
-        typer.echo(json.dumps(summary, indent=2))
+        typer.echo(jsonio.dumps(summary, indent=2))
     else:
         print_inspect(summary)
 

@@ -11,10 +11,10 @@ import json
 import sys
 from pathlib import Path
 
+from hexpipe.runtime.config import HiwonderConfig, RunConfig
 from hexpipe.runtime.emulators.fake_mpu6050 import FakeMPU6050
 from hexpipe.runtime.emulators.servo_bus_emulator import ServoBusEmulator
 from hexpipe.runtime.hiwonder import backend as hiwonder_backend
-from hexpipe.runtime.config import HiwonderConfig, RunConfig
 from hexpipe.stages.run import run
 
 out = Path(sys.argv[1])
@@ -23,7 +23,8 @@ real_open = hiwonder_backend.open_hiwonder
 
 
 def open_with_fake_imu(serial_port, i2c_bus=1, calibration_path=None, **kwargs):
-    return real_open(serial_port, FakeMPU6050(accel_noise_g=0.002, gyro_noise_dps=0.05, seed=1), calibration_path, **kwargs)
+    imu = FakeMPU6050(accel_noise_g=0.002, gyro_noise_dps=0.05, seed=1)
+    return real_open(serial_port, imu, calibration_path, **kwargs)
 
 
 hiwonder_backend.open_hiwonder = open_with_fake_imu

@@ -121,10 +121,11 @@ def test_compat_rewrites_unions_and_generics():
     from hexpipe.compat import evaluate
 
     ns = {"Path": Path}
-    assert evaluate("Path | None", ns) == typing.Optional[Path]
-    assert evaluate("int | float | None", ns) == typing.Union[int, float, None]
-    assert evaluate("list[Path] | None", ns) == typing.Optional[typing.List[Path]]
-    assert evaluate("dict[str, tuple[int, ...]]", ns) == typing.Dict[str, typing.Tuple[int, ...]]
+    t = typing
+    assert evaluate("Path | None", ns) == t.Optional[Path]  # noqa: UP045
+    assert evaluate("int | float | None", ns) == t.Union[int, float, None]  # noqa: UP007
+    assert evaluate("list[Path] | None", ns) == t.Optional[t.List[Path]]  # noqa: UP006,UP045
+    assert evaluate("dict[str, tuple[int, ...]]", ns) == t.Dict[str, t.Tuple[int, ...]]  # noqa: UP006
 
 
 def test_base_requirements_are_the_runtime_only():

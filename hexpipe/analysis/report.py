@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 from pathlib import Path
 
 import numpy as np
 
+from hexpipe import jsonio
 from hexpipe.analysis.metrics import METRIC_NAMES, METRIC_UNITS
 from hexpipe.analysis.plots import (
     plot_joint_overlays,
@@ -122,7 +122,7 @@ def write_html(path: Path, metrics: dict, figs: dict[str, Path], labels: tuple[s
             f"<li><b>{html.escape(i['kind'])}</b> ({html.escape(i['topic'])}, "
             f"{i['count']}): {html.escape(i['detail'])}</li>" for i in issues) + "</ul>")
     parts += ["<h2>Input and configuration</h2>",
-              f"<pre>{html.escape(json.dumps(inp, indent=2, default=str))}</pre>"]
+              f"<pre>{html.escape(jsonio.dumps(inp, indent=2, default=str))}</pre>"]
     doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
            f"</title><style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
     path.write_text(doc, encoding="utf-8")

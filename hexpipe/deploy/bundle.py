@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from hexpipe import __version__
+from hexpipe import __version__, jsonio
 from hexpipe.deploy import wheel as wheel_mod
 from hexpipe.errors import HexpipeError
 from hexpipe.hashing import sha256_file
@@ -189,7 +189,7 @@ def write_parity_samples(policy: Path, info: dict, out_dir: Path) -> None:
     expected = {"input_name": info["input_name"], "input_shape": info["input_shape"],
                 "output_name": info["output_name"], "atol": ENGINE_ATOL, "seed": PARITY_SEED,
                 "samples": samples}
-    (out_dir / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
+    (out_dir / "expected.json").write_text(jsonio.dumps(expected, indent=1, sort_keys=True) + "\n")
 
 
 def runtime_config(info: dict, calibration_name: str | None, overrides: dict | None) -> dict:
@@ -267,7 +267,7 @@ def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
         for name in ("runner.sh", "check_engine_parity.py"):
             shutil.copyfile(scripts / name, stage / name)
         (stage / "runner.sh").chmod(0o755)
-        (stage / "bundle.json").write_text(json.dumps({
+        (stage / "bundle.json").write_text(jsonio.dumps({
             "hexpipe_version": __version__,
             "policy_source": Path(policy).name,
             "wheel": whl.name,

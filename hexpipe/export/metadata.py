@@ -23,10 +23,9 @@ Keys beyond the first nine are additions; readers must ignore keys they do not k
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
-from hexpipe import __version__
+from hexpipe import __version__, jsonio
 from hexpipe.control.action_mapping import ACTION_SIZE, ActionMapping
 from hexpipe.control.observation import OBS_SIZE, layout_table
 
@@ -137,7 +136,7 @@ def build_metadata(config: dict, source_sha256: str, policy_info: dict,
 
 def encode_metadata(meta: dict[str, Any]) -> dict[str, str]:
     """Each value as a JSON string (ONNX metadata_props values are strings)."""
-    return {key: json.dumps(value, sort_keys=True, default=_json_default)
+    return {key: jsonio.dumps(value, sort_keys=True, default=_json_default)
             for key, value in meta.items()}
 
 

@@ -11,7 +11,6 @@ TorchScript exporter (`dynamo=False`) because the dynamo exporter fails on the S
 
 from __future__ import annotations
 
-import json
 import os
 import warnings
 from collections.abc import Callable
@@ -20,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from hexpipe import __version__
+from hexpipe import __version__, jsonio
 from hexpipe.control.action_mapping import ACTION_SIZE
 from hexpipe.control.observation import OBS_SIZE
 from hexpipe.errors import HexpipeError
@@ -124,7 +123,7 @@ def export_onnx_with_data(model_path: str | Path, out_path: str | Path, check_pa
         if tmp_onnx.exists():
             tmp_onnx.unlink()
     json_path = out_path.with_name(out_path.name + ".json")
-    json_path.write_text(json.dumps(report, indent=2, sort_keys=True, default=_jsonable) + "\n")
+    json_path.write_text(jsonio.dumps(report, indent=2, sort_keys=True, default=_jsonable) + "\n")
     report["report_json"] = str(json_path)
     return report, inputs, outputs
 

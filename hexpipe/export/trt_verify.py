@@ -186,6 +186,17 @@ def compare(actual, reference, tol):
             "mean_abs_diff": float(diff.mean()), "tolerance": tol, "ok": bool(diff.max() <= tol)}
 
 
+def _finite(obj):
+    """Strict JSON: NaN / inf -> None (a NaN engine output must still give a readable report)."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and (obj != obj or obj in (float("inf"), float("-inf"))):
+        return None
+    return obj
+
+
 def main(argv=None):
     here = os.path.dirname(os.path.abspath(__file__))
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -224,13 +235,14 @@ def main(argv=None):
             continue
         report = compare(actual, ref, tol)
         report.update({"backend": backend, "fp16": bool(args.fp16), "skipped": errors})
-        text = json.dumps(report, indent=2, sort_keys=True)
+        text = json.dumps(_finite(report), indent=2, sort_keys=True, allow_nan=False)
         print(text)
         if args.report:
             with open(args.report, "w") as fh:
                 fh.write(text + "\n")
         return 0 if report["ok"] else 1
-    print(json.dumps({"ok": False, "error": "no backend could run", "tried": errors}, indent=2))
+    print(json.dumps(_finite({"ok": False, "error": "no backend could run", "tried": errors}),
+                     indent=2, allow_nan=False))
     return 2
 
 

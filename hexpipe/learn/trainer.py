@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexpipe import jsonio
 from hexpipe.config import dump_yaml, from_dict, merge, to_dict
 from hexpipe.errors import HexpipeError
 from hexpipe.learn.config import TrainConfig
@@ -187,7 +188,7 @@ class Trainer:
         self.state["num_timesteps"] = int(model.num_timesteps)
         state = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
                  for k, v in self.state.items()}
-        (self.ckpt_dir / "state.json").write_text(json.dumps(state, indent=2))
+        (self.ckpt_dir / "state.json").write_text(jsonio.dumps(state, indent=2))
 
     def _load_state(self) -> None:
         path = self.ckpt_dir / "state.json"
@@ -246,7 +247,7 @@ class Trainer:
         model.save(str(self.run_dir / "model.zip"))
         summary = {"run_dir": str(self.run_dir), "num_timesteps": int(model.num_timesteps),
                    **{k: v for k, v in self.state.items() if k != "num_timesteps"}}
-        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+        (self.run_dir / "summary.json").write_text(jsonio.dumps(summary, indent=2, default=float))
         return summary
 
 

@@ -3,8 +3,8 @@
 Why not `rosbags-convert`: rosbags (0.11) cannot read an MCAP that holds `jsonschema` schema
 records (KeyError in its MCAP reader), and hexpipe's JSON channels carry them so Foxglove can
 type their fields. Here every topic goes across:
-- ROS 2 messages (JointState, Imu, TFMessage, String) as they are (CDR; ROS 1: converted with
-  the rosbags typestore);
+- ROS 2 messages (JointState, Imu, TFMessage, String) as they are (CDR); for ROS 1 the ROS 2
+  bag is converted by rosbags' own converter (what `rosbags-convert` runs);
 - JSON channels as std_msgs/msg/String holding the JSON text (the schema is lost; the fields are
   all in the text);
 - MCAP metadata records (run config, policy, loop timing) as std_msgs/msg/String messages on
@@ -15,10 +15,10 @@ Needs the `logs` extra (rosbags).
 
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
 
+from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 from hexpipe.extras import require
 from hexpipe.logs.metadata_codec import decode_metadata
@@ -41,7 +41,7 @@ def export_log(src: Path, to: str, out: Path | None = None, force: bool = False)
     """Write `src` (an MCAP from hexpipe) as a ROS 1 .bag or ROS 2 bag folder; returns counts."""
     require("logs", "rosbags")
     from mcap.reader import make_reader
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     if to not in FORMATS:
         raise HexpipeError(f"--to {to!r}: use ros1 or ros2")
@@ -49,9 +49,25 @@ def export_log(src: Path, to: str, out: Path | None = None, force: bool = False)
     if not src.is_file():
         raise HexpipeError(f"{src} does not exist")
     out = Path(out) if out is not None else default_out(src, to)
+    if out.exists() and not force:
+        raise HexpipeError(f"{out} exists; remove it or pass --force")
+    if to == "ros1":
+        # ROS 1 messages differ (Header.seq, md5sums): write the ROS 2 bag, then let rosbags'
+        # own converter (what `rosbags-convert` runs) make the ROS 1 bag from it.
+        import tempfile
+
+        from rosbags.convert.converter import convert
+
+        with tempfile.TemporaryDirectory(dir=out.resolve().parent, prefix=".export-") as tmp:
+            result = export_log(src, "ros2", Path(tmp) / "bag")
+            part = Path(tmp) / "out.bag"
+            convert([Path(tmp) / "bag"], part, "sqlite3", 8, None, "file", None, None,
+                    [], [], [], [])
+            if out.exists():
+                shutil.rmtree(out) if out.is_dir() else out.unlink()
+            part.replace(out)
+        return {**result, "out": str(out), "format": "ros1"}
     if out.exists():
-        if not force:
-            raise HexpipeError(f"{out} exists; remove it or pass --force")
         shutil.rmtree(out) if out.is_dir() else out.unlink()
     store = get_typestore(Stores.ROS2_HUMBLE)
     String = store.types[STRING]
@@ -71,35 +87,27 @@ def export_log(src: Path, to: str, out: Path | None = None, force: bool = False)
                    for m in reader.iter_metadata()]
         first_ns = summary.statistics.message_start_time if summary.statistics else 0
 
-        if to == "ros2":
-            from rosbags.rosbag2 import Writer
+        from rosbags.rosbag2 import Writer
 
-            writer = Writer(out, version=8)
-        else:
-            from rosbags.rosbag1 import Writer
-
-            writer = Writer(out)
+        writer = Writer(out, version=8)
         counts: dict[str, int] = {}
         with writer:
             conns: dict[int, tuple] = {}
 
             def connection(topic: str, msgtype: str):
-                if to == "ros2":
-                    return writer.add_connection(topic, msgtype, typestore=store)
                 return writer.add_connection(topic, msgtype, typestore=store)
 
             def as_string(text: str) -> bytes:
-                data = store.serialize_cdr(String(data=text), STRING)
-                return bytes(data) if to == "ros2" else bytes(store.cdr_to_ros1(data, STRING))
+                return bytes(store.serialize_cdr(String(data=text), STRING))
 
             if records:
                 meta_conn = connection(METADATA_TOPIC, STRING)
                 for rec in records:
-                    writer.write(meta_conn, first_ns, as_string(json.dumps(rec, allow_nan=False)))
+                    writer.write(meta_conn, first_ns, as_string(jsonio.dumps(rec)))
                 counts[METADATA_TOPIC] = len(records)
-                if to == "ros2" and hasattr(writer, "set_custom_data"):
+                if hasattr(writer, "set_custom_data"):
                     for rec in records:
-                        writer.set_custom_data(rec["name"], json.dumps(rec["metadata"]))
+                        writer.set_custom_data(rec["name"], jsonio.dumps(rec["metadata"]))
             for schema, channel, message in reader.iter_messages(log_time_order=True):
                 entry = conns.get(channel.id)
                 if entry is None:
@@ -116,10 +124,8 @@ def export_log(src: Path, to: str, out: Path | None = None, force: bool = False)
                 conn, kind, name = entry
                 if kind == "json":
                     data = as_string(bytes(message.data).decode())
-                elif to == "ros2":
-                    data = bytes(message.data)
                 else:
-                    data = bytes(store.cdr_to_ros1(message.data, name))
+                    data = bytes(message.data)
                 writer.write(conn, message.log_time, data)
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
     return {"out": str(out), "format": to, "messages": counts}

@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from hexpipe import jsonio
+
 JSON_KEYS_FIELD = "_json_keys"
 
 
@@ -34,7 +36,7 @@ def encode_metadata(values: dict[str, Any]) -> dict[str, str]:
         if isinstance(value, str):
             out[str(key)] = value
         else:
-            out[str(key)] = json.dumps(value, default=to_jsonable, sort_keys=True)
+            out[str(key)] = jsonio.dumps(value, default=to_jsonable, sort_keys=True)  # no NaN
             json_keys.append(str(key))
     if json_keys:
         out[JSON_KEYS_FIELD] = ",".join(json_keys)

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
+from hexpipe import jsonio
 from hexpipe.logs import json_schemas, topics
 from hexpipe.logs.metadata_codec import encode_metadata, to_jsonable
 from hexpipe.logs.ros2_messages import (
@@ -63,9 +64,9 @@ _MESSAGE_OVERHEAD_BYTES = 1 + 8 + 2 + 4 + 8 + 8
 def _json_dumps(obj: Any) -> bytes:
     """Compact JSON; non-finite floats become null (JSON has no NaN; Foxglove rejects it)."""
     try:
-        return json.dumps(obj, separators=(",", ":"), allow_nan=False, default=to_jsonable).encode()
+        return jsonio.dumps(obj, separators=(",", ":"), allow_nan=False, default=to_jsonable).encode()
     except ValueError:
-        return json.dumps(_finite_or_none(obj), separators=(",", ":"), allow_nan=False).encode()
+        return jsonio.dumps(_finite_or_none(obj), separators=(",", ":"), allow_nan=False).encode()
 
 
 def _finite_or_none(obj: Any) -> Any:
@@ -266,7 +267,7 @@ class McapRecorder:
         schema = self._json_schemas.get(topic)
         if schema is None:
             schema = json_schemas.infer(topic, json.loads(first_message))
-        schema_text = json.dumps(schema)
+        schema_text = jsonio.dumps(schema)
         if self._embed_json_schemas:
             name = "hexpipe" + topic.replace("/hexpipe", "", 1).replace("/", ".")
             schema_id = self._writer.register_schema(name, "jsonschema", schema_text.encode())

@@ -13,7 +13,6 @@ Every field of metrics.json is described in docs/compare.md.
 
 from __future__ import annotations
 
-import json
 import math
 import tempfile
 import time
@@ -22,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 
 
@@ -146,8 +146,8 @@ def run(cfg: CompareConfig, progress: bool = False) -> dict:
     title = (f"hexpipe compare: {Path(cfg.log).name} vs "
              f"{Path(cfg.log_b).name if cfg.log_b else 'sim (' + cfg.terrain + ')'}")
     write_html(out / "report.html", metrics, final, labels, title)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    (out / "config.json").write_text(json.dumps(_jsonable(asdict(cfg)), indent=2) + "\n")
+    (out / "metrics.json").write_text(jsonio.dumps(metrics, indent=2) + "\n")
+    (out / "config.json").write_text(jsonio.dumps(_jsonable(asdict(cfg)), indent=2) + "\n")
     return metrics
 
 

@@ -12,12 +12,12 @@ Outputs (all next to ``out``):
 
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from hexpipe import jsonio
 from hexpipe.cpg.analysis import gait_metrics, phase_error_rad
 from hexpipe.cpg.controller import CPGController
 from hexpipe.cpg.gaits import Gait, get_gait
@@ -126,7 +126,7 @@ def run(gait: str = "tripod", seconds: float = 10.0, out: Path = Path("cpg.csv")
     header = ",".join(("t", *JOINT_NAMES))
     np.savetxt(out, np.column_stack((t, q)), delimiter=",", header=header, comments="",
                fmt="%.6f")
-    sidecar_path.write_text(json.dumps(sidecar, indent=2) + "\n")
+    sidecar_path.write_text(jsonio.dumps(sidecar, indent=2) + "\n")
     if plot is not None:
         Path(plot).parent.mkdir(parents=True, exist_ok=True)
         plot_traces(Path(plot), t, q, stance, config, g0, g1, at_s)

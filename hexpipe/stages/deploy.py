@@ -8,13 +8,13 @@ target, the runtime config and what happened, so a release on a robot traces bac
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import yaml
 from rich.console import Console
 
+from hexpipe import jsonio
 from hexpipe.deploy import release
 from hexpipe.deploy.bundle import build_bundle
 from hexpipe.deploy.target import DEFAULT_REMOTE_DIR, SshTarget, validate_remote_dir
@@ -63,7 +63,7 @@ def run(target: SshTarget, *, policy: Path | None, remote_dir: str = DEFAULT_REM
     report["bundle"] = str(bundle.path)
     report["finished_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     report["runtime_config"] = yaml.safe_load((bundle.path / "runtime.yaml").read_text())
-    Path(work_dir, f"deploy-{bundle.name}.json").write_text(json.dumps(report, indent=1) + "\n")
+    Path(work_dir, f"deploy-{bundle.name}.json").write_text(jsonio.dumps(report, indent=1) + "\n")
     return report
 
 
@@ -99,6 +99,6 @@ def format_report(report: dict) -> str:
         if isinstance(value, list):
             value = ", ".join(str(v) for v in value) if value else "-"
         elif isinstance(value, dict):
-            value = json.dumps(value, sort_keys=True)
+            value = jsonio.dumps(value, sort_keys=True)
         lines.append(f"{key}: {value}")
     return "\n".join(lines)

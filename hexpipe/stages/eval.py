@@ -8,9 +8,9 @@ Physics are nominal (no randomization): the point is to compare policies on equa
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
@@ -64,7 +64,7 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
                "policy_sha256": loaded.sha256, "controller": loaded.controller,
                "open_loop": open_loop, "seed": seed, "per_episode": per_episode,
                "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
+    (out / "metrics.json").write_text(jsonio.dumps(metrics, indent=2, default=float))
     labels = [f"seed {t.meta['terrain_seed']}" for t in trajectories]
     plot_speed(trajectories, out / "speed.png", v_tar_mps=env_cfg.v_tar_mps, labels=labels,
                title=f"Forward speed on {terrain} ({'open-loop CPG' if open_loop else 'policy'})")

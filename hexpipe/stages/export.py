@@ -10,11 +10,11 @@ Writes, for `--out models/rocky/policy.onnx`:
 
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
 from typing import Any
 
+from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 
 FORMATS = ("onnx", "tensorrt")
@@ -52,7 +52,7 @@ def run(model: str | Path, fmt: str = "onnx", out: str | Path | None = None, fp1
             status.update("TensorRT")
             report["tensorrt"] = _tensorrt(out_path, inputs, outputs, fp16, report)
             Path(report["report_json"]).write_text(
-                json.dumps({k: v for k, v in report.items() if k != "report_json"}, indent=2,
+                jsonio.dumps({k: v for k, v in report.items() if k != "report_json"}, indent=2,
                            sort_keys=True, default=str) + "\n")
     print_report(report, console)
     return report

@@ -3,13 +3,13 @@ simulator load by name (`hexpipe run --backend sim --params data/randomization/s
 
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from hexpipe import jsonio
 from hexpipe.config import dump_yaml, from_dict, load_yaml, to_dict
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import RandomizationConfig, sample_params
@@ -34,7 +34,7 @@ def run(config: Path | None, n: int, out: Path, seed: int = 0) -> Path:
         dump_yaml({"name": name, "seed": seed, "index": k, "params": sample_params(cfg, rng)},
                   tmp / f"{name}.yaml")
         index["sets"].append(f"{name}.yaml")
-    (tmp / "index.json").write_text(json.dumps(index, indent=2))
+    (tmp / "index.json").write_text(jsonio.dumps(index, indent=2))
     if out.exists():
         shutil.rmtree(out)
     tmp.replace(out)
