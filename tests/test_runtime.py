@@ -368,7 +368,11 @@ def test_run_10s_sim_recording_decodes_with_rosbags_and_mcap(tmp_path):
                                    "--fast", "--duration", "10", "--record", str(rec)])
     assert res.exit_code == 0, res.output
     assert "end: duration" in res.output and "compute p50" in res.output
-    with AnyReader([rec]) as reader:
+    # rosbags reads the ROS 2 bag that export-log makes (it cannot open jsonschema records)
+    res = CliRunner().invoke(app, ["export-log", str(rec), "--to", "ros2",
+                                   "--out", str(tmp_path / "bag")])
+    assert res.exit_code == 0, res.output
+    with AnyReader([tmp_path / "bag"]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         assert types[topics.JOINT_STATES] == "sensor_msgs/msg/JointState"
         assert types[topics.JOINT_COMMANDS] == "sensor_msgs/msg/JointState"
