@@ -8,6 +8,7 @@ one-line message and a non-zero exit. Heavy imports (torch, mujoco, SB3) stay in
 from __future__ import annotations
 
 import functools
+import math
 import sys
 from pathlib import Path
 
@@ -554,6 +555,164 @@ def demo_cmd(
     from hexpipe import demo
 
     demo.run(out, model, terrain, seconds)
+
+
+# ---- section: bring-up: robot scan / calibrate / check (issue 15) ----------------------------
+_PORT_HELP = "servo bus serial port (/dev/ttyTHS1 on the Nano)"
+_IDS_HELP = "servo ids to look for, e.g. 1-18 or 1-10,20"
+
+
+def _open_bus(port: str, ids_text: str):
+    from hexpipe.runtime.hiwonder import bringup
+    from hexpipe.runtime.hiwonder.servo_bus import ServoBus
+
+    try:
+        ids = bringup.parse_ids(ids_text)
+    except ValueError as exc:
+        raise HexpipeError(f"--ids {ids_text!r}: {exc}") from None
+    holders = bringup.port_holders(port)
+    if holders:
+        raise HexpipeError(bringup.port_busy_message(port, holders))
+    try:
+        return ServoBus(port), ids
+    except (OSError, ValueError) as exc:
+        raise HexpipeError(f"cannot open serial port {port} ({exc}); check the path and that "
+                           "your user is in the dialout group") from exc
+
+
+@robot_app.command("scan")
+@user_errors
+def robot_scan_cmd(
+    serial_port: str = typer.Option("/dev/ttyTHS1", "--serial-port", help=_PORT_HELP),
+    ids: str = typer.Option("1-30", "--ids", help=_IDS_HELP),
+) -> None:
+    """Which servo ids answer on the bus, with each one's voltage, temperature and position."""
+    from hexpipe.runtime.hiwonder import bringup
+
+    bus, id_list = _open_bus(serial_port, ids)
+    with bus:
+        rows = bringup.scan(bus, id_list)
+    for r in rows:
+        volt = "-" if r["voltage_v"] is None else f"{r['voltage_v']:.2f} V"
+        temp = "-" if r["temperature_c"] is None else f"{r['temperature_c']} C"
+        typer.echo(f"id {r['id']:3d}: position {r['position_units']:4d} units, {volt}, {temp}")
+    typer.echo(f"{len(rows)} servo(s) answer among ids {ids}")
+    if not rows:
+        raise typer.Exit(1)
+
+
+class _CliOperator:
+    def __init__(self, yes: bool) -> None:
+        self.yes = yes
+
+    def say(self, text: str) -> None:
+        typer.echo(text)
+
+    def request(self, step: str, joint: str | None, text: str) -> None:
+        typer.echo(f"-> {text}")
+        if step == "stance" and not self.yes:
+            typer.prompt("press Enter when the robot is in the stance", default="",
+                         show_default=False)
+
+    def confirm(self, text: str) -> bool:
+        return True if self.yes else typer.confirm(text, default=False)
+
+
+@robot_app.command("calibrate")
+@user_errors
+def robot_calibrate_cmd(
+    out: Path = typer.Option(..., "--out", help="calibration YAML to write"),
+    serial_port: str = typer.Option("/dev/ttyTHS1", "--serial-port", help=_PORT_HELP),
+    ids: str = typer.Option("1-30", "--ids", help=_IDS_HELP),
+    yes: bool = typer.Option(False, "--yes", help="answer yes to every question (scripted)"),
+    move_rad: float = typer.Option(0.1, "--move-rad", help="size of the powered check moves"),
+    watch_timeout_s: float = typer.Option(20.0, "--watch-timeout-s",
+                                          help="how long to wait for each hand move [s]"),
+) -> None:
+    """Guided calibration: ids, directions (hand moves), offsets (zero stance), limits, and a
+    small powered move of each joint with readback. Writes --out; exit 1 if incomplete."""
+    from hexpipe.runtime.hiwonder import bringup
+
+    if not 0.0 < move_rad <= 0.3:
+        fail("--move-rad must be in (0, 0.3] rad")
+    if not 0.0 < watch_timeout_s <= 600.0:
+        fail("--watch-timeout-s must be in (0, 600]")
+    bus, id_list = _open_bus(serial_port, ids)
+    with bus:
+        result = bringup.calibrate(bus, _CliOperator(yes), ids=id_list, move_rad=move_rad,
+                                   yes=yes, watch_timeout_s=watch_timeout_s)
+    result.calibration.save(out)
+    for f in result.findings:
+        typer.echo(f"{f.kind}: {f.message}")
+    state = "complete (verified: true)" if result.calibration.verified else \
+        "INCOMPLETE (verified: false): fix the findings above and run it again"
+    typer.echo(f"wrote {out}: {len(result.found)}/18 joints found, {state}")
+    if not result.calibration.verified:
+        raise typer.Exit(1)
+
+
+@robot_app.command("check")
+@user_errors
+def robot_check_cmd(
+    serial_port: str = typer.Option("/dev/ttyTHS1", "--serial-port", help=_PORT_HELP),
+    ids: str = typer.Option("1-18", "--ids", help=_IDS_HELP),
+    i2c_bus: int = typer.Option(1, "--i2c-bus", help="I2C bus of the MPU6050"),
+    imu: bool = typer.Option(True, "--imu/--no-imu", help="check the IMU at rest"),
+    write: bool = typer.Option(False, "--write", help="also time a write to every servo "
+                               "(holds them where they are; asks unless --yes)"),
+    yes: bool = typer.Option(False, "--yes", help="answer yes to every question"),
+    samples: int = typer.Option(200, "--samples", help="IMU samples at rest"),
+) -> None:
+    """Health check: nothing else on the serial port, bus read/write timing, IMU at rest
+    (gravity, tilt, gyro bias). Exit 1 if a problem is found."""
+    from hexpipe.runtime.hiwonder import bringup
+
+    if not 10 <= samples <= 10000:
+        fail("--samples must be 10..10000")
+    problems: list[str] = []
+    bus, id_list = _open_bus(serial_port, ids)
+    typer.echo(f"{serial_port}: no other process holds it")
+    with bus:
+        present = bus.scan(id_list)
+        missing = sorted(set(id_list) - set(present))
+        typer.echo(f"servos answering: {len(present)} of {len(id_list)}"
+                   + (f" (missing: {missing})" if missing else ""))
+        if missing:
+            problems.append(f"servo ids {missing} do not answer")
+        if write and not yes and not typer.confirm("time a write (servos hold where they are)?"):
+            write = False
+        t = bringup.bus_timing(bus, present, write=write)
+    typer.echo(f"bus: POS_READ p50 {t['read_ms_p50']:.2f} ms, p99 {t['read_ms_p99']:.2f} ms, "
+               f"max {t['read_ms_max']:.2f} ms (wire model {t['read_wire_model_ms']:.2f} ms); "
+               f"all {len(present)} servos {t['full_readback_ms_p50']:.1f} ms; "
+               f"{t['failures']} failed reads")
+    if "write_wire_ms" in t:
+        typer.echo(f"bus: write of {len(present)} moves {t['write_bytes']} bytes, "
+                   f"{t['write_wire_ms']:.1f} ms on the wire")
+    if t["failures"]:
+        problems.append(f"{t['failures']} servo reads failed")
+    if imu:
+        from hexpipe.runtime.hiwonder.calibration import Calibration
+        from hexpipe.runtime.hiwonder.mpu6050 import MPU6050, ImuError, open_smbus
+
+        cal = Calibration.load(None)
+        try:
+            sensor = MPU6050(open_smbus(i2c_bus), address=cal.imu_address,
+                             axis_map=cal.imu_axis_map)
+            sensor.open()
+            r = bringup.imu_at_rest(sensor, samples)
+        except (ImuError, OSError) as exc:
+            raise HexpipeError(f"IMU on I2C bus {i2c_bus}: {exc}") from None
+        bias = ", ".join(f"{math.degrees(b):+.2f}" for b in r["gyro_bias_radps"])
+        typer.echo(f"imu: gravity {r['gravity_mps2']:.3f} m/s^2, tilt {r['tilt_deg']:.1f} deg, "
+                   f"gyro bias [{bias}] deg/s")
+        problems += r["problems"]
+    for p in problems:
+        typer.echo(f"problem: {p}")
+    typer.echo("ok" if not problems else f"{len(problems)} problem(s)")
+    if problems:
+        raise typer.Exit(1)
+# ---- end section: bring-up -------------------------------------------------------------------
 
 
 # ---- section: recordings for ROS tools (issue 15) --------------------------------------------
