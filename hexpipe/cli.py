@@ -374,11 +374,15 @@ def recover_cmd(
 
 # ---- section: deploy / logs pull (issue 6) ---------------------------------------------------
 def _ssh_target(host: str, user: str | None, port: int | None, identity: Path | None,
-                known_hosts: Path | None):
+                known_hosts: Path | None, accept_new_host_key: bool = False):
     from hexpipe.deploy.target import SshTarget
 
     return SshTarget.create(host, user=user, port=port, identity=identity,
-                            known_hosts=known_hosts)
+                            known_hosts=known_hosts, accept_new_host_key=accept_new_host_key)
+
+
+_ACCEPT_NEW_HELP = ("first contact: trust an unknown robot host key and add it to known_hosts "
+                    "(a changed key is still refused)")
 
 
 _HOST_HELP = "robot host, ~/.ssh/config alias or IP (user@host works too)"
@@ -395,6 +399,8 @@ def deploy_cmd(
     known_hosts: Path | None = typer.Option(
         None, "--known-hosts", help="check the robot's host key against this file instead of "
         "~/.ssh/known_hosts (checking is always on)"),
+    accept_new_host_key: bool = typer.Option(False, "--accept-new-host-key",
+                                             help=_ACCEPT_NEW_HELP),
     policy: Path | None = typer.Option(
         None, "--policy", help="policy.onnx, or a model dir (exported with parity on the fly)"),
     remote_dir: str = typer.Option("hexpipe", "--remote-dir", help=_RDIR_HELP),
@@ -425,7 +431,7 @@ def deploy_cmd(
     """Ship a policy to the robot: bundle, copy, verify (sha256), switch atomically."""
     from hexpipe.stages import deploy as stage
 
-    target = _ssh_target(host, user, port, identity, known_hosts)
+    target = _ssh_target(host, user, port, identity, known_hosts, accept_new_host_key)
     if sum([show_status, do_rollback, do_stop]) > 1:
         raise HexpipeError("give one of --status, --rollback, --stop")
     if show_status:
@@ -458,6 +464,8 @@ def logs_pull_cmd(
     port: int | None = typer.Option(None, "--port", help="ssh port (default: ssh config)"),
     identity: Path | None = typer.Option(None, "--identity", help="ssh private key file"),
     known_hosts: Path | None = typer.Option(None, "--known-hosts", help="known-hosts file"),
+    accept_new_host_key: bool = typer.Option(False, "--accept-new-host-key",
+                                             help=_ACCEPT_NEW_HELP),
     remote_dir: str = typer.Option("hexpipe", "--remote-dir", help=_RDIR_HELP),
     out: Path = typer.Option(Path("runs/robot-logs"), "--out", help="local folder"),
     delete_remote: bool = typer.Option(
@@ -468,7 +476,7 @@ def logs_pull_cmd(
     """Fetch the robot's MCAP recordings: resumable, checksummed, nothing deleted unless asked."""
     from hexpipe.stages import deploy as stage
 
-    target = _ssh_target(host, user, port, identity, known_hosts)
+    target = _ssh_target(host, user, port, identity, known_hosts, accept_new_host_key)
     report = stage.logs_pull(target, remote_dir, out, delete_remote=delete_remote,
                              settle_s=settle_s)
     typer.echo(stage.format_report(report))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -145,7 +146,29 @@ def test_unknown_host_key_is_refused(sshd, tmp_path):  # noqa: F811
     empty.write_text("")
     t = SshTarget.create(sshd.host, user=sshd.user, port=sshd.port, identity=sshd.identity,
                          known_hosts=empty)
-    with pytest.raises(HexpipeError, match="host key"):
+    with pytest.raises(HexpipeError, match="host key") as err:
+        release.status(t, str(tmp_path / "robot"))
+    # the message gives the exact line that adds the key, and the flag that trusts it
+    msg = str(err.value)
+    assert "--accept-new-host-key" in msg and len(msg.splitlines()) == 1
+    keyscan = re.search(r"`(ssh-keyscan [^`]+)`", msg).group(1)
+    assert keyscan == f"ssh-keyscan -p {sshd.port} {sshd.host} >> {empty}"
+    subprocess.run(keyscan, shell=True, check=True, capture_output=True)  # noqa: S602
+    assert release.status(t, str(tmp_path / "robot"))["live"] is None  # now it connects
+
+
+def test_accept_new_host_key_trusts_on_first_contact(sshd, tmp_path):  # noqa: F811
+    empty = tmp_path / "known_hosts"
+    empty.write_text("")
+    t = SshTarget.create(sshd.host, user=sshd.user, port=sshd.port, identity=sshd.identity,
+                         known_hosts=empty, accept_new_host_key=True)
+    assert release.status(t, str(tmp_path / "robot"))["live"] is None
+    host_pub = sshd.known_hosts.read_text().split()[1:3]
+    assert host_pub[1] in empty.read_text()  # the key was recorded
+    # a changed key is still refused, with what to check
+    empty.write_text(f"[{sshd.host}]:{sshd.port} {host_pub[0]} "
+                     "AAAAC3NzaC1lZDI1NTE5AAAAIEiIhq5F0ctmTyCeHd2cFx2JmhWtGmxAUPh3pNmUQlYv\n")
+    with pytest.raises(HexpipeError, match="CHANGED"):
         release.status(t, str(tmp_path / "robot"))
 
 

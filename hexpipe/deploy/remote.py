@@ -11,6 +11,7 @@ import shlex
 import subprocess
 from dataclasses import dataclass, field
 from importlib import resources
+from pathlib import Path
 
 from hexpipe.deploy.target import SshTarget
 from hexpipe.errors import HexpipeError
@@ -21,7 +22,9 @@ SSH_FAILED = 255  # ssh's own exit status: could not connect, authenticate or ve
 def script_text(name: str) -> str:
     """The text of one script in hexpipe/deploy/scripts/."""
     try:
-        return (resources.files("hexpipe.deploy") / "scripts" / name).read_text()
+        if hasattr(resources, "files"):
+            return (resources.files("hexpipe.deploy") / "scripts" / name).read_text()
+        return (Path(__file__).resolve().parent / "scripts" / name).read_text()  # Python 3.8
     except FileNotFoundError:
         raise HexpipeError(f"hexpipe/deploy/scripts/{name} is missing from this install "
                            "(package data); reinstall hexpipe from its source tree") from None
@@ -60,14 +63,28 @@ def parse_pairs(text: str) -> list[tuple[str, str]]:
     return pairs
 
 
+def host_key_hint(target: SshTarget, stderr: str) -> str:
+    """Exactly how to trust the robot's host key (unknown) or what to check (changed)."""
+    port = target.port or 22
+    name = target.host if port == 22 else f"[{target.host}]:{port}"
+    known = str(target.known_hosts) if target.known_hosts else "~/.ssh/known_hosts"
+    if "CHANGED" in stderr or "differs from the key" in stderr:
+        return (f"the robot's host key CHANGED (reinstalled robot, or someone in between): check "
+                f"it on the robot (`ssh-keygen -lf /etc/ssh/ssh_host_ed25519_key.pub`), then "
+                f"`ssh-keygen -f {known} -R '{name}'` and add the new key")
+    return (f"the robot's host key is not known yet: add it with "
+            f"`ssh-keyscan -p {port} {target.host} >> {known}` (compare `ssh-keygen -lf {known}`"
+            f" with `ssh-keygen -lf /etc/ssh/ssh_host_ed25519_key.pub` on the robot), or run "
+            f"again with --accept-new-host-key to trust it on first contact")
+
+
 def ssh_failure_message(target: SshTarget, stderr: str) -> str:
     """A one-line explanation of an ssh failure (exit status 255)."""
     last = [line for line in stderr.strip().splitlines() if line.strip()]
     detail = last[-1] if last else "no message"
     hint = "check the host, the user, the key and known_hosts"
     if "Host key verification failed" in stderr or "host key" in stderr.lower():
-        hint = ("the robot's host key is not known or changed: add it to known_hosts "
-                "(ssh-keyscan, checked by hand) or pass --known-hosts FILE")
+        hint = host_key_hint(target, stderr)
     elif "Permission denied" in stderr:
         hint = "the key was refused: pass --identity KEY or add the key to the robot"
     return f"ssh to {target.describe()} failed ({detail}); {hint}"

@@ -78,11 +78,12 @@ class SshTarget:
     identity: Path | None = None
     known_hosts: Path | None = None
     connect_timeout_s: int = 10
+    accept_new_host_key: bool = False  # trust on first use (ssh accept-new); changed keys fail
 
     @classmethod
     def create(cls, host: str, user: str | None = None, port: int | None = None,
                identity: Path | None = None, known_hosts: Path | None = None,
-               connect_timeout_s: int = 10) -> SshTarget:
+               connect_timeout_s: int = 10, accept_new_host_key: bool = False) -> SshTarget:
         """Validate and build; `host` may be `user@host`."""
         if "@" in host:
             at_user, host = host.rsplit("@", 1)
@@ -94,11 +95,13 @@ class SshTarget:
                    port=validate_port(port) if port is not None else None,
                    identity=_existing_file(identity, "identity file"),
                    known_hosts=_existing_file(known_hosts, "known-hosts file"),
-                   connect_timeout_s=int(connect_timeout_s))
+                   connect_timeout_s=int(connect_timeout_s),
+                   accept_new_host_key=bool(accept_new_host_key))
 
     def ssh_options(self) -> list[str]:
         """ssh options without the host (also the `-e` command rsync runs)."""
-        opts = ["ssh", "-o", "BatchMode=yes", "-o", "StrictHostKeyChecking=yes",
+        checking = "accept-new" if self.accept_new_host_key else "yes"
+        opts = ["ssh", "-o", "BatchMode=yes", "-o", f"StrictHostKeyChecking={checking}",
                 "-o", f"ConnectTimeout={self.connect_timeout_s}",
                 "-o", "ServerAliveInterval=5", "-o", "ServerAliveCountMax=3"]
         if self.known_hosts is not None:
