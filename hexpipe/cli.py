@@ -402,8 +402,17 @@ def deploy_cmd(
     accept_new_host_key: bool = typer.Option(False, "--accept-new-host-key",
                                              help=_ACCEPT_NEW_HELP),
     policy: Path | None = typer.Option(
-        None, "--policy", help="policy.onnx, or a model dir (exported with parity on the fly)"),
+        None, "--policy", help="policy.onnx, or a model dir (exported with parity on the fly); "
+        "default: the DVC pipeline's output, else the shipped model of params.yaml's terrain"),
     remote_dir: str = typer.Option("hexpipe", "--remote-dir", help=_RDIR_HELP),
+    setup: bool = typer.Option(False, "--setup", help="also ship an offline wheelhouse and make "
+                               "DIR/venv on the robot from it (pip --no-index)"),
+    robot_python: str = typer.Option("3.8", "--robot-python",
+                                     help="--setup: the robot's Python (major.minor)"),
+    robot_platform: str = typer.Option("manylinux2014_aarch64", "--robot-platform",
+                                       help="--setup: the robot's wheel platform tag"),
+    robot_glibc: str = typer.Option("2.27", "--robot-glibc",
+                                    help="--setup: the robot's glibc (Ubuntu 18.04: 2.27)"),
     build_engine: bool = typer.Option(
         False, "--build-engine", help="build a TensorRT engine on the robot and check parity"),
     trtexec: str = typer.Option("auto", "--trtexec", help="trtexec on the robot (default: "
@@ -448,7 +457,9 @@ def deploy_cmd(
         report = stage.run(target, policy=policy, remote_dir=remote_dir, work_dir=work_dir,
                            build_engine=build_engine, trtexec=trtexec, start=start,
                            dry_run=dry_run, runtime_config=runtime_config,
-                           calibration=calibration, wheel=wheel, bwlimit_kbps=bwlimit)
+                           calibration=calibration, wheel=wheel, bwlimit_kbps=bwlimit,
+                           setup=setup, robot_python=robot_python,
+                           robot_platform=robot_platform, robot_glibc=robot_glibc)
     typer.echo(stage.format_report(report))
 
 

@@ -420,3 +420,112 @@ def test_cli_dry_run_touches_no_robot(target, policies, work, wheel, tmp_path):
     assert result.exit_code == 0, result.output
     assert "release:" in result.output and "rsync" in result.output
     assert not remote.exists()
+
+
+# ---- deploy --setup: the offline wheelhouse and the robot's venv (issue 15) -------------------
+
+def test_wheelhouse_platform_tags_and_a_small_download(wheel, tmp_path):
+    from hexpipe.deploy.wheelhouse import build_wheelhouse, platforms_for
+
+    tags = platforms_for("manylinux2014_aarch64", "2.27")
+    assert tags[0] == "manylinux2014_aarch64" and tags[-1] == "manylinux_2_27_aarch64"
+    assert "manylinux_2_28_aarch64" not in tags  # Ubuntu 18.04's glibc cannot run those
+    with pytest.raises(HexpipeError, match="robot-platform"):
+        platforms_for("win_amd64")
+    # a real pip download for the robot's Python 3.8 / aarch64 (two small wheels)
+    house = build_wheelhouse(wheel, tmp_path / "cache", "3.8", "manylinux2014_aarch64",
+                             requirements=["smbus2>=0.4"])
+    names = sorted(p.name for p in house.glob("*.whl"))
+    assert any(n.startswith("smbus2-") for n in names) and any(n.startswith("pip-")
+                                                                 for n in names)
+    info = json.loads((house / "wheelhouse.json").read_text())
+    assert info["python"] == "3.8" and "manylinux_2_27_aarch64" in info["platforms"]
+    again = build_wheelhouse(wheel, tmp_path / "cache", "3.8", "manylinux2014_aarch64",
+                             requirements=["smbus2>=0.4"])
+    assert again == house  # cached
+
+
+@pytest.mark.slow
+def test_dry_run_setup_builds_the_aarch64_py38_wheelhouse(target, policies, work, wheel,
+                                                          tmp_path):
+    remote = tmp_path / "robot"
+    result = CliRunner().invoke(app, ["deploy", *cli_ssh_args(target, remote), "--policy",
+                                      str(policies["a"]), "--work-dir", str(tmp_path / "w"),
+                                      "--wheel", str(wheel), "--dry-run", "--setup",
+                                      "--robot-python", "3.8", "--robot-platform",
+                                      "manylinux2014_aarch64"])
+    assert result.exit_code == 0, result.output
+    house = Path(re.search(r"^wheelhouse: (.+)$", result.output, re.M).group(1))
+    wheels = {p.name.split("-")[0].lower(): p.name for p in house.glob("*.whl")}
+    for dist in ("onnxruntime", "numpy", "mcap", "typer", "rich", "pyserial", "smbus2", "pip"):
+        assert dist in wheels, (dist, sorted(wheels))
+    for dist in ("onnxruntime", "numpy"):
+        assert "cp38-cp38" in wheels[dist] and "aarch64" in wheels[dist], wheels[dist]
+        assert "manylinux_2_28" not in wheels[dist].replace("manylinux_2_27_aarch64.", "") \
+            or "manylinux_2_27" in wheels[dist]
+    assert not any(d in wheels for d in ("torch", "mujoco", "gymnasium"))
+    assert not remote.exists()
+
+
+def _local_python(version: str) -> Path | None:
+    root = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv")) / "versions"
+    found = sorted(root.glob(f"{version}.*/bin/python{version}"))
+    return found[-1] if found else None
+
+
+@pytest.mark.slow
+def test_setup_makes_the_robot_venv_offline(target, policies, work, wheel, tmp_path):
+    """The whole --setup on the sshd 'robot' (this x86_64 machine, Python 3.8 from pyenv):
+    wheelhouse in the bundle, venv made with pip --no-index, `hexpipe run --help` checked."""
+    from hexpipe.deploy.bundle import build_bundle
+    from hexpipe.deploy.wheelhouse import build_wheelhouse
+
+    py38 = _local_python("3.8")
+    assert py38 is not None, "Python 3.8 not found under pyenv"
+    house = build_wheelhouse(wheel, work / "wheelhouses", "3.8", "manylinux2014_x86_64", "2.35")
+    bundle = build_bundle(policies["a"], tmp_path / "w", work / "wheels",
+                          runtime_overrides=SLEEPER, wheel=wheel, wheelhouse=house)
+    remote = tmp_path / "robot"
+    report = release.deploy_bundle(target, bundle, str(remote), setup_python=str(py38))
+    assert report["setup"]["check"] == "hexpipe run --help ok", report
+    venv = remote / "venv"
+    assert (venv / "bin" / "hexpipe").exists() and report["setup"]["python"] == "3.8"
+    res = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "list", "--format=json"],
+                         capture_output=True, text=True, check=True)
+    names = {p["name"].lower() for p in json.loads(res.stdout)}
+    assert "onnxruntime" in names and "torch" not in names and "mujoco" not in names
+
+
+def test_deploy_without_policy_uses_the_pipeline_policy_and_says_which(tmp_path):
+    from hexpipe.stages.deploy import default_policy
+
+    root = Path(__file__).resolve().parents[1]
+    path, why = default_policy(root)
+    dvc_out = root / "runs" / "dvc" / "policy.onnx"
+    if dvc_out.is_file():
+        assert path == dvc_out and "DVC" in why
+    else:
+        assert path == root / "models" / "rocky" / "policy.onnx" and "shipped" in why
+    # a pipeline with its own output: that one wins
+    (tmp_path / "dvc.yaml").write_text((root / "dvc.yaml").read_text())
+    (tmp_path / "params.yaml").write_text("terrain: {name: tall-grass}\n")
+    (tmp_path / "models" / "tall-grass").mkdir(parents=True)
+    (tmp_path / "models" / "tall-grass" / "policy.onnx").write_bytes(b"x")
+    assert default_policy(tmp_path)[0] == tmp_path / "models" / "tall-grass" / "policy.onnx"
+    (tmp_path / "runs" / "dvc").mkdir(parents=True)
+    (tmp_path / "runs" / "dvc" / "policy.onnx").write_bytes(b"y")
+    path, why = default_policy(tmp_path)
+    assert path == tmp_path / "runs" / "dvc" / "policy.onnx" and "DVC" in why
+    with pytest.raises(HexpipeError, match="no policy found"):
+        default_policy(tmp_path / "empty")
+
+
+def test_cli_deploy_without_policy_says_which(target, work, wheel, tmp_path, monkeypatch):
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(root)
+    remote = tmp_path / "robot"
+    result = CliRunner().invoke(app, ["deploy", *cli_ssh_args(target, remote), "--work-dir",
+                                      str(work), "--wheel", str(wheel), "--dry-run"])
+    assert result.exit_code == 0, result.output
+    assert "no --policy given: deploying" in result.output and "policy.onnx" in result.output
+    assert not remote.exists()

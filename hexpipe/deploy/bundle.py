@@ -9,6 +9,8 @@ Layout (all listed in MANIFEST.sha256, `sha256sum -c` format, sorted):
   check_engine_parity.py      robot-side check of a TensorRT engine against parity/
   parity/                     seeded observations (raw float32) and the ONNX outputs for them
   bundle.json                 what made it (versions, source names); no times, no host paths
+  wheelhouse/                 with `deploy --setup`: every wheel of the base install for the
+                              robot's Python/platform (hexpipe.deploy.wheelhouse)
 The release name is the first 16 hex digits of sha256(MANIFEST.sha256): the same inputs give
 the same name, which is what makes a redeploy a no-op. Bundles never carry keys or secrets:
 every file (and every wheel member) is scanned for private-key blocks before the manifest.
@@ -82,6 +84,8 @@ def write_manifest(root: Path) -> str:
 def check_no_secrets(root: Path) -> None:
     """Refuse a bundle holding a private key anywhere (plain files and wheel members)."""
     for path in sorted(p for p in root.rglob("*") if p.is_file()):
+        if path.relative_to(root).parts[0] == "wheelhouse":
+            continue  # third-party wheels pip downloaded (hash-checked); nothing of ours
         blobs = [(path.relative_to(root).as_posix(), path.read_bytes())]
         if path.suffix == ".whl":
             with zipfile.ZipFile(path) as zf:
@@ -222,11 +226,12 @@ def runtime_config(info: dict, calibration_name: str | None, overrides: dict | N
 
 def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
                  calibration: Path | None = None, runtime_overrides: dict | None = None,
-                 wheel: Path | None = None) -> Bundle:
+                 wheel: Path | None = None, wheelhouse: Path | None = None) -> Bundle:
     """Build the bundle for `policy` under `out_root/bundle-<name>/` and return it.
 
     `calibration` defaults to the hiwonder package's file when there is one; `wheel` to the
-    cached build of this source tree. An already built identical bundle is reused.
+    cached build of this source tree. `wheelhouse` (hexpipe.deploy.wheelhouse) goes in as
+    `wheelhouse/` for `deploy --setup`. An already built identical bundle is reused.
     """
     out_root = Path(out_root)
     out_root.mkdir(parents=True, exist_ok=True)
@@ -263,6 +268,8 @@ def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
             "# python3 -m venv venv && venv/bin/pip install wheels/*.whl\n"
             + "".join(r + "\n" for r in reqs))
 
+        if wheelhouse is not None:
+            shutil.copytree(wheelhouse, stage / "wheelhouse")
         scripts = Path(__file__).resolve().parent / "scripts"
         for name in ("runner.sh", "check_engine_parity.py"):
             shutil.copyfile(scripts / name, stage / name)

@@ -74,7 +74,8 @@ def plan(target: SshTarget, bundle: Bundle, remote_dir: str) -> dict:
 
 def deploy_bundle(target: SshTarget, bundle: Bundle, remote_dir: str, *,
                   build_engine: bool = False, trtexec: str = "auto", start: bool = False,
-                  bwlimit_kbps: int | None = None, progress: Progress = _quiet) -> dict:
+                  bwlimit_kbps: int | None = None, progress: Progress = _quiet,
+                  setup_python: str | None = None) -> dict:
     """Copy, verify and activate `bundle` on the robot; return what happened."""
     report: dict = {"target": target.describe(), "remote_dir": remote_dir,
                     "release": bundle.name, "manifest_sha256": bundle.manifest_sha256}
@@ -108,6 +109,11 @@ def deploy_bundle(target: SshTarget, bundle: Bundle, remote_dir: str, *,
                                "re-copy it")
         report["action"] = "activated"
         report["switched"] = act.get("switched")
+    if setup_python:
+        progress(f"installing the venv on the robot from the wheelhouse ({setup_python})")
+        res = run_script(target, "setup.sh", [remote_dir, bundle.name, setup_python],
+                         timeout_s=1800)
+        report["setup"] = {k: res.get(k) for k in ("venv", "python", "hexpipe", "check")}
     if build_engine:
         progress("building the TensorRT engine on the robot (trtexec)")
         report["engine"] = engine(target, remote_dir, trtexec)

@@ -42,29 +42,105 @@ def run(target: SshTarget, *, policy: Path | None, remote_dir: str = DEFAULT_REM
         work_dir: Path = Path("runs/deploy"), build_engine: bool = False, trtexec: str = "auto",
         start: bool = False, dry_run: bool = False, runtime_config: Path | None = None,
         calibration: Path | None = None, wheel: Path | None = None,
-        bwlimit_kbps: int | None = None) -> dict:
-    """Build the bundle for `policy` and deploy it to `target` (or print the plan)."""
+        bwlimit_kbps: int | None = None, setup: bool = False,
+        robot_python: str = "3.8", robot_platform: str = "manylinux2014_aarch64",
+        robot_glibc: str = "2.27") -> dict:
+    """Build the bundle for `policy` and deploy it to `target` (or print the plan).
+
+    `setup`: also ship an offline wheelhouse for `robot_python` / `robot_platform` and make
+    DIR/venv from it on the robot (hexpipe.deploy.wheelhouse, scripts/setup.sh)."""
     remote_dir = validate_remote_dir(remote_dir)
-    if policy is None:
-        raise HexpipeError("deploy needs --policy MODEL_DIR or --policy policy.onnx "
-                           "(or --status / --rollback / --stop)")
     console = _console()
+    if policy is None:
+        policy, why = default_policy()
+        console.print(f"no --policy given: deploying {policy} ({why})")
     overrides = load_runtime_overrides(runtime_config)
+    wheelhouse = None
+    if setup:
+        from hexpipe.deploy import wheel as wheel_mod
+        from hexpipe.deploy.wheelhouse import build_wheelhouse
+
+        with console.status(f"building the wheelhouse for Python {robot_python} on "
+                            f"{robot_platform} (pip download)"):
+            whl = Path(wheel) if wheel is not None else \
+                wheel_mod.build_wheel(Path(work_dir) / "wheels")
+            wheel = whl
+            wheelhouse = build_wheelhouse(whl, Path(work_dir) / "wheelhouses", robot_python,
+                                          robot_platform, robot_glibc)
     with console.status("building the bundle (policy, runtime config, wheel, manifest)"):
         bundle = build_bundle(Path(policy), Path(work_dir), Path(work_dir) / "wheels",
-                              calibration=calibration, runtime_overrides=overrides, wheel=wheel)
+                              calibration=calibration, runtime_overrides=overrides, wheel=wheel,
+                              wheelhouse=wheelhouse)
     console.print(f"bundle {bundle.name}: {len(bundle.files())} files in {bundle.path}")
     if dry_run:
-        return {"dry_run": True, **release.plan(target, bundle, remote_dir)}
+        out = {"dry_run": True, "policy": str(policy), **release.plan(target, bundle, remote_dir)}
+        if wheelhouse is not None:
+            out["wheelhouse"] = str(bundle.path / "wheelhouse")
+            out["setup"] = f"{remote_dir}/venv from the wheelhouse (Python {robot_python}, " \
+                           f"{robot_platform}), pip --no-index, then `hexpipe run --help`"
+        return out
     with console.status("deploying") as spinner:
         report = release.deploy_bundle(
             target, bundle, remote_dir, build_engine=build_engine, trtexec=trtexec, start=start,
-            bwlimit_kbps=bwlimit_kbps, progress=lambda msg: spinner.update(msg))
+            bwlimit_kbps=bwlimit_kbps, progress=lambda msg: spinner.update(msg),
+            setup_python=f"python{robot_python}" if setup else None)
+    report["policy"] = str(policy)
     report["bundle"] = str(bundle.path)
     report["finished_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     report["runtime_config"] = yaml.safe_load((bundle.path / "runtime.yaml").read_text())
     Path(work_dir, f"deploy-{bundle.name}.json").write_text(jsonio.dumps(report, indent=1) + "\n")
     return report
+
+
+def default_policy(root: Path = Path("."), terrain: str | None = None) -> tuple[Path, str]:
+    """The pipeline's current policy: the DVC pipeline's export if there is one, else the
+    shipped model of the default terrain. Returns (path, why)."""
+    import yaml as _yaml
+
+    params = {}
+    if (root / "params.yaml").is_file():
+        try:
+            params = _yaml.safe_load((root / "params.yaml").read_text()) or {}
+        except _yaml.YAMLError:
+            params = {}
+    terrain = terrain or _default_terrain(params)
+    candidates = [(root / out, "the DVC pipeline's current output (dvc.yaml export stage)")
+                  for out in _dvc_policy_outputs(root)]
+    candidates.append((root / "models" / terrain / "policy.onnx",
+                       f"the shipped model for the default terrain {terrain}"))
+    for path, why in candidates:
+        if path.is_file():
+            return path, why
+    raise HexpipeError(f"no policy found ({', '.join(str(p) for p, _ in candidates)}); pass "
+                       "--policy policy.onnx or a model dir")
+
+
+def _default_terrain(params: dict) -> str:
+    """params.yaml's terrain.name (the pipeline's terrain), else rocky (the paper's)."""
+    value = params.get("terrain")
+    if isinstance(value, dict) and isinstance(value.get("name"), str):
+        return value["name"]
+    return "rocky"
+
+
+def _dvc_policy_outputs(root: Path) -> list[str]:
+    """policy.onnx outputs of the stages in dvc.yaml (the export stage), in file order."""
+    import yaml as _yaml
+
+    path = root / "dvc.yaml"
+    if not path.is_file():
+        return []
+    try:
+        stages = (_yaml.safe_load(path.read_text()) or {}).get("stages", {}) or {}
+    except _yaml.YAMLError:
+        return []
+    outs = []
+    for stage in stages.values():
+        for out in (stage or {}).get("outs", []) or []:
+            name = out if isinstance(out, str) else next(iter(out), "")
+            if str(name).endswith("policy.onnx") and "${" not in str(name):
+                outs.append(str(name))
+    return outs
 
 
 def status(target: SshTarget, remote_dir: str = DEFAULT_REMOTE_DIR) -> dict:
