@@ -501,8 +501,10 @@ def compare_cmd(
     log_b: Path | None = typer.Argument(
         None, help="Second recording: compare the two logs instead of replaying through sim."),
     out: Path = typer.Option(Path("runs/compare"), "--out", help="Report directory."),
-    terrain: str = typer.Option("flat", "--terrain", help="Replay terrain name or scene .xml."),
-    seed: int = typer.Option(0, "--seed", help="Terrain seed."),
+    terrain: str | None = typer.Option(
+        None, "--terrain", help="Replay terrain name or scene .xml [default: the one the log "
+        "records; flat, with a warning, when it records none]."),
+    seed: int = typer.Option(0, "--seed", help="Terrain seed (default: the log's, else 0)."),
     params: Path | None = typer.Option(None, "--params",
                                           help="Physical parameter set (YAML/JSON); "
                                                "default nominal physics."),

@@ -260,3 +260,40 @@ def test_every_json_write_in_hexpipe_is_strict():
                 if not strict:
                     offenders.append(f"{path.relative_to(REPO)}:{node.lineno}")
     assert not offenders, "use hexpipe.jsonio.dumps/dump: " + ", ".join(offenders)
+
+
+def test_compare_takes_the_terrain_the_log_records(sim_log, tmp_path):
+    from hexpipe.logs.recorder import McapRecorder
+    from hexpipe.stages.compare import CompareConfig, resolve_terrain
+
+    said: list[str] = []
+    cfg = resolve_terrain(CompareConfig(log=str(sim_log)), said.append)
+    assert (cfg.terrain, cfg.seed) == ("flat", 0) and "from the log's metadata" in said[-1]
+    rocky = tmp_path / "rocky.mcap"
+    with McapRecorder(rocky, {"config": {"backend": "sim", "terrain": "rocky", "seed": 7}}):
+        pass
+    cfg = resolve_terrain(CompareConfig(log=str(rocky)), said.append)
+    assert (cfg.terrain, cfg.seed) == ("rocky", 7)
+    robot = tmp_path / "robot.mcap"
+    with McapRecorder(robot, {"config": {"backend": "hiwonder", "terrain": "flat"}}):
+        pass
+    for log in (robot, tmp_path / "other.bag"):
+        cfg = resolve_terrain(CompareConfig(log=str(log)), said.append)
+        assert cfg.terrain == "flat" and said[-1].startswith("warning:") and \
+            "assuming flat ground" in said[-1]
+    # an explicit --terrain wins, silently
+    n = len(said)
+    assert resolve_terrain(CompareConfig(log=str(rocky), terrain="tall-grass"),
+                           said.append).terrain == "tall-grass" and len(said) == n
+
+
+def test_compare_cli_without_terrain_says_where_it_came_from(sim_log, tmp_path):
+    from typer.testing import CliRunner
+
+    from hexpipe.cli import app
+
+    res = CliRunner().invoke(app, ["compare", str(sim_log), "--out", str(tmp_path / "cmp")])
+    assert res.exit_code == 0, res.output
+    assert "terrain: flat (seed 0, from the log's metadata)" in res.output
+    metrics = _strict_loads((tmp_path / "cmp" / "metrics.json").read_text())
+    assert metrics["input"]["replay"]["terrain"] == "flat"

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import tempfile
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +32,7 @@ class CompareConfig:
     log: str
     log_b: str | None = None  # second recording: log-vs-log mode, no sim
     out: str = "runs/compare"
-    terrain: str = "flat"  # terrain name or scene .xml (sim vs real)
+    terrain: str | None = None  # terrain name or scene .xml; None: the log's recorded one
     seed: int = 0  # terrain seed
     params: str | None = None  # physical parameter set (YAML/JSON from hexpipe randomize)
     joints_topic: str | None = None
@@ -109,10 +109,55 @@ class _Progress:
             self._bar.__exit__(*exc)
 
 
-def run(cfg: CompareConfig, progress: bool = False) -> dict:
+def recorded_terrain(path: str | Path) -> tuple[str | None, int | None, str]:
+    """The terrain (and seed) a hexpipe recording says it ran on: (terrain, seed, source).
+
+    A sim run records its terrain in `hexpipe.run` metadata (config.terrain / config.seed); a
+    robot run records one only when given (`hexpipe run --backend hiwonder --terrain rocky`).
+    Anything else (ROS bags, other writers, robot runs without one): (None, None, why)."""
+    path = Path(path)
+    if path.suffix != ".mcap" or not path.is_file():
+        return None, None, "the log is not a hexpipe MCAP"
+    try:
+        from mcap.reader import make_reader
+
+        from hexpipe.logs.metadata_codec import decode_metadata
+
+        with open(path, "rb") as f:
+            records = {m.name: decode_metadata(dict(m.metadata))
+                       for m in make_reader(f).iter_metadata()}
+    except Exception:  # noqa: BLE001 - unreadable metadata: the reader reports it later
+        return None, None, "its metadata could not be read"
+    config = (records.get("hexpipe.run") or {}).get("config")
+    if not isinstance(config, dict) or not isinstance(config.get("terrain"), str):
+        return None, None, "it records no terrain"
+    seed = config.get("seed") if isinstance(config.get("seed"), int) else None
+    if config.get("backend", "sim") != "sim" and config["terrain"] == "flat":
+        return None, seed, "the robot run recorded no terrain"
+    return config["terrain"], seed, "the log's metadata"
+
+
+def resolve_terrain(cfg: CompareConfig, warn=None) -> CompareConfig:
+    """cfg with its terrain filled in from the log when not given (warns when assuming flat)."""
+    if cfg.terrain is not None or cfg.log_b is not None:
+        return cfg if cfg.terrain is not None else replace(cfg, terrain="flat")
+    import sys
+
+    warn = warn or (lambda msg: print(msg, file=sys.stderr))
+    terrain, seed, source = recorded_terrain(cfg.log)
+    if terrain is None:
+        warn(f"warning: no --terrain given and {source}: assuming flat ground (pass --terrain "
+             "NAME for the ground the robot walked on)")
+        return replace(cfg, terrain="flat")
+    warn(f"terrain: {terrain} (seed {seed if seed is not None else cfg.seed}, from {source})")
+    return replace(cfg, terrain=terrain, seed=seed if seed is not None else cfg.seed)
+
+
+def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
     """Run one comparison; writes metrics.json, config.json, report.html and PNGs to cfg.out.
 
     Returns the metrics dict (also with "timing_s" under "input")."""
+    cfg = resolve_terrain(cfg, warn)
     t_start = time.perf_counter()
     timing: dict[str, float] = {}
     if cfg.closed_loop_policy is not None:
