@@ -157,19 +157,26 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
     """Run one comparison; writes metrics.json, config.json, report.html and PNGs to cfg.out.
 
     Returns the metrics dict (also with "timing_s" under "input")."""
-    cfg = resolve_terrain(cfg, warn)
     t_start = time.perf_counter()
+    resolved = {"cfg": cfg if cfg.log_b is not None else None}
+
+    def after_read(c: CompareConfig) -> CompareConfig:
+        # the terrain comes from the log once it has read cleanly (bad logs: one error line)
+        resolved["cfg"] = resolve_terrain(c, warn)
+        return resolved["cfg"]
+
     timing: dict[str, float] = {}
     if cfg.closed_loop_policy is not None:
         if cfg.log_b is not None:
             raise HexpipeError("--closed-loop compares one log against the policy in sim; "
                                "don't also give a second log")
-        result = _closed_loop(cfg, timing)
+        result = _closed_loop(cfg, timing, after_read)
     elif cfg.log_b is not None:
         result = _log_vs_log(cfg, timing)
     else:
-        result = _sim_vs_real(cfg, timing, progress)
+        result = _sim_vs_real(cfg, timing, progress, after_read)
     metrics, pair, labels, heightmap = result
+    cfg = resolved["cfg"] or resolve_terrain(cfg, warn)
     out = Path(cfg.out)
     if out.exists() and not out.is_dir():
         raise HexpipeError(f"--out {out} is a file; give a directory for the report")
@@ -196,13 +203,14 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
     return metrics
 
 
-def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool):
+def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool, after_read=None):
     from hexpipe.analysis.comparison import compare_trajectories
     from hexpipe.analysis.prepare import prepare_log
     from hexpipe.analysis.replay import load_replay_model, replay
 
     t = time.perf_counter()
     log = _read(cfg.log, cfg)
+    cfg = after_read(cfg) if after_read is not None else resolve_terrain(cfg)
     timing["read"] = time.perf_counter() - t
     t = time.perf_counter()
     params = None
@@ -237,7 +245,7 @@ def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool):
     return metrics, (ref_a, sim_a), ("real", "sim"), heightmap or (None, None)
 
 
-def _closed_loop(cfg: CompareConfig, timing: dict):
+def _closed_loop(cfg: CompareConfig, timing: dict, after_read=None):
     """The policy runs in sim (the sim backend of `hexpipe run`, same loop as on the robot) for
     the log's duration from the standing pose; then the two recordings are compared like two
     logs. Unlike the open-loop replay, sim here makes its own decisions, so the difference shows
@@ -249,6 +257,7 @@ def _closed_loop(cfg: CompareConfig, timing: dict):
 
     t = time.perf_counter()
     log = _read(cfg.log, cfg)
+    cfg = after_read(cfg) if after_read is not None else resolve_terrain(cfg)
     stamps = log.joints.t_s
     duration_s = float(stamps[-1] - stamps[0])
     if duration_s <= 0:
