@@ -182,11 +182,17 @@ def test_wheel_installs_on_fresh_python_without_extras(version, built_wheel, tmp
     assert {"numpy", "onnxruntime", "mcap", "typer", "pyserial"} <= installed
     work = tmp_path / "work"  # not the repo: the installed package must be the one imported
     work.mkdir()
-    for args in (["--help"], ["run", "--backend", "hiwonder", "--help"]):
+    for args in (["--help"], ["run", "--backend", "hiwonder", "--help"],
+                 ["robot", "calibrate", "--help"], ["deploy", "--help"]):
         res = subprocess.run([str(hexpipe_exe), *args], cwd=work, capture_output=True,
                              text=True, check=False, timeout=120)
         assert res.returncode == 0, res.stderr[-3000:]
         assert "Usage" in res.stdout
+    # a command of an extra that is not installed: one line naming it
+    res = subprocess.run([str(hexpipe_exe), "eval", "--terrain", "flat", "--open-loop"],
+                         cwd=work, capture_output=True, text=True, check=False, timeout=120)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "pip install 'hexpipe[sim]'" in res.stderr
     res = subprocess.run([str(py), str(SMOKE), str(work), str(POLICY)], cwd=work,
                          capture_output=True, text=True, check=False, timeout=120)
     assert res.returncode == 0, res.stderr[-3000:]
@@ -194,3 +200,13 @@ def test_wheel_installs_on_fresh_python_without_extras(version, built_wheel, tmp
     assert seen["python"].startswith(version + ".")
     assert seen["end_reason"] == "duration" and not seen["trips"], seen
     assert seen["heavy_modules"] == [] and "robot.mcap" in seen["files"]
+    # the recording made on that Python opens whole here (schemas, /tf, URDF, Unix times)
+    from mcap.reader import make_reader
+
+    with open(work / "robot.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    encodings = {c.topic: summary.schemas[c.schema_id].encoding
+                 for c in summary.channels.values()}
+    assert encodings["/hexpipe/observation"] == "jsonschema"
+    assert encodings["/tf"] == encodings["/robot_description"] == "ros2msg"
+    assert summary.statistics.message_start_time > 10**18  # Unix ns on the robot
