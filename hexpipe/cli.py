@@ -408,7 +408,8 @@ def deploy_cmd(
     setup: bool = typer.Option(False, "--setup", help="also ship an offline wheelhouse and make "
                                "DIR/venv on the robot from it (pip --no-index)"),
     robot_python: str = typer.Option("3.8", "--robot-python",
-                                     help="--setup: the robot's Python (major.minor)"),
+                                     help="--setup: the robot's Python (major.minor, or "
+                                     "auto: read over ssh, as --robot-platform/--robot-glibc)"),
     robot_platform: str = typer.Option("manylinux2014_aarch64", "--robot-platform",
                                        help="--setup: the robot's wheel platform tag"),
     robot_glibc: str = typer.Option("2.27", "--robot-glibc",

@@ -529,3 +529,14 @@ def test_cli_deploy_without_policy_says_which(target, work, wheel, tmp_path, mon
     assert result.exit_code == 0, result.output
     assert "no --policy given: deploying" in result.output and "policy.onnx" in result.output
     assert not remote.exists()
+
+
+def test_probe_reads_the_robots_python_platform_and_glibc(target):
+    import platform
+
+    from hexpipe.stages.deploy import probe_robot
+
+    found = probe_robot(target)
+    assert found["platform"] == f"manylinux2014_{platform.machine()}"
+    assert found["glibc"] == os.confstr("CS_GNU_LIBC_VERSION").split()[1]
+    assert tuple(int(x) for x in found["python"].split(".")) >= (3, 8)

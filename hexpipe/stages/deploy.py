@@ -56,6 +56,13 @@ def run(target: SshTarget, *, policy: Path | None, remote_dir: str = DEFAULT_REM
         console.print(f"no --policy given: deploying {policy} ({why})")
     overrides = load_runtime_overrides(runtime_config)
     wheelhouse = None
+    if setup and "auto" in (robot_python, robot_platform, robot_glibc):
+        found = probe_robot(target)
+        robot_python = found["python"] if robot_python == "auto" else robot_python
+        robot_platform = found["platform"] if robot_platform == "auto" else robot_platform
+        robot_glibc = found["glibc"] if robot_glibc == "auto" else robot_glibc
+        console.print(f"robot: Python {robot_python}, {robot_platform}, glibc {robot_glibc} "
+                      "(read over ssh)")
     if setup:
         from hexpipe.deploy import wheel as wheel_mod
         from hexpipe.deploy.wheelhouse import build_wheelhouse
@@ -90,6 +97,29 @@ def run(target: SshTarget, *, policy: Path | None, remote_dir: str = DEFAULT_REM
     report["runtime_config"] = yaml.safe_load((bundle.path / "runtime.yaml").read_text())
     Path(work_dir, f"deploy-{bundle.name}.json").write_text(jsonio.dumps(report, indent=1) + "\n")
     return report
+
+
+def probe_robot(target: SshTarget) -> dict:
+    """The robot's newest Python >= 3.8, wheel platform and glibc, read over ssh."""
+    from hexpipe.deploy.remote import run_script
+
+    res = run_script(target, "probe.sh", [])
+    def version(v: str) -> tuple[int, ...]:
+        return tuple(int(x) for x in v.split(".") if x.isdigit())
+
+    pythons = res.all("python")
+    if not pythons and version(res.get("python3") or "0.0") >= (3, 8):
+        pythons = [res.get("python3")]
+    if not pythons:
+        raise HexpipeError(f"{target.describe()} has no Python >= 3.8 on PATH (JetPack 4.6: "
+                           "sudo apt install python3.8 python3.8-venv); or pass --robot-python")
+    machine = res.get("machine") or ""
+    if machine not in ("aarch64", "x86_64", "armv7l"):
+        raise HexpipeError(f"{target.describe()} is a {machine!r} machine; pass "
+                           "--robot-platform")
+    glibc = res.get("glibc") or "2.17"
+    return {"python": max(pythons, key=version),
+            "platform": f"manylinux2014_{machine}", "glibc": glibc}
 
 
 def default_policy(root: Path = Path("."), terrain: str | None = None) -> tuple[Path, str]:
