@@ -192,9 +192,29 @@ def test_check_names_the_process_holding_the_port(tmp_path):
 
             res = CliRunner().invoke(app, ["robot", "check", "--serial-port", emu.port,
                                            "--no-imu"])
+            run_res = CliRunner().invoke(app, ["run", "--backend", "hiwonder", "--open-loop",
+                                               "--serial-port", emu.port, "--duration", "1"])
         finally:
             holder.kill()
             holder.wait()
     assert res.exit_code == 2
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and f"pid {holder.pid}" in lines[0] and "kill" in lines[0], lines
+    assert run_res.exit_code == 2 and f"pid {holder.pid}" in run_res.output  # run refuses too
+
+
+def test_an_emulator_in_another_process_is_not_a_rival():
+    code = ("import sys, time\n"
+            "from hexpipe.runtime.emulators.servo_bus_emulator import ServoBusEmulator\n"
+            "with ServoBusEmulator(n=2) as emu:\n"
+            "    print(emu.port, flush=True)\n"
+            "    time.sleep(30)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                            cwd=REPO)
+    try:
+        port = proc.stdout.readline().strip()
+        assert port.startswith("/dev/pts/")
+        assert bringup.port_holders(port) == []
+    finally:
+        proc.kill()
+        proc.wait()

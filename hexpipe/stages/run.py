@@ -82,9 +82,13 @@ def _open_backend(cfg: RunConfig):
         from hexpipe.runtime.sim_backend import open_sim
 
         return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params)
+    from hexpipe.runtime.hiwonder import bringup
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
 
     h = cfg.hiwonder
+    holders = bringup.port_holders(h.serial_port)  # e.g. the JetHexa's own ROS servo driver
+    if holders:
+        raise HexpipeError(bringup.port_busy_message(h.serial_port, holders))
     return open_hiwonder(serial_port=h.serial_port, i2c_bus=h.i2c_bus,
                          calibration_path=h.calibration)
 

@@ -122,14 +122,16 @@ def port_holders(port: str, proc: Path = Path("/proc")) -> list[PortHolder]:
             fds = list((entry / "fd").iterdir())
         except OSError:
             continue
+        links = []
         for fd in fds:
             try:
-                if os.path.realpath(fd) == target:
-                    break
+                links.append(os.path.realpath(fd))
             except OSError:
                 continue
-        else:
+        if target not in links:
             continue
+        if target.startswith("/dev/pts/") and "/dev/ptmx" in links:
+            continue  # it holds a pty master too: the emulator serving this port, not a rival
         try:
             raw = (entry / "cmdline").read_bytes().replace(b"\0", b" ").strip().decode()
         except OSError:
