@@ -48,6 +48,7 @@ from hexpipe.logs.ros2_messages import (
     STRING_TYPE,
     TF_MESSAGE_MSGDEF,
     TF_MESSAGE_TYPE,
+    TfEncoder,
     encode_imu,
     encode_joint_state,
     encode_string,
@@ -136,6 +137,7 @@ class McapRecorder:
             from hexpipe.robot.urdf import TransformModel
 
             self._tf_model = TransformModel()
+            self._tf_encoder = TfEncoder(self._tf_model.frames())
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         # The inner writer's own size cut is only a backstop: we cut chunks ourselves (by size
         # and age) so that every finished chunk is flushed to the OS immediately.
@@ -180,9 +182,10 @@ class McapRecorder:
             order = None if tuple(names) == JOINT_NAMES else [list(names).index(n)
                                                                 for n in JOINT_NAMES]
             q = np.asarray(position, dtype=float)
-            tf = self._tf_model.transforms(q if order is None else q[order])
+            xyz, quat = self._tf_model.arrays(q if order is None else q[order])
             self._add(self._ros_channel(topics.TF, TF_MESSAGE_TYPE, TF_MESSAGE_MSGDEF), stamp_ns,
-                      encode_tf_message(stamp_ns + self._time_offset_ns, tf), log_time_ns)
+                      self._tf_encoder.encode(stamp_ns + self._time_offset_ns, xyz, quat),
+                      log_time_ns)
 
     def write_imu(
         self,

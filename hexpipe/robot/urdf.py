@@ -206,5 +206,27 @@ class TransformModel:
         return [(j["parent"], j["child"], j["xyz"], _quat_xyzw(j["axis"], float(a), j["yaw"]))
                 for j, a in zip(self.joints, q)]
 
+    def arrays(self, joint_pos_rad) -> tuple[np.ndarray, np.ndarray]:
+        """(18, 3) translations and (18, 4) quaternions (x, y, z, w) of `transforms`, vectorized
+        (the recorder's /tf path)."""
+        if not hasattr(self, "_axes"):
+            self._axes = np.array([j["axis"] for j in self.joints], dtype=float)
+            self._xyz = np.array([j["xyz"] for j in self.joints], dtype=float)
+            yaw = np.array([j["yaw"] for j in self.joints], dtype=float)
+            self._qz = np.stack([np.zeros_like(yaw), np.zeros_like(yaw), np.sin(0.5 * yaw),
+                                 np.cos(0.5 * yaw)], axis=1)
+        half = 0.5 * np.asarray(joint_pos_rad, dtype=float).reshape(18)
+        v = self._axes * np.sin(half)[:, None]
+        w = np.cos(half)
+        z1, w1 = self._qz[:, 2], self._qz[:, 3]  # qz = (0, 0, z1, w1) times q = (v, w)
+        quat = np.stack([w1 * v[:, 0] - z1 * v[:, 1],
+                         w1 * v[:, 1] + z1 * v[:, 0],
+                         w1 * v[:, 2] + z1 * w,
+                         w1 * w - z1 * v[:, 2]], axis=1)
+        return self._xyz, quat
+
+    def frames(self) -> list[tuple[str, str]]:
+        return [(j["parent"], j["child"]) for j in self.joints]
+
     def static_transforms(self) -> list[tuple[str, str, tuple, np.ndarray]]:
         return [(p, c, xyz, np.array([0.0, 0.0, 0.0, 1.0])) for p, c, xyz in self.fixed]
