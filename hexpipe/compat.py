@@ -92,7 +92,10 @@ def fix_annotations(func: typing.Callable) -> None:
             continue
         for name, value in list(ann.items()):
             if isinstance(value, str):
-                ann[name] = evaluate(value, globalns)
+                try:
+                    ann[name] = evaluate(value, globalns)
+                except Exception:  # noqa: BLE001 - left as it was: only that command suffers
+                    continue
 
 
 def fix_typer_app(app: typing.Any) -> None:
