@@ -99,10 +99,19 @@ def test_robot_description_tf_static_and_tf(sim_log):
     (static_schema, static), = by_topic[topics.TF_STATIC]
     tf_static = store.deserialize_cdr(static.data, "tf2_msgs/msg/TFMessage")
     assert {t.child_frame_id for t in tf_static.transforms} >= {"LF_foot", "RR_foot", "imu"}
-    assert len(by_topic[topics.TF]) == len(by_topic[topics.JOINT_STATES])
+    joint_tf, world_tf = [], []
+    for schema, msg in by_topic[topics.TF]:
+        tf = store.deserialize_cdr(msg.data, "tf2_msgs/msg/TFMessage")
+        (world_tf if tf.transforms[0].header.frame_id == "world" else joint_tf).append(
+            (schema, msg))
+    assert len(joint_tf) == len(by_topic[topics.JOINT_STATES])
+    assert len(world_tf) == len(by_topic[topics.GROUND_TRUTH])  # sim: world -> base_link
+    gt = _strict_loads(by_topic[topics.GROUND_TRUTH][-1][1].data)
+    last = store.deserialize_cdr(world_tf[-1][1].data, "tf2_msgs/msg/TFMessage").transforms[0]
+    t = last.transform.translation
+    np.testing.assert_allclose([t.x, t.y, t.z], gt["pos_world_m"], atol=1e-12)
     model = TransformModel()
-    for (_, js_msg), (_, tf_msg) in list(zip(by_topic[topics.JOINT_STATES],
-                                             by_topic[topics.TF]))[::40]:
+    for (_, js_msg), (_, tf_msg) in list(zip(by_topic[topics.JOINT_STATES], joint_tf))[::40]:
         js = store.deserialize_cdr(js_msg.data, "sensor_msgs/msg/JointState")
         tf = store.deserialize_cdr(tf_msg.data, "tf2_msgs/msg/TFMessage")
         assert len(tf.transforms) == 18 and tf.transforms[0].header.frame_id == "base_link"

@@ -11,7 +11,8 @@ What goes in (see hexpipe.logs.topics):
   old schemaless channels (schema in the channel metadata) that rosbags reads directly.
 - The robot model (`robot_model=True`): `/robot_description` (std_msgs/msg/String, the URDF of
   hexpipe.robot.urdf, once), `/tf_static` (feet, IMU; once) and `/tf` (tf2_msgs/msg/TFMessage,
-  every joint from each `/joint_states` message), so Foxglove's 3D panel shows the robot.
+  every joint from each `/joint_states` message; in sim also world -> base_link from
+  `/hexpipe/ground_truth`), so Foxglove's 3D panel shows the robot.
 - Times: every stamp is shifted by `time_offset_ns` (the runtime passes Unix time minus its
   monotonic clock on the robot, so log times are Unix ns; the sim keeps simulation time).
 - Run metadata (policy sha256, config, backend, physical parameters) as MCAP metadata records;
@@ -209,6 +210,14 @@ class McapRecorder:
         """One JSON message (a dict; numpy arrays allowed; NaN/inf are stored as null)."""
         data = _json_dumps(obj)
         self._add(self._json_channel(topic, data), stamp_ns, data, log_time_ns)
+        if (self._tf_model is not None and topic == topics.GROUND_TRUTH
+                and "pos_world_m" in obj and "quat_wxyz" in obj):
+            # sim: where the torso is in the world, so Foxglove's 3D panel shows it walk
+            w, x, y, z = (float(v) for v in obj["quat_wxyz"])
+            tf = [("world", "base_link", [float(v) for v in obj["pos_world_m"]],
+                   np.array([x, y, z, w]))]
+            self._add(self._ros_channel(topics.TF, TF_MESSAGE_TYPE, TF_MESSAGE_MSGDEF), stamp_ns,
+                      encode_tf_message(stamp_ns + self._time_offset_ns, tf), log_time_ns)
 
     def add_metadata(self, name: str, values: dict[str, Any]) -> None:
         """One MCAP metadata record (written and flushed at once, outside any chunk)."""
