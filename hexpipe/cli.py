@@ -73,8 +73,7 @@ def robot_cmd(
     joint_names: str = typer.Option("hexpipe", "--joint-names", help="URDF joint names: "
                                     "hexpipe (LF_hip) or jethexa (coxa_joint_LF)."),
 ) -> None:
-    """Write the JetHexa MJCF (--out robot.xml), URDF (--urdf robot.urdf) or print its key
-    numbers (--info); bring-up: `robot scan`, `robot check`, `robot calibrate`."""
+    """The JetHexa: MJCF (--out), URDF (--urdf), key numbers (--info); bring-up commands."""
     if ctx.invoked_subcommand is not None:
         return
     from hexpipe.stages import robot as stage
@@ -650,19 +649,25 @@ def robot_calibrate_cmd(
     move_rad: float = typer.Option(0.1, "--move-rad", help="size of the powered check moves"),
     watch_timeout_s: float = typer.Option(20.0, "--watch-timeout-s",
                                           help="how long to wait for each hand move [s]"),
+    calibration: Path | None = typer.Option(
+        None, "--calibration", help="the wiring you expect (default: the packaged JetHexa "
+        "default); findings are differences from it"),
 ) -> None:
-    """Guided calibration: ids, directions (hand moves), offsets (zero stance), limits, and a
-    small powered move of each joint with readback. Writes --out; exit 1 if incomplete."""
+    """Guided calibration: ids, directions, offsets, limits, checked moves (docs/robot.md)."""
     from hexpipe.runtime.hiwonder import bringup
 
     if not 0.0 < move_rad <= 0.3:
         fail("--move-rad must be in (0, 0.3] rad")
     if not 0.0 < watch_timeout_s <= 600.0:
         fail("--watch-timeout-s must be in (0, 600]")
+    from hexpipe.runtime.hiwonder.calibration import Calibration
+
+    expected = Calibration.load(calibration)
     bus, id_list = _open_bus(serial_port, ids)
     with bus:
-        result = bringup.calibrate(bus, _CliOperator(yes), ids=id_list, move_rad=move_rad,
-                                   yes=yes, watch_timeout_s=watch_timeout_s)
+        result = bringup.calibrate(bus, _CliOperator(yes), expected=expected, ids=id_list,
+                                   move_rad=move_rad, yes=yes,
+                                   watch_timeout_s=watch_timeout_s)
     result.calibration.save(out)
     for f in result.findings:
         typer.echo(f"{f.kind}: {f.message}")
@@ -684,9 +689,11 @@ def robot_check_cmd(
                                "(holds them where they are; asks unless --yes)"),
     yes: bool = typer.Option(False, "--yes", help="answer yes to every question"),
     samples: int = typer.Option(200, "--samples", help="IMU samples at rest"),
+    calibration: Path | None = typer.Option(
+        None, "--calibration", help="calibration YAML (IMU address and axes; default: the "
+        "packaged one)"),
 ) -> None:
-    """Health check: nothing else on the serial port, bus read/write timing, IMU at rest
-    (gravity, tilt, gyro bias). Exit 1 if a problem is found."""
+    """Health check: serial port free, bus timing, IMU at rest (gravity, tilt, gyro bias)."""
     from hexpipe.runtime.hiwonder import bringup
 
     if not 10 <= samples <= 10000:
@@ -717,7 +724,7 @@ def robot_check_cmd(
         from hexpipe.runtime.hiwonder.calibration import Calibration
         from hexpipe.runtime.hiwonder.mpu6050 import MPU6050, ImuError, open_smbus
 
-        cal = Calibration.load(None)
+        cal = Calibration.load(calibration)
         try:
             sensor = MPU6050(open_smbus(i2c_bus), address=cal.imu_address,
                              axis_map=cal.imu_axis_map)
