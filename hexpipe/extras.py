@@ -2,8 +2,8 @@
 
 The base install (`pip install hexpipe`) is the on-robot runtime. Simulation, training and log
 tooling are extras (pyproject.toml):
-    sim    mujoco, gymnasium, scipy, pillow     build-terrain preview, eval, run --backend sim,
-                                                compare, demo
+    sim    mujoco, gymnasium, scipy, pillow, matplotlib   build-terrain preview, eval,
+                                                run --backend sim, compare + logs, demo + logs
     train  torch, stable-baselines3, tensorboard, onnx   train, export
     logs   rosbags, mcap-ros2-support, matplotlib, jsonschema   ROS bags, plots, export-log
     all    sim + train + logs;  dev  pytest, ruff, build
@@ -28,7 +28,7 @@ PROVIDERS = {
     "onnx": ("train", "onnx"),
     "rosbags": ("logs", "rosbags"),
     "mcap_ros2": ("logs", "mcap-ros2-support"),
-    "matplotlib": ("logs", "matplotlib"),
+    "matplotlib": ("sim", "matplotlib"),  # also in logs
     "jsonschema": ("logs", "jsonschema"),
 }
 
