@@ -210,3 +210,25 @@ def test_wheel_installs_on_fresh_python_without_extras(version, built_wheel, tmp
     assert encodings["/hexpipe/observation"] == "jsonschema"
     assert encodings["/tf"] == encodings["/robot_description"] == "ros2msg"
     assert summary.statistics.message_start_time > 10**18  # Unix ns on the robot
+
+
+def test_reading_a_log_without_rosbags_names_the_logs_extra(tmp_path):
+    """compare reads CDR through rosbags: without it, the one line says `logs`, not 'broken
+    file, try recover'."""
+    code = ("import numpy as np\n"
+            "from hexpipe.logs import McapRecorder\n"
+            "from hexpipe.robot.names import JOINT_NAMES\n"
+            "import sys\n"
+            "with McapRecorder(sys.argv[1]) as rec:\n"
+            "    for i in range(5):\n"
+            "        rec.write_joint_state('/joint_states', 10**9 + i * 10**7, JOINT_NAMES,\n"
+            "                              np.zeros(18))\n")
+    script = tmp_path / "rec.py"
+    script.write_text(code)
+    log = tmp_path / "x.mcap"
+    assert _blocked(str(script), str(log)).returncode == 0
+    res = _blocked("-m", "hexpipe.cli", "compare", str(log), "--out", str(tmp_path / "c"),
+                   blocked=HEAVY + ("rosbags",))
+    assert res.returncode == 2, res.stderr[-2000:]
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "'logs' extra" in lines[0] and "recover" not in lines[0], lines

@@ -100,6 +100,13 @@ class McapSource:
                 yield channel.topic, message.log_time, decode(message.data)
         except HexpipeError:
             raise
+        except ImportError as exc:  # an optional extra (rosbags) is missing: say which
+            from hexpipe.extras import from_import_error
+
+            missing = from_import_error(exc)
+            if missing is None:
+                raise
+            raise missing from None
         except Exception as exc:  # noqa: BLE001 - corrupt chunk, bad CDR, ...
             raise HexpipeError(f"{self.path} could not be read ({type(exc).__name__}: {exc}); "
                                f"try `hexpipe recover {self.path} --out FIXED.mcap`") from None
