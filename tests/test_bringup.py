@@ -101,6 +101,14 @@ def test_calibrate_finds_every_fault_of_a_miswired_robot(miswired, tmp_path):
         assert (got["id"], got["direction"]) == (sid, direction), joint
         assert got["offset_units"] == pytest.approx(offset, abs=1.0), joint
     assert not result.calibration.verified  # one joint missing: not a complete calibration
+    # the file still holds everything that was found
+    path = tmp_path / "partial.yaml"
+    result.calibration.save(path)
+    loaded = Calibration.load(path)
+    for i, joint in enumerate(JOINT_NAMES):
+        if joint in result.found:
+            assert loaded.joints[i].id == result.found[joint]["id"]
+            assert loaded.joints[i].direction == result.found[joint]["direction"]
     # the procedure asked before unloading; no powered moves with a joint missing
     assert len(operator.questions) == 1
 
@@ -218,3 +226,23 @@ def test_an_emulator_in_another_process_is_not_a_rival():
     finally:
         proc.kill()
         proc.wait()
+
+
+def test_calibrate_missing_servo_swapped_with_a_present_one_still_saves(tmp_path):
+    wiring, missing_id = miswired_wiring(seed=4, swap=("RR_knee", "RR_ankle"),
+                                         missing="RR_ankle")
+    ids = [i for i in range(1, 19) if i != missing_id]
+    with ServoBusEmulator(ids=ids) as emu:
+        robot = WiredRobot(emu, wiring)
+        robot.place(np.zeros(18))
+        with ServoBus(emu.port, timeout_s=0.01) as bus:
+            result = bringup.calibrate(bus, HandsOperator(robot), ids=range(1, 19),
+                                       watch_timeout_s=0.5, poll_s=0.01)
+    assert result.kinds()["missing"] == ["RR_ankle"]
+    assert result.found["RR_knee"]["id"] == 18  # took the missing joint's expected id
+    result.calibration.save(tmp_path / "c.yaml")
+    loaded = Calibration.load(tmp_path / "c.yaml")
+    assert loaded.joints[JOINT_NAMES.index("RR_knee")].id == 18
+    found_ids = {e["id"] for e in result.found.values()}
+    assert loaded.joints[JOINT_NAMES.index("RR_ankle")].id not in found_ids  # a free id
+    assert not loaded.verified

@@ -291,11 +291,21 @@ def calibrate(
                                        direction=entry["direction"], zero_rad=exp.zero_rad,
                                        min_rad=exp.min_rad, max_rad=exp.max_rad))
     complete = len(found) == len(JOINT_NAMES) and len({e["id"] for e in found.values()}) == 18
+    # A joint that was not found keeps its expected entry; if a found joint took that id (a
+    # swap with the missing one), it gets an unused id so the file stays loadable (it is
+    # `verified: false` anyway and the finding says why).
+    taken = {j.id for n, j in zip(JOINT_NAMES, joints) if n in found}
+    spare = (i for i in range(1, 254) if i not in taken and i not in present)
+    joints = [j if name in found or j.id not in taken else
+              JointCalibration(id=next(spare), offset_units=j.offset_units,
+                               direction=j.direction, zero_rad=j.zero_rad, min_rad=j.min_rad,
+                               max_rad=j.max_rad)
+              for name, j in zip(JOINT_NAMES, joints)]
     try:
         calibration = Calibration(tuple(joints), imu_address=expected.imu_address,
                                   imu_axis_map=expected.imu_axis_map, verified=complete,
                                   source="hexpipe robot calibrate")
-    except Exception:  # duplicate ids where a joint was missing: keep what was found
+    except Exception:  # one servo moved for two joints: nothing consistent to write
         calibration = expected
     _check_limits(calibration, found, findings)
     if complete:
