@@ -31,17 +31,29 @@ def fail(message: str, code: int = 2) -> None:
 
 
 def user_errors(func):
-    """Decorator: HexpipeError (and bad-file errors) become one-line errors."""
+    """Decorator: HexpipeError (and bad-file errors) become one-line errors; signals and the
+    wall-clock guard of `hexpipe.guards` apply while the command runs (exit codes: README)."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
+        from hexpipe import guards
+
         try:
-            return func(*args, **kwargs)
+            with guards.command_guard():
+                return func(*args, **kwargs)
         except HexpipeError as exc:
-            fail(str(exc))
+            fail(str(exc), getattr(exc, "exit_code", 2))
+        except guards.Interrupted as exc:
+            typer.secho(f"interrupted ({exc.args[0]})", err=True)
+            raise typer.Exit(exc.exit_code) from None
         except KeyboardInterrupt:
             typer.secho("interrupted", err=True)
             raise typer.Exit(130) from None
+        except MemoryError:
+            fail("out of memory; ask for a smaller run (see the option ranges in the README)")
+        except OSError as exc:  # the environment, not a bug: a path that cannot be written, ...
+            where = f"'{exc.filename}': " if exc.filename else ""
+            fail(f"{where}{exc.strerror or exc}; check the path and its permissions")
 
     return wrapper
 
@@ -88,8 +100,10 @@ def build_terrain_cmd(
                                  help="Write preview.png (MuJoCo render, else a heightmap)."),
 ) -> None:
     """Generate a terrain: scene.xml (robot included), heightfield, terrain.yaml, preview.png."""
+    from hexpipe import options
     from hexpipe.stages import build_terrain as stage
 
+    options.check("build-terrain", {"--seed": seed, "--difficulty": difficulty})
     result = stage.run(name, seed=seed, size=size, difficulty=difficulty, out=out,
                        preview=preview)
     typer.echo(f"wrote {result.out_dir}/ ({', '.join(result.files)}) in {result.seconds:.2f} s")
@@ -122,8 +136,20 @@ def cpg_cmd(
                                        help="Start from random oscillator states (this seed)."),
 ) -> None:
     """Run the CPG open loop: joint references to CSV, parameters + measured gait to JSON."""
+    from hexpipe import guards, options
     from hexpipe.cpg.network import DEFAULT_CPG_DT_S, CPGParams
     from hexpipe.stages import cpg_trace as stage
+
+    options.check("cpg", {"--seconds": seconds, "--at": at, "--rate": rate, "--cpg-dt": cpg_dt,
+                          "--sigma": sigma, "--lambda": coupling, "--kappa": kappa,
+                          "--seed": seed})
+    dt = DEFAULT_CPG_DT_S if cpg_dt is None else cpg_dt
+    if seconds / dt > options.MAX_CPG_STEPS:
+        fail(f"--seconds {seconds:g} at --cpg-dt {dt:g} is {seconds / dt:.0f} steps; at most "
+             f"{options.MAX_CPG_STEPS} (shorten the run or raise --cpg-dt)")
+    if at is not None and at > seconds:
+        fail(f"--at {at:g} lies after the end of the run (--seconds {seconds:g})")
+    guards.set_wall_limit(60 + seconds / dt * 1e-4, f"cpg of {seconds:g} s ran past its limit")
 
     params = stage.params_with(CPGParams(), sigma=sigma, coupling_lambda=coupling, kappa=kappa,
                                freq_form=freq_form)
@@ -152,11 +178,15 @@ def randomize_cmd(
     n: int = typer.Option(32, "--n", help="Number of parameter sets."),
     seed: int = typer.Option(0, "--seed"),
     out: Path = typer.Option(Path("data/randomization"), "--out"),
+    force: bool = typer.Option(False, "--force", help="Write into an existing --out folder "
+                               "(replaces only set_*.yaml and index.json)."),
 ) -> None:
     """Sample physical parameter sets (friction, masses, servo gains, latency, noise, ...)."""
+    from hexpipe import options
     from hexpipe.stages import randomize as stage
 
-    path = stage.run(config, n, out, seed)
+    options.check("randomize", {"--n": n, "--seed": seed})
+    path = stage.run(config, n, out, seed, force=force)
     typer.echo(f"wrote {n} parameter sets and index.json to {path}")
 
 @app.command("eval")
@@ -172,8 +202,17 @@ def eval_cmd(
     out: Path | None = typer.Option(None, "--out", help="Output dir (metrics.json, PNGs)."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
+    from hexpipe import guards, options
     from hexpipe.stages import eval as stage
 
+    options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s})
+    if out is not None:
+        from hexpipe.atomic import check_writable_parent
+
+        check_writable_parent(out / "metrics.json", "--out")
+    # 60 s to load, then at worst half real time (measured: ~10x real time on one core).
+    guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
+                          f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s)
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral "
@@ -198,8 +237,11 @@ def train_cmd(
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
     """Train SAC (or PPO) on the CPG env (or the joint env); checkpoints, evals, best model."""
+    from hexpipe import guards, options
     from hexpipe.stages import train as stage
 
+    options.check("train", {"--steps": steps, "--seed": seed})
+    guards.set_signal_grace(120.0)  # Ctrl-C saves a checkpoint (model + replay buffer)
     summary = stage.run(terrain, steps, seed, algo, controller, config, out, resume, progress)
     typer.echo(f"trained {summary['num_timesteps']} steps in {summary['wall_s']:.0f} s -> "
                f"{summary['run_dir']}")
@@ -211,14 +253,22 @@ def plot_training_cmd(
     smooth: int = typer.Option(1, "--smooth", help="Moving-average window [points]."),
     source: str = typer.Option("auto", "--source", help="eval, train or auto."),
     out: Path = typer.Option(Path("curves.png"), "--out"),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --out PNG / JSON."),
 ) -> None:
     """Reward against env steps for several runs; mean and band over seeds."""
     import json
 
+    from hexpipe import options
+    from hexpipe.atomic import atomic_output, check_output, write_text_atomic
     from hexpipe.learn.curves import plot_training
 
-    result = plot_training(runs, out, smooth, source)
-    (out.with_suffix(".json")).write_text(json.dumps(result, indent=2))
+    options.check("plot-training", {"--smooth": smooth, "--source": source})
+    check_output(out, force, "--out")
+    check_output(out.with_suffix(".json"), force, "--out (its .json)")
+    with atomic_output(out) as tmp:
+        result = plot_training(runs, tmp.with_suffix(out.suffix or ".png"), smooth, source)
+        tmp.with_suffix(out.suffix or ".png").replace(tmp)
+    write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=2))
     for row in result["runs"]:
         typer.echo(f"{row['label']:<12} seed {row['seed']}: best {row['best_reward']:.1f}, "
                    f"steps to threshold {row['steps_to_threshold']}")
@@ -245,8 +295,14 @@ def export_cmd(
     seed: int = typer.Option(0, "--seed", help="seed of the random parity observations"),
 ) -> None:
     """Export a trained policy to ONNX (opset 13, metadata inside) and check parity."""
+    from hexpipe import options
     from hexpipe.stages.export import run
 
+    options.check("export", {"--n-obs": n_obs, "--seed": seed})
+    if out is not None:
+        from hexpipe.atomic import check_output
+
+        check_output(out, True, "--out")
     run(model, fmt=fmt, out=out, fp16=fp16, rollout_obs=rollout_obs, terrain=terrain,
         n_obs=n_obs, seed=seed)
 # ---- end section: export ---------------------------------------------------------------------
@@ -280,9 +336,20 @@ def run_cmd(
                                        help="Safety: stop and hold beyond this body tilt."),
     rt_priority: int | None = typer.Option(
         None, "--rt-priority", help="Run the loop under SCHED_FIFO at this priority (root)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --record file."),
 ) -> None:
     """Run the fixed-rate control loop (sensors -> estimator -> policy -> CPG -> safety)."""
     import dataclasses
+
+    from hexpipe import options
+
+    options.check("run", {"--duration": duration, "--rate": rate, "--seed": seed,
+                          "--i2c-bus": i2c_bus, "--max-tilt-deg": max_tilt_deg,
+                          "--rt-priority": rt_priority})
+    if record is not None:
+        from hexpipe.atomic import check_output
+
+        check_output(record, force, "--record")
 
     from hexpipe.runtime.config import HiwonderConfig, RunConfig
     from hexpipe.runtime.safety import SafetyConfig
@@ -299,9 +366,19 @@ def run_cmd(
     summary = run(cfg, progress=sys.stderr.isatty())
     for line in format_summary(summary):
         typer.echo(line)
+    if summary["end_reason"] == "abort":
+        typer.secho("interrupted twice: stopped at once (no stand-down)", err=True,
+                    fg=typer.colors.YELLOW)
+        raise typer.Exit(130)
     if summary["end_reason"] == "safety_stop":
-        trips = ", ".join(t["reason"] for t in summary["safety"]["trips"])
-        typer.secho(f"safety stop ({trips}): the robot holds its last safe pose", err=True,
+        reasons = [t["reason"] for t in summary["safety"]["trips"]]
+        hint = {"sim_unstable": "the simulation went unstable (NaN or huge accelerations); "
+                                "check --params",
+                "sensor_stalled": "the sensor clock stopped advancing (a stuck driver or a huge "
+                                  "latency in --params)"}
+        why = "; ".join(hint[r] for r in reasons if r in hint) or \
+            "the robot holds its last safe pose"
+        typer.secho(f"safety stop ({', '.join(reasons)}): {why}", err=True,
                     fg=typer.colors.YELLOW)
         raise typer.Exit(3)
 # -- end runtime: run --
@@ -329,12 +406,15 @@ def inspect_cmd(
 def recover_cmd(
     broken: Path = typer.Argument(..., help="An MCAP whose writer died (no footer/index)."),
     out: Path = typer.Option(..., "--out", "-o", help="Where to write the repaired MCAP."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --out file."),
 ) -> None:
     """Rebuild a valid, indexed MCAP from every complete chunk of a broken one."""
+    from hexpipe.atomic import check_output
     from hexpipe.logs.recover import recover
 
+    check_output(out, force, "--out")
     stats = recover(broken, out)
-    state = "was already complete" if stats.was_complete else "was truncated"
+    state = stats.state_sentence()
     typer.echo(f"{broken} {state}: recovered {stats.messages_recovered} messages in "
                f"{stats.chunks_recovered} chunks ({stats.chunks_corrupt} corrupt, "
                f"{stats.bytes_dropped} bytes dropped), {stats.metadata_recovered} metadata "
@@ -395,8 +475,10 @@ def deploy_cmd(
     bwlimit: int | None = typer.Option(None, "--bwlimit", help="copy at most this many KiB/s"),
 ) -> None:
     """Ship a policy to the robot: bundle, copy, verify (sha256), switch atomically."""
+    from hexpipe import options
     from hexpipe.stages import deploy as stage
 
+    options.check("deploy", {"--port": port, "--bwlimit": bwlimit})
     target = _ssh_target(host, user, port, identity, known_hosts)
     if sum([show_status, do_rollback, do_stop]) > 1:
         raise HexpipeError("give one of --status, --rollback, --stop")
@@ -438,8 +520,10 @@ def logs_pull_cmd(
                                  "(a recording in progress) [s]"),
 ) -> None:
     """Fetch the robot's MCAP recordings: resumable, checksummed, nothing deleted unless asked."""
+    from hexpipe import options
     from hexpipe.stages import deploy as stage
 
+    options.check("logs pull", {"--port": port, "--settle-s": settle_s})
     target = _ssh_target(host, user, port, identity, known_hosts)
     report = stage.logs_pull(target, remote_dir, out, delete_remote=delete_remote,
                              settle_s=settle_s)
@@ -484,8 +568,14 @@ def compare_cmd(
     policy: Path | None = typer.Option(None, "--policy", help="policy.onnx for --closed-loop."),
 ) -> None:
     """Replay a robot log through the sim and report sim vs real (or compare two logs)."""
+    from hexpipe import options
+    from hexpipe.atomic import check_writable_parent
     from hexpipe.stages.compare import CompareConfig, run
 
+    options.check("compare", {"--seed": seed, "--grid-hz": grid_hz, "--max-lag-s": max_lag,
+                              "--v-tar": v_tar, "--move-time-s": move_time,
+                              "--imu-offset-s": imu_offset})
+    check_writable_parent(out / "metrics.json", "--out")
     cfg = CompareConfig(
         log=str(log), log_b=str(log_b) if log_b else None, out=str(out), terrain=terrain,
         seed=seed, params=str(params) if params else None, joints_topic=joints_topic,
@@ -524,8 +614,12 @@ def demo_cmd(
     seconds: float = typer.Option(30.0, "--seconds", help="Sim-backend run length [s]."),
 ) -> None:
     """The whole pipeline on defaults: terrain, export, sim run + MCAP, compare, report."""
-    from hexpipe import demo
+    from hexpipe import demo, guards, options
+    from hexpipe.atomic import check_writable_parent
 
+    options.check("demo", {"--seconds": seconds})
+    check_writable_parent(out / "report.html", "--out")
+    guards.set_wall_limit(900 + 20 * seconds, f"demo of {seconds:g} s ran past its limit")
     demo.run(out, model, terrain, seconds)
 
 

@@ -162,6 +162,7 @@ class ControlLoop:
         self.attitude = AttitudeFilter()
         self.timing = LoopTiming(self.period_s, paced=realtime)
         self._stop_reason: str | None = None
+        self._stop_wall_s: float | None = None  # clock() when the first stop request came
         self._abort = False
 
     # -- stop requests (signal handlers call these) ---------------------------------------------
@@ -169,6 +170,7 @@ class ControlLoop:
         """First call: controlled stand-down. A second call: end at once (hold)."""
         if self._stop_reason is None:
             self._stop_reason = reason
+            self._stop_wall_s = self.clock()
         else:
             self._abort = True
 
@@ -192,6 +194,13 @@ class ControlLoop:
                  if self.realtime else None)
         end_reason = "duration"
         ticks = 0
+        # Guards (hexpipe.guards): a sensor clock that stops (a stuck driver, a huge latency)
+        # must not stop the run's own clock, so durations and hold / stand-down times run on
+        # max(sensor time, tick count x period); and a stop request ends the loop within the
+        # stand-down time + 1 s of wall-clock time whatever the backend does.
+        last_stamp, stalled_ticks = frame.stamp_s, 0
+        stall_limit = max(3, math.ceil(self.safety.config.stale_timeout_s / self.period_s))
+        stop_wall_budget_s = self.safety.config.stand_down_s + 1.0
         try:
             while True:
                 tick_start = self.clock()
@@ -204,7 +213,11 @@ class ControlLoop:
                                      error=f"{type(exc).__name__}: {exc}")
                     end_reason = "safety_stop"
                     break
-                now = frame.stamp_s
+                stalled_ticks = stalled_ticks + 1 if frame.stamp_s <= last_stamp else 0
+                last_stamp = max(last_stamp, frame.stamp_s)
+                now = max(frame.stamp_s, t_begin + ticks * self.period_s)
+                if stalled_ticks > stall_limit:
+                    self.safety.trip(now, "sensor_stalled", ticks=stalled_ticks)
                 # Orientation: the IMU's own if it has one, else our filter on gyro + accel.
                 imu_dt = frame.imu_stamp_s - prev_imu_stamp
                 prev_imu_stamp = frame.imu_stamp_s
@@ -255,7 +268,8 @@ class ControlLoop:
                 ticks += 1
                 if self.on_tick is not None:
                     self.on_tick(ticks, now - t_begin)
-                if self._abort:
+                if self._abort or (self._stop_wall_s is not None and self.clock()
+                                   - self._stop_wall_s > stop_wall_budget_s):
                     end_reason = "abort"
                     break
                 if self.safety.finished(now):
@@ -264,6 +278,12 @@ class ControlLoop:
                                         else "stand_down"))
                     break
                 backend.advance(self.period_s)
+                unstable = _physics_problem(backend)
+                if unstable is not None:
+                    self.safety.trip(now, "sim_unstable", detail=unstable)
+                    self._record_events()
+                    end_reason = "safety_stop"
+                    break
                 if pacer is not None:
                     pacer.wait(self.timing)
         finally:
@@ -307,6 +327,16 @@ class ControlLoop:
         if gt is not None:
             rec.write_json(topics.GROUND_TRUTH, ns, gt)
         self._record_events()
+
+
+def _physics_problem(backend) -> str | None:
+    """Sim backends expose MuJoCo `model` / `data`: is the simulation still sane?"""
+    data = getattr(backend, "data", None)
+    if data is None or not hasattr(data, "qacc"):
+        return None
+    from hexpipe.guards import physics_unstable
+
+    return physics_unstable(getattr(backend, "model", None), data)
 
 
 @contextmanager

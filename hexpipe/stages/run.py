@@ -138,7 +138,17 @@ def summary_path(record: str | Path) -> Path:
 
 def run(cfg: RunConfig, progress: bool = True) -> dict:
     """Run the loop; returns the summary dict (also written beside the recording)."""
+    from hexpipe import guards
+
     _validate(cfg)
+    duration = cfg.resolved_duration_s
+    sd = cfg.safety
+    guards.set_signal_grace(sd.stand_down_s + sd.hold_s + 2.0)  # the stand-down must finish
+    if duration is not None:
+        # Start-up (policy, model) + the run + stand-down; --fast sim runs at >= 1x real time.
+        limit = 60.0 + duration + sd.stand_down_s + sd.hold_s
+        guards.set_wall_limit(limit, f"run of {duration:g} s did not end within {limit:.0f} s "
+                                     "of wall-clock time (its duration + stand-down + 60 s)")
     policy = None
     policy_meta: dict = {}
     if cfg.policy:
@@ -185,7 +195,10 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
                "duration_s": result.duration_s, "rate_hz": rate_hz, "timing": result.timing,
                "safety": result.safety, "record": cfg.record, "config": run_meta}
     if cfg.record:
-        summary_path(cfg.record).write_text(json.dumps(summary, indent=2, default=_jsonable))
+        from hexpipe.atomic import write_text_atomic
+
+        write_text_atomic(summary_path(cfg.record),
+                          json.dumps(summary, indent=2, default=_jsonable))
     return summary
 
 
