@@ -200,7 +200,7 @@ def physics_unstable(model, data) -> str | None:
         import mujoco
 
         if warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            return "MuJoCo reported NaN, Inf or huge values in QACC"
+            return last_mujoco_warning() or "MuJoCo reported NaN, Inf or huge values in QACC"
     for name in ("qpos", "qvel", "qacc"):
         values = getattr(data, name, None)
         if values is not None and not np.isfinite(values).all():
@@ -215,3 +215,22 @@ def check_physics(model, data, where: str) -> None:
         t = float(getattr(data, "time", float("nan")))
         raise SafetyStop(f"{where}: the simulation went unstable at t = {t:.3f} s ({reason}); "
                          "check the physical parameters (friction, masses, gains, latencies)")
+
+
+_mujoco_warnings: list[str] = []
+
+
+def route_mujoco_warnings() -> None:
+    """Keep MuJoCo's warnings (e.g. "Nan, Inf or huge value in QACC") out of the console and
+    out of MUJOCO_LOG.TXT in the working directory: `check_physics` reports them in one line."""
+    import mujoco
+
+    def keep(text: str) -> None:
+        _mujoco_warnings.append(str(text).strip())
+        del _mujoco_warnings[:-10]
+
+    mujoco.set_mju_user_warning(keep)
+
+
+def last_mujoco_warning() -> str | None:
+    return _mujoco_warnings[-1] if _mujoco_warnings else None

@@ -107,7 +107,7 @@ def test_randomize_writes_loadable_deterministic_sets(tmp_path):
 
 def test_randomize_bad_input(tmp_path):
     r = hexpipe_cli("randomize", "--n", "0", "--out", str(tmp_path / "x"))
-    assert r.returncode != 0 and "--n must be" in r.stderr
+    assert r.returncode != 0 and "--n = 0" in r.stderr
     bad = tmp_path / "dr.yaml"
     bad.write_text("frictoin: [0.1, 0.2]\n")
     r = hexpipe_cli("randomize", "--config", str(bad), "--out", str(tmp_path / "y"))

@@ -103,7 +103,7 @@ def test_ctrl_c_saves_checkpoint_and_resume_finishes_exactly(tmp_path, tiny_conf
     (["--terrain", "moon"], "unknown terrain"),
     (["--terrain", "flat", "--algo", "dqn"], "unknown algo"),
     (["--terrain", "flat", "--controller", "wheels"], "unknown controller"),
-    (["--terrain", "flat", "--steps", "0"], "--steps must be positive"),
+    (["--terrain", "flat", "--steps", "0"], "--steps = 0 is out of range"),
     (["--resume", "/nonexistent/run"], "not a resumable run"),
 ])
 def test_bad_input_one_line_errors(args, needle):

@@ -47,6 +47,13 @@ class McapSource:
             raise HexpipeError(f"{path} has no summary or index; run `hexpipe recover {path} "
                                "--out FIXED.mcap` to write an indexed copy")
         self._summary = summary
+        from hexpipe.logs.integrity import require_intact
+
+        try:
+            self.integrity = require_intact(path, summary)  # corrupt chunks: exit 4, one line
+        except Exception:
+            self.close()
+            raise
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         self.topics: dict[str, TopicInfo] = {}
         for channel in summary.channels.values():

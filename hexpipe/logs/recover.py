@@ -42,9 +42,25 @@ class RecoverStats:
     bytes_dropped: int = 0  # the incomplete tail (a chunk the writer never finished)
     messages_per_topic: dict[str, int] = field(default_factory=dict)
     log_time_range_ns: tuple[int, int] | None = None
+    method: str = "chunk scan"  # which reading was written: "index" or "chunk scan"
+    messages_expected: int | None = None  # the source summary's message count, if readable
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def state_sentence(self) -> str:
+        """'was already complete' only when nothing was damaged or missing."""
+        if self.was_complete:
+            return "was already complete"
+        problems = []
+        if self.chunks_corrupt:
+            problems.append(f"{self.chunks_corrupt} corrupt chunk(s)")
+        if self.bytes_dropped:
+            problems.append(f"{self.bytes_dropped} unreadable trailing bytes")
+        if self.messages_expected is not None and self.messages_recovered < self.messages_expected:
+            problems.append(f"{self.messages_expected - self.messages_recovered} of "
+                            f"{self.messages_expected} messages lost")
+        return (f"was damaged ({', '.join(problems) or 'incomplete'}; read via {self.method})")
 
 
 def _scan_records(data: bytes, start: int):
@@ -129,30 +145,17 @@ class _Rewriter:
         self.t_max = message.log_time if self.t_max is None else max(self.t_max, message.log_time)
 
 
-def recover(broken: str | Path, fixed: str | Path) -> RecoverStats:
-    """Copy every complete record and chunk of `broken` into a valid, indexed MCAP `fixed`.
-
-    Returns counts of what came back; raises HexpipeError when `broken` is no MCAP at all.
-    """
-    broken, fixed = Path(broken), Path(fixed)
-    if not broken.is_file():
-        raise HexpipeError(f"{broken} does not exist or is not a file; give the broken .mcap")
-    if fixed.resolve() == broken.resolve():
-        raise HexpipeError(f"--out {fixed} is the input file; write the recovered copy elsewhere")
-    data = broken.read_bytes()
-    if not data:
-        raise HexpipeError(f"{broken} is empty (0 bytes): the recorder wrote nothing to recover")
-    if not data.startswith(MCAP_MAGIC):
-        raise HexpipeError(f"{broken} is not an MCAP file (its first bytes are {data[:8]!r})")
-    stats = RecoverStats(source=str(broken), output=str(fixed), source_bytes=len(data),
-                         was_complete=data.endswith(MCAP_MAGIC))
+def _scan(data: bytes, stats: RecoverStats) -> tuple[list, Header | None, bool, int]:
+    """Front-to-back record scan: (records, header, footer seen, end of the good part)."""
     records: list = []
     good_end = len(MCAP_MAGIC)
     header: Header | None = None
+    footer = False
     for opcode, body, end in _scan_records(data, len(MCAP_MAGIC)):
         good_end = end
         if opcode == Opcode.FOOTER:
             good_end = len(data)  # the trailing magic follows: the file was complete
+            footer = True
             break
         record_type = _PARSERS.get(opcode)
         if record_type is None:
@@ -171,10 +174,90 @@ def recover(broken: str | Path, fixed: str | Path) -> RecoverStats:
                 stats.chunks_corrupt += 1
         else:
             records.append(record)
-    stats.bytes_dropped = len(data) - good_end
+    return records, header, footer, good_end
+
+
+def _from_index(data: bytes, summary, stats: RecoverStats) -> list:
+    """Every record the summary's indexes reach (chunks through the chunk index, whose
+    offsets do not depend on the chunks' own length fields)."""
+    from hexpipe.logs.integrity import chunk_records, read_chunk_at
+
+    records: list = list(summary.schemas.values()) + list(summary.channels.values())
+    for ci in summary.chunk_indexes:
+        try:
+            records.extend(chunk_records(read_chunk_at(data, ci.chunk_start_offset,
+                                                       ci.chunk_length)))
+            stats.chunks_recovered += 1
+        except Exception:  # noqa: BLE001 - see integrity.chunk_records
+            stats.chunks_corrupt += 1
+    for index, kind in [(mi, Metadata) for mi in summary.metadata_indexes] + \
+            [(ai, Attachment) for ai in summary.attachment_indexes]:
+        offset = index.offset
+        try:
+            opcode, length = _RECORD_PREFIX.unpack_from(data, offset)
+            body = data[offset + _RECORD_PREFIX.size:offset + _RECORD_PREFIX.size + length]
+            records.append(_parse(kind, body))
+        except Exception:  # noqa: BLE001, S112 - a damaged metadata record: skip it
+            continue
+    return records
+
+
+def _messages(records: list) -> int:
+    return sum(isinstance(r, Message) for r in records)
+
+
+def recover(broken: str | Path, fixed: str | Path) -> RecoverStats:
+    """Copy every complete record and chunk of `broken` into a valid, indexed MCAP `fixed`.
+
+    Two readings: the summary's indexes (when the footer and summary are intact) and a
+    front-to-back chunk scan (when they are not, or when the index misses something); the one
+    that recovers more messages is written. A file is called complete only when both agree
+    that nothing is damaged or missing. The output is written to a temporary name and renamed.
+    Returns counts of what came back; raises HexpipeError when `broken` is no MCAP at all.
+    """
+    from hexpipe.atomic import atomic_output
+    from hexpipe.errors import DamagedData
+    from hexpipe.logs.integrity import read_summary
+
+    broken, fixed = Path(broken), Path(fixed)
+    if not broken.is_file():
+        raise HexpipeError(f"{broken} does not exist or is not a file; give the broken .mcap")
+    if fixed.resolve() == broken.resolve():
+        raise HexpipeError(f"--out {fixed} is the input file; write the recovered copy elsewhere")
+    data = broken.read_bytes()
+    if not data:
+        raise HexpipeError(f"{broken} is empty (0 bytes): the recorder wrote nothing to recover")
+    if not data.startswith(MCAP_MAGIC):
+        raise HexpipeError(f"{broken} is not an MCAP file (its first bytes are {data[:8]!r})")
+    scan_stats = RecoverStats(source=str(broken), output=str(fixed), source_bytes=len(data),
+                              was_complete=False)
+    records, header, footer, good_end = _scan(data, scan_stats)
+    scan_stats.bytes_dropped = len(data) - good_end
+    if header is None and not records:
+        raise DamagedData(f"{broken} holds no MCAP records ({len(data)} bytes: only the magic "
+                          "and no header); there is nothing to recover")
+    stats, method = scan_stats, "chunk scan"
+    summary = read_summary(data)
+    index_stats = None
+    if summary is not None:
+        index_stats = RecoverStats(source=str(broken), output=str(fixed),
+                                   source_bytes=len(data), was_complete=False)
+        index_records = _from_index(data, summary, index_stats)
+        if _messages(index_records) >= _messages(records):
+            records, stats, method = index_records, index_stats, "index"
+            stats.bytes_dropped = scan_stats.bytes_dropped
+    expected = summary.statistics.message_count if summary is not None and \
+        summary.statistics is not None else None
+    stats.method = method
+    stats.was_complete = bool(
+        footer and index_stats is not None and scan_stats.bytes_dropped == 0
+        and scan_stats.chunks_corrupt == 0 and index_stats.chunks_corrupt == 0
+        and scan_stats.chunks_recovered == index_stats.chunks_recovered
+        and (expected is None or _messages(records) == expected))
+    stats.messages_expected = expected
 
     fixed.parent.mkdir(parents=True, exist_ok=True)
-    with open(fixed, "wb") as out:
+    with atomic_output(fixed) as tmp, open(tmp, "wb") as out:
         writer = Writer(out)
         library = (header.library if header else "") + " (recovered by hexpipe)"
         writer.start(profile=header.profile if header else "", library=library.strip())
@@ -182,7 +265,7 @@ def recover(broken: str | Path, fixed: str | Path) -> RecoverStats:
         for record in records:
             rewriter.add(record)
         writer.add_metadata("hexpipe.recovery", {
-            "source": broken.name, "source_bytes": str(len(data)),
+            "source": broken.name, "source_bytes": str(len(data)), "method": method,
             "bytes_dropped": str(stats.bytes_dropped),
             "chunks_recovered": str(stats.chunks_recovered),
             "chunks_corrupt": str(stats.chunks_corrupt)})

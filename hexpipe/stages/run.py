@@ -79,7 +79,10 @@ def cpg_from_config(cfg: dict, cpg_dt_s: float):
 
 def _open_backend(cfg: RunConfig):
     if cfg.backend == "sim":
+        from hexpipe.guards import route_mujoco_warnings
         from hexpipe.runtime.sim_backend import open_sim
+
+        route_mujoco_warnings()
 
         return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params)
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
