@@ -54,7 +54,8 @@ def bounded(default: Any = dataclasses.MISSING, *, ge: float | None = None,
 def describe_bounds(bounds: dict) -> str:
     """{'gt': 0, 'le': 5} -> '> 0 and <= 5'."""
     ops = {"ge": ">=", "gt": ">", "le": "<=", "lt": "<"}
-    return " and ".join(f"{ops[k]} {v:g}" for k, v in bounds.items())
+    return " and ".join(f"{ops[k]} {v}" if isinstance(v, int) else f"{ops[k]} {v:g}"
+                        for k, v in bounds.items())
 
 
 def check_bounds(value: float, bounds: dict, where: str) -> None:

@@ -218,9 +218,23 @@ def replay(model, t_grid: np.ndarray, sched: CommandSchedule, init: InitialPose,
         samples_sens[j] = sd[0, picks]
         state = st[0, -1].copy()
         done += n
+        _check_stable(model, data, st, done * model.opt.timestep)
         if progress is not None:
             progress(done, nstep)
     return _to_trajectory(model, ix, t_grid, samples_state, samples_sens, full_ctrl, k)
+
+
+def _check_stable(model, data, states: np.ndarray, t_s: float) -> None:
+    """Stop (SafetyStop, exit 3) when the replayed physics went unstable (hexpipe.guards)."""
+    from hexpipe.errors import SafetyStop
+    from hexpipe.guards import physics_unstable
+
+    problem = physics_unstable(model, data)
+    if problem is None and not np.isfinite(states).all():
+        problem = "the replayed state holds NaN or Inf"
+    if problem is not None:
+        raise SafetyStop(f"replay: the simulation went unstable before t = {t_s:.2f} s "
+                         f"({problem}); check --params (friction, masses, gains)")
 
 
 def _to_trajectory(model, ix: _ModelIndex, t_grid, states, sens, full_ctrl, k) -> Trajectory:

@@ -239,6 +239,10 @@ def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
         stage.mkdir()
         policy_path, _ = resolve_policy(policy, Path(tmp) / "export")
         info = inspect_onnx(policy_path)
+        from hexpipe.runtime.policy import check_policy_contract
+
+        check_policy_contract(policy, info["input_shape"], info["output_shape"],
+                              info["metadata"])
         shutil.copyfile(policy_path, stage / "policy.onnx")
         write_parity_samples(stage / "policy.onnx", info, stage / "parity")
 

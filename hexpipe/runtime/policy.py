@@ -39,6 +39,36 @@ def decode_metadata(props: dict[str, str]) -> dict[str, Any]:
     return out
 
 
+REQUIRED_METADATA = ("hexpipe.cpg", "hexpipe.control")
+
+
+def check_policy_contract(path: str | Path, input_shape: list, output_shape: list,
+                          metadata: dict) -> None:
+    """Refuse (one line) a policy that does not fit the runtime: 46 observations in, 2 actions
+    out (control.observation.OBS_SIZE, control.action_mapping.ACTION_SIZE), the hexpipe
+    metadata the loop needs, and metadata sizes that agree with the graph."""
+    from hexpipe.control.action_mapping import ACTION_SIZE
+    from hexpipe.control.observation import OBS_SIZE
+
+    def last(shape) -> object:
+        return shape[-1] if shape else None
+
+    missing = [k for k in REQUIRED_METADATA if not isinstance(metadata.get(k), dict)]
+    if missing:
+        raise HexpipeError(f"policy {path} lacks the hexpipe metadata {', '.join(missing)}; "
+                           "export it with `hexpipe export`")
+    n_in, n_out = last(list(input_shape)), last(list(output_shape))
+    if n_in != OBS_SIZE or n_out != ACTION_SIZE:
+        raise HexpipeError(f"policy {path} takes input {list(input_shape)} and gives "
+                           f"{list(output_shape)}; the hexpipe contract is {OBS_SIZE} "
+                           f"observations in, {ACTION_SIZE} actions out: re-export it with "
+                           "`hexpipe export`")
+    for key, want in (("hexpipe.obs_size", OBS_SIZE), ("hexpipe.action_size", ACTION_SIZE)):
+        if key in metadata and metadata[key] != want:
+            raise HexpipeError(f"policy {path} metadata {key} = {metadata[key]!r}, but the "
+                               f"contract is {want}; re-export it with `hexpipe export`")
+
+
 class OnnxPolicy:
     """An exported deterministic actor. Call it with one observation, get one action.
 
@@ -78,6 +108,8 @@ class OnnxPolicy:
             raise HexpipeError(f"{self.path} is not a hexpipe policy (inputs "
                                f"{[i.name for i in inputs]}, outputs {[o.name for o in outputs]});"
                                " export it with `hexpipe export`")
+        out_shape = next(o.shape for o in outputs if o.name == OUTPUT_NAME)
+        check_policy_contract(self.path, inputs[0].shape, out_shape, self.metadata)
         self.obs_size = int(self.metadata.get("hexpipe.obs_size", inputs[0].shape[-1]))
         out_shape = next(o.shape for o in outputs if o.name == OUTPUT_NAME)
         self.action_size = int(self.metadata.get("hexpipe.action_size", out_shape[-1]))

@@ -94,6 +94,7 @@ def _load_sb3(zip_path: Path):
 def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None):
     """One deterministic episode; returns an analysis.Trajectory at the policy rate."""
     from hexpipe.analysis.trajectory import Trajectory
+    from hexpipe.guards import check_physics
 
     obs, _ = env.reset(seed=seed, options={"terrain_seed": terrain_seed})
     u = env.unwrapped
@@ -104,6 +105,7 @@ def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None):
     while not done:
         action = zero if policy.act is None else policy.act(obs)
         obs, reward, term, trunc, info = env.step(action)
+        check_physics(u.model, u.data, "eval episode")
         samples.append(u.truth())
         rewards.append(float(reward))
         done = term or trunc

@@ -146,7 +146,9 @@ def run(cfg: CompareConfig, progress: bool = False) -> dict:
     title = (f"hexpipe compare: {Path(cfg.log).name} vs "
              f"{Path(cfg.log_b).name if cfg.log_b else 'sim (' + cfg.terrain + ')'}")
     write_html(out / "report.html", metrics, final, labels, title)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    from hexpipe.atomic import write_text_atomic
+
+    write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     (out / "config.json").write_text(json.dumps(_jsonable(asdict(cfg)), indent=2) + "\n")
     return metrics
 
@@ -160,6 +162,9 @@ def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool):
     log = _read(cfg.log, cfg)
     timing["read"] = time.perf_counter() - t
     t = time.perf_counter()
+    from hexpipe.guards import route_mujoco_warnings
+
+    route_mujoco_warnings()
     params = None
     if cfg.params:
         from hexpipe.runtime.sim_backend import load_params_file
@@ -212,9 +217,16 @@ def _closed_loop(cfg: CompareConfig, timing: dict):
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     record = out / "closed_loop_sim.mcap"
-    run_loop(RunConfig(backend="sim", policy=cfg.closed_loop_policy, terrain=cfg.terrain,
-                       duration_s=duration_s, record=str(record), params=cfg.params,
-                       realtime=False, seed=cfg.seed), progress=False)
+    summary = run_loop(RunConfig(backend="sim", policy=cfg.closed_loop_policy,
+                                 terrain=cfg.terrain, duration_s=duration_s,
+                                 record=str(record), params=cfg.params, realtime=False,
+                                 seed=cfg.seed), progress=False)
+    if summary["end_reason"] == "safety_stop":
+        from hexpipe.errors import SafetyStop
+
+        trips = ", ".join(t["reason"] for t in summary["safety"]["trips"])
+        raise SafetyStop(f"the closed-loop sim run stopped early ({trips}); its comparison "
+                         "would be meaningless: check --params and the policy")
     timing["closed_loop_sim"] = time.perf_counter() - t
     metrics, pair, _, heightmap = _log_vs_log(replace(cfg, log_b=str(record)), timing)
     metrics["input"]["mode"] = "closed-loop"

@@ -33,6 +33,12 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
         raise HexpipeError(f"--episodes must be >= 1, got {episodes}")
     if episode_s <= 0:
         raise HexpipeError(f"--episode-s must be positive, got {episode_s}")
+    if not 0 <= seed < 2**32 - episodes:
+        raise HexpipeError(f"--seed = {seed} is out of range; allowed: 0 .. 2^32-1 (minus "
+                           "--episodes)")
+    from hexpipe.guards import route_mujoco_warnings
+
+    route_mujoco_warnings()
     terrain = resolve_name(terrain)
     loaded = load_policy(policy)
     base_env = {k: v for k, v in loaded.env_config.items() if k not in ("terrain",)}
