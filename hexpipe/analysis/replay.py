@@ -73,7 +73,9 @@ def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | No
         try:
             model = mujoco.MjModel.from_xml_path(str(scene))
         except ValueError as exc:
-            raise HexpipeError(f"cannot load scene '{scene}': {exc}") from None
+            detail = " ".join(str(exc).split())[:300]
+            raise HexpipeError(f"cannot load scene '{scene}' ({detail}); rebuild it with "
+                               "`hexpipe build-terrain`") from None
     if params:
         try:
             from hexpipe.sim.randomization import apply_params

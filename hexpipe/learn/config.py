@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from hexpipe.config import bounded
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
@@ -15,33 +16,33 @@ CONTROLLERS = ("cpg", "joints")
 class SACConfig:
     """SAC hyperparameters: Wang et al. 2025, Table 1, except tau (see below)."""
 
-    learning_rate: float = 3e-4  # Table 1
-    batch_size: int = 256  # Table 1
-    buffer_size: int = 1_000_000  # Table 1
-    gamma: float = 0.99  # Table 1
+    learning_rate: float = bounded(3e-4, gt=0, le=1)  # Table 1
+    batch_size: int = bounded(256, ge=1, le=65536)  # Table 1
+    buffer_size: int = bounded(1_000_000, ge=1, le=100_000_000)  # Table 1
+    gamma: float = bounded(0.99, ge=0, le=1)  # Table 1
     # Table 1 prints tau = 0.85, almost surely a typo: with Polyak averaging that would make the
     # target nets nearly the online nets. 0.005 is SAC's published default.
-    tau: float = 0.005
+    tau: float = bounded(0.005, gt=0, le=1)
     ent_coef: str = "auto"  # automatic entropy temperature (target entropy -dim(A))
-    net_arch: tuple[int, ...] = (256, 256)  # actor and both critics
-    learning_starts: int = 1000  # random-action warm-up [env steps]
-    train_freq: int = 1  # env steps between updates
-    gradient_steps: int = 1  # gradient steps per update
+    net_arch: tuple[int, ...] = bounded((256, 256), ge=1, le=4096)  # actor and both critics
+    learning_starts: int = bounded(1000, ge=0, le=100_000_000)  # random-action warm-up [env steps]
+    train_freq: int = bounded(1, ge=1, le=1_000_000)  # env steps between updates
+    gradient_steps: int = bounded(1, ge=1, le=1000)  # gradient steps per update
 
 
 @dataclass(frozen=True)
 class PPOConfig:
     """An Azayev-style proprioceptive PPO baseline (SB3 defaults where not stated)."""
 
-    learning_rate: float = 3e-4
-    n_steps: int = 2048
-    batch_size: int = 64
-    n_epochs: int = 10
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.0
-    net_arch: tuple[int, ...] = (256, 256)
+    learning_rate: float = bounded(3e-4, gt=0, le=1)
+    n_steps: int = bounded(2048, ge=1, le=1_000_000)
+    batch_size: int = bounded(64, ge=1, le=65536)
+    n_epochs: int = bounded(10, ge=1, le=1000)
+    gamma: float = bounded(0.99, ge=0, le=1)
+    gae_lambda: float = bounded(0.95, ge=0, le=1)
+    clip_range: float = bounded(0.2, gt=0, le=10)
+    ent_coef: float = bounded(0.0, ge=0, le=10)
+    net_arch: tuple[int, ...] = bounded((256, 256), ge=1, le=4096)
 
 
 @dataclass(frozen=True)
@@ -49,17 +50,17 @@ class TrainConfig:
     terrain: str = "rocky"
     algo: str = "sac"
     controller: str = "cpg"
-    steps: int = 50_000  # total env steps
-    seed: int = 0
-    n_envs: int = 1
-    torch_threads: int = 1  # 2 cores: one for physics, one for the gradient (see benchmark)
-    checkpoint_every: int = 10_000  # env steps between checkpoints (model + replay buffer)
-    eval_every: int = 5_000  # env steps between deterministic evaluations
-    eval_episodes: int = 3
-    eval_episode_s: float = 10.0
-    eval_seed_base: int = EVAL_TERRAIN_SEED_BASE  # held-out terrain seeds: base + k
+    steps: int = bounded(50_000, ge=1, le=1_000_000_000)  # total env steps
+    seed: int = bounded(0, ge=0, le=2**32 - 1)
+    n_envs: int = bounded(1, ge=1, le=256)
+    torch_threads: int = bounded(1, ge=1, le=256)  # 2 cores: one for physics, one for the gradient (see benchmark)
+    checkpoint_every: int = bounded(10_000, ge=1, le=1_000_000_000)  # env steps between checkpoints (model + replay buffer)
+    eval_every: int = bounded(5_000, ge=1, le=1_000_000_000)  # env steps between deterministic evaluations
+    eval_episodes: int = bounded(3, ge=1, le=1000)
+    eval_episode_s: float = bounded(10.0, gt=0, le=3600)
+    eval_seed_base: int = bounded(EVAL_TERRAIN_SEED_BASE, ge=0, le=2**31)  # held-out terrain seeds: base + k
     # Success threshold: tracks v_tar within 20 %, no falls, and beats the open-loop CPG reward.
-    success_speed_tolerance: float = 0.2
+    success_speed_tolerance: float = bounded(0.2, ge=0, le=1)
     env: dict = field(default_factory=lambda: {"randomization": {"enabled": True}})
     sac: SACConfig = field(default_factory=SACConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)

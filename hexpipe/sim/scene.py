@@ -37,7 +37,7 @@ class Scene:
                 raise HexpipeError(f"scene file '{path}' does not exist; build it with "
                                    "`hexpipe build-terrain` or pass a terrain name")
             self.path = path
-            return mujoco.MjModel.from_xml_path(str(path))
+            return load_xml(path)
         from hexpipe.terrain.names import resolve_name
 
         name = resolve_name(terrain)
@@ -79,3 +79,13 @@ class Scene:
 
 def load_scene(terrain: str, seed: int = 0, difficulty: float = 1.0) -> Scene:
     return Scene(terrain, seed=seed, difficulty=difficulty)
+
+
+def load_xml(path: str | Path) -> mujoco.MjModel:
+    """MjModel from a scene file; a truncated / damaged scene or asset is one line (exit 2)."""
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        detail = " ".join(str(exc).split())[:300]
+        raise HexpipeError(f"cannot load scene '{path}' ({detail}); rebuild it with "
+                           "`hexpipe build-terrain`") from None

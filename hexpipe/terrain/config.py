@@ -22,6 +22,7 @@ from hexpipe.terrain.names import FLAT, LOW_GRASS, ROCKY, TALL_GRASS, resolve_na
 # Keep heightfields small enough that stepping and generation stay fast.
 MAX_GRID_CELLS = 1_000_000
 MIN_PAD_RADIUS_M = 0.35
+MAX_DIFFICULTY = 10.0  # the CLI's --difficulty range (hexpipe.options)
 # Default terrain size [m] (length along +X, width): a 60 s walk at 0.13 m/s (7.8 m) stays on it.
 DEFAULT_SIZE_M: tuple[float, float] = (10.0, 5.0)
 
@@ -116,6 +117,11 @@ class TerrainParams:
 
     def validate(self) -> None:
         """Raise HexpipeError with a sentence on the first bad value."""
+        _check_finite(self, "terrain")
+        from hexpipe.config import check_bounds
+
+        check_bounds(self.difficulty, {"ge": 0, "le": MAX_DIFFICULTY}, "difficulty")
+        check_bounds(self.seed, {"ge": 0, "le": 2**32 - 1}, "seed")
         if self.length_m <= 0 or self.width_m <= 0:
             raise HexpipeError(f"terrain size must be positive, got {self.length_m:g}x"
                                f"{self.width_m:g} m; pass e.g. --size 8x4")
@@ -178,8 +184,22 @@ class TerrainParams:
             elif f.name == "seed":
                 kwargs[f.name] = int(v)
             else:
-                kwargs[f.name] = float(v)
+                kwargs[f.name] = _number(v, f.name)
         return cls(**kwargs)
+
+
+def _check_finite(obj: Any, where: str) -> None:
+    """NaN / inf anywhere in the parameters (nested, tuples too) is one line naming it."""
+    import math
+
+    if dataclasses.is_dataclass(obj):
+        for f in dataclasses.fields(obj):
+            _check_finite(getattr(obj, f.name), f"{where}.{f.name}")
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            _check_finite(v, f"{where}[{i}]")
+    elif isinstance(obj, float) and not math.isfinite(obj):
+        raise HexpipeError(f"{where} = {obj!r} is not a finite number; give a finite value")
 
 
 def units_table() -> dict[str, str]:
@@ -220,8 +240,15 @@ def _sub_from_dict(cls: type, data: dict[str, Any]) -> Any:
     _check_keys(cls, data)
     kwargs = {}
     for k, v in data.items():
-        kwargs[k] = tuple(float(x) for x in v) if isinstance(v, (list, tuple)) else float(v)
+        kwargs[k] = (tuple(_number(x, k) for x in v) if isinstance(v, (list, tuple))
+                     else _number(v, k))
     return cls(**kwargs)
+
+
+def _number(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise HexpipeError(f"terrain parameter {key} = {value!r} is not a number; give one")
+    return float(value)
 
 
 # ---- the four terrains ------------------------------------------------------------------------
