@@ -84,11 +84,32 @@ def chunk_records(chunk) -> list:
         raise ValueError(f"does not decompress ({name})") from None
 
 
+_FOOTER = struct.Struct("<QQI")  # summary_start, summary_offset_start, summary_crc
+
+
+def summary_crc_ok(data: bytes) -> bool:
+    """Whether the footer's summary CRC (when the writer set one) matches the summary bytes."""
+    import zlib
+
+    fp = len(data) - len(MCAP_MAGIC) - _PREFIX.size - _FOOTER.size
+    if fp < len(MCAP_MAGIC) or data[fp] != 0x02:
+        return False
+    summary_start, _, crc = _FOOTER.unpack_from(data, fp + _PREFIX.size)
+    if crc == 0 or summary_start == 0:
+        return True
+    if summary_start > fp:
+        return False
+    return zlib.crc32(data[summary_start:fp + _PREFIX.size + 16]) == crc
+
+
 def read_summary(data: bytes):
-    """The MCAP summary (footer -> summary section) of `data`, or None if absent / damaged."""
+    """The MCAP summary (footer -> summary section) of `data`, or None if absent / damaged
+    (its CRC does not match)."""
     from mcap.reader import make_reader
 
     if len(data) < 2 * len(MCAP_MAGIC) or not data.endswith(MCAP_MAGIC):
+        return None
+    if not summary_crc_ok(data):
         return None
     try:
         return make_reader(BytesIO(data)).get_summary()
@@ -120,7 +141,11 @@ def check_mcap(path: str | Path, summary=None, data: bytes | None = None) -> Int
 
 def require_intact(path: str | Path, summary=None) -> IntegrityReport:
     """Raise DamagedData (one line, exit 4) if any chunk of the MCAP is damaged."""
-    report = check_mcap(path, summary)
+    data = Path(path).read_bytes()
+    if not summary_crc_ok(data):
+        raise DamagedData(f"{path}: its summary (the index at the end) fails its CRC; run "
+                          f"`hexpipe recover {path} --out FIXED.mcap` and use that")
+    report = check_mcap(path, summary, data)
     if not report.ok:
         raise DamagedData(f"{report.sentence()}; run `hexpipe recover {path} --out "
                           "FIXED.mcap` to keep the good chunks, and use that")
