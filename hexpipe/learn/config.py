@@ -54,7 +54,8 @@ class TrainConfig:
     seed: int = bounded(0, ge=0, le=2**32 - 1)
     n_envs: int = bounded(1, ge=1, le=256)
     torch_threads: int = bounded(1, ge=1, le=256)  # 2 cores: one for physics, one for the gradient (see benchmark)
-    checkpoint_every: int = bounded(10_000, ge=1, le=1_000_000_000)  # env steps between checkpoints (model + replay buffer)
+    # env steps between checkpoints (model + replay buffer)
+    checkpoint_every: int = bounded(10_000, ge=1, le=1_000_000_000)
     eval_every: int = bounded(5_000, ge=1, le=1_000_000_000)  # env steps between deterministic evaluations
     eval_episodes: int = bounded(3, ge=1, le=1000)
     eval_episode_s: float = bounded(10.0, gt=0, le=3600)

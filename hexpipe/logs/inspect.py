@@ -15,8 +15,14 @@ def _topic_times(source: McapSource | RosbagsSource, topics: list[str]) -> dict[
     """Log times per topic without decoding payloads."""
     times: dict[str, list[int]] = {t: [] for t in topics}
     if isinstance(source, McapSource):
-        for _, channel, message in source._reader.iter_messages(log_time_order=False):
-            times[channel.topic].append(message.log_time)
+        try:
+            for _, channel, message in source._reader.iter_messages(log_time_order=False):
+                times[channel.topic].append(message.log_time)
+        except Exception as exc:  # noqa: BLE001 - damage the chunk check could not see
+            from hexpipe.errors import DamagedData
+
+            raise DamagedData(f"{source.path} could not be read ({type(exc).__name__}); run "
+                              f"`hexpipe recover {source.path} --out FIXED.mcap`") from None
     else:
         reader = source._reader
         for connection, log_ns, _ in reader.messages(connections=reader.connections):

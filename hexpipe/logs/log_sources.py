@@ -72,8 +72,17 @@ class McapSource:
 
     def metadata(self) -> dict[str, dict[str, Any]]:
         out: dict[str, dict[str, Any]] = {}
-        for record in self._reader.iter_metadata():
-            out[record.name] = decode_metadata(dict(record.metadata))
+        try:
+            for record in self._reader.iter_metadata():
+                out[record.name] = decode_metadata(dict(record.metadata))
+        except HexpipeError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a damaged metadata record
+            from hexpipe.errors import DamagedData
+
+            raise DamagedData(f"{self.path}: a metadata record is damaged "
+                              f"({type(exc).__name__}); run `hexpipe recover {self.path} --out "
+                              "FIXED.mcap` and use that") from None
         return out
 
     def _decoder(self, schema, channel):
@@ -108,8 +117,11 @@ class McapSource:
         except HexpipeError:
             raise
         except Exception as exc:  # noqa: BLE001 - corrupt chunk, bad CDR, ...
-            raise HexpipeError(f"{self.path} could not be read ({type(exc).__name__}: {exc}); "
-                               f"try `hexpipe recover {self.path} --out FIXED.mcap`") from None
+            from hexpipe.errors import DamagedData
+
+            detail = " ".join(str(exc).split())[:200]
+            raise DamagedData(f"{self.path} could not be read ({type(exc).__name__}: {detail}); "
+                              f"try `hexpipe recover {self.path} --out FIXED.mcap`") from None
 
     def close(self) -> None:
         self._file.close()

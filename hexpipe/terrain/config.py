@@ -173,19 +173,36 @@ class TerrainParams:
             if f.name not in d:
                 continue
             v = d[f.name]
-            if f.name == "layers":
-                kwargs[f.name] = tuple(_sub_from_dict(NoiseLayer, x) for x in v)
-            elif f.name in ("stones", "ground", "stalks"):
-                kwargs[f.name] = _sub_from_dict(type(getattr(cls(), f.name)), v)
-            elif f.name == "size_m":
-                kwargs[f.name] = (float(v[0]), float(v[1]))
-            elif f.name == "name":
-                kwargs[f.name] = resolve_name(v)
-            elif f.name == "seed":
-                kwargs[f.name] = int(v)
-            else:
-                kwargs[f.name] = _number(v, f.name)
+            try:
+                kwargs[f.name] = _field_from_yaml(cls, f.name, v)
+            except HexpipeError:
+                raise
+            except (TypeError, ValueError, KeyError, IndexError, AttributeError):
+                raise HexpipeError(f"terrain parameter {f.name} = {v!r} is not valid; see the "
+                                   "units table in terrain.yaml for its form") from None
         return cls(**kwargs)
+
+
+def _field_from_yaml(cls: type, name: str, v: Any) -> Any:
+    if name == "layers":
+        if not isinstance(v, (list, tuple)):
+            raise TypeError(name)
+        return tuple(_sub_from_dict(NoiseLayer, x) for x in v)
+    if name in ("stones", "ground", "stalks"):
+        return _sub_from_dict(type(getattr(cls(), name)), v)
+    if name == "size_m":
+        if not isinstance(v, (list, tuple)) or len(v) != 2:
+            raise TypeError(name)
+        return (_number(v[0], name), _number(v[1], name))
+    if name == "name":
+        if not isinstance(v, str):
+            raise TypeError(name)
+        return resolve_name(v)
+    if name == "seed":
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise TypeError(name)
+        return int(v)
+    return _number(v, name)
 
 
 def _check_finite(obj: Any, where: str) -> None:
@@ -237,6 +254,8 @@ def _check_keys(cls: type, data: dict[str, Any]) -> None:
 
 
 def _sub_from_dict(cls: type, data: dict[str, Any]) -> Any:
+    if not isinstance(data, dict):
+        raise TypeError(cls.__name__)
     _check_keys(cls, data)
     kwargs = {}
     for k, v in data.items():
