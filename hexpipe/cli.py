@@ -588,6 +588,10 @@ def compare_cmd(
         fail("--policy is used with --closed-loop; add --closed-loop or drop --policy")
     metrics = run(cfg, progress=sys.stderr.isatty())
     a, b = ("a", "b") if (log_b or closed_loop) else ("real", "sim")
+    for issue in metrics.get("input", {}).get("issues", []):  # clock trouble: say it here
+        if issue.get("kind") in ("out_of_order", "duplicate_stamps", "bad_stamps", "gap"):
+            typer.secho(f"warning: {issue['topic']}: {issue['kind']} x{issue['count']}: "
+                        f"{issue['detail']}", err=True, fg=typer.colors.YELLOW)
     joints = metrics.get("joints") or {}
     al = metrics["alignment"]
     typer.echo(f"aligned: lag {al['lag_s']:+.3f} s (imu {al['imu_lag_s']:+.3f} s), "

@@ -66,6 +66,8 @@ def fx(tmp_path_factory) -> dict[str, Path]:
     files["truncated"] = d / "truncated.mcap"
     files["truncated"].write_bytes(data[: len(data) // 2])
     files["wrongshape"] = _wrong_shape_onnx(d / "wrongshape.onnx")
+    files["nan_joints"] = _synthetic_log(d / "nan_joints.mcap", nan=True)
+    files["clock_jump"] = _synthetic_log(d / "clock_jump.mcap", jump_s=2.0)
     for name, text in {"p_kp": "kp_scale: abc\n", "p_lms": "link_mass_scale: [1.0, 1.0]\n",
                        "p_lat": "obs_latency_steps: 1000000.0\n", "p_nan": "friction: .nan\n",
                        "p_neg": "friction: -1.0\n",
@@ -81,6 +83,27 @@ def fx(tmp_path_factory) -> dict[str, Path]:
         f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
         files[name] = t / "scene.xml"
     return files
+
+
+def _synthetic_log(path: Path, nan: bool = False, jump_s: float = 0.0) -> Path:
+    """10 s at 50 Hz; NaN joint readings, or a clock that jumps back `jump_s` half way."""
+    import numpy as np
+
+    from hexpipe.logs import topics
+    from hexpipe.logs.recorder import McapRecorder
+    from hexpipe.robot.names import JOINT_NAMES
+
+    with McapRecorder(path, metadata={"source": "test_fuzz_cli"}) as rec:
+        for i in range(500):
+            t = i * 0.02 - (jump_s if i >= 250 else 0.0)
+            ns = round((t + 10.0) * 1e9)
+            cmd = 0.1 * np.sin(t + np.arange(18))
+            rec.write_joint_state(topics.JOINT_STATES, ns, JOINT_NAMES,
+                                  np.full(18, np.nan) if nan else cmd, np.zeros(18))
+            rec.write_joint_state(topics.JOINT_COMMANDS, ns, JOINT_NAMES, cmd)
+            rec.write_imu(ns, np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3),
+                          np.array([0.0, 0.0, 9.81]))
+    return path
 
 
 def _wrong_shape_onnx(path: Path) -> Path:
@@ -215,6 +238,8 @@ CASES = [
     ("compare flipped byte", ["compare", F % "flip_mid", "--out", "c"], 4),
     ("compare zstd error", ["compare", F % "flip_early", "--out", "c"], 4),
     ("recover magic only", ["recover", F % "magic", "--out", "r.mcap"], 4),
+    # misleading messages
+    ("compare NaN joint values", ["compare", F % "nan_joints", "--out", "c"], 2),
     # unchecked bundles
     ("deploy dry-run wrong shape", ["deploy", "--host", "nowhere", "--dry-run", "--policy",
                                     F % "wrongshape", "--work-dir", "dep"], 2),
@@ -268,6 +293,20 @@ def test_recover_reads_through_the_index_when_a_chunk_length_is_corrupt(fx, sand
     assert r.exit_code == 0 and "1 corrupt chunk" in r.stdout and "messages lost" in r.stdout
     r = cli("inspect", "fixed2.mcap")
     assert r.exit_code == 0, r.output
+
+
+def test_nan_joint_values_are_named_as_such(fx, sandbox):
+    r = cli("compare", fx["nan_joints"], "--out", "c")
+    assert r.exit_code == 2 and "NaN" in r.stderr and "check the joint names" not in r.stderr
+
+
+def test_a_backwards_clock_jump_is_reported_on_the_console(fx, sandbox):
+    r = cli("compare", fx["clock_jump"], "--out", "c")
+    assert r.exit_code == 0, r.output
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
+    assert any("jumped back up to 1.98" in w and "/joint_states" in w for w in warnings), \
+        r.stderr
+    assert any("duplicate_stamps x100" in w for w in warnings)
 
 
 def test_existing_outputs_replaced_only_with_force(fx, sandbox):

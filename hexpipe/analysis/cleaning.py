@@ -72,9 +72,14 @@ def clean_stream(topic: str, t_s: np.ndarray, values: dict[str, np.ndarray | Non
                             int(np.count_nonzero(~finite))))
         t = t[finite]
         arrays = {k: v[finite] for k, v in arrays.items()}
-    backwards = int(np.count_nonzero(np.diff(t) < 0))
+    steps = np.diff(t)
+    backwards = int(np.count_nonzero(steps < 0))
     if backwards:
-        issues.append(Issue("out_of_order", topic, "samples sorted by stamp", backwards))
+        jump = float(-steps.min())
+        at = float(t[int(np.argmin(steps))])
+        issues.append(Issue("out_of_order", topic, f"samples sorted by stamp; the clock jumped "
+                                                   f"back up to {jump:.3f} s (at {at:.3f} s)",
+                            backwards))
     order = np.argsort(t, kind="stable")
     t = t[order]
     arrays = {k: v[order] for k, v in arrays.items()}

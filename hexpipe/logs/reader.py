@@ -115,6 +115,7 @@ def _joint_stream(topic: str, raw: _Collected, joint_map: JointMap, t_ns: np.nda
     has_velocity = has_effort = bad_length = 0
     layouts: dict[tuple[str, ...], tuple] = {}
     seen: dict[str, None] = {}
+    mapped = np.zeros(len(JOINT_NAMES), dtype=bool)  # joints whose names the log carries
     for i, msg in enumerate(raw.messages):
         names = tuple(msg.name)
         layout = layouts.get(names)
@@ -122,6 +123,7 @@ def _joint_stream(topic: str, raw: _Collected, joint_map: JointMap, t_ns: np.nda
             layout = layouts[names] = joint_map.layout(names)
             seen.update(dict.fromkeys(names))
         src, dst, sign, offset = layout
+        mapped[dst] = True
         pos = np.asarray(msg.position, dtype=float)
         if len(pos) != len(names):
             bad_length += 1
@@ -144,6 +146,14 @@ def _joint_stream(topic: str, raw: _Collected, joint_map: JointMap, t_ns: np.nda
             issues.append(f"{name} has no {label}")
         elif 0 < count < n:
             issues.append(f"{name}: {label} in only {count} of {n} messages")
+    nan_in_log = [JOINT_NAMES[j] for j in range(len(JOINT_NAMES))
+                  if mapped[j] and n and np.all(np.isnan(position[:, j]))]
+    if nan_in_log and not bad_length:
+        raise HexpipeError(
+            f"{role} ({topic}): the log holds NaN (no number) for joint(s) "
+            f"{', '.join(nan_in_log[:6])}{' ...' if len(nan_in_log) > 6 else ''} in every "
+            "message: the names match, the values are missing (a servo readback or recorder "
+            "fault); record again or drop those joints")
     missing = [JOINT_NAMES[j] for j in range(len(JOINT_NAMES)) if np.all(np.isnan(position[:, j]))]
     if missing and n:
         issues.append(f"{name}: joints never present (NaN): {', '.join(missing)}")
