@@ -29,3 +29,9 @@ class DamagedData(HexpipeError):
     """An input file is damaged (a corrupt MCAP chunk, a truncated file)."""
 
     exit_code = EXIT_DAMAGED_DATA
+
+
+class UserInterrupted(HexpipeError):
+    """SIGINT / SIGTERM ended the command after it saved what it could (exit 130)."""
+
+    exit_code = EXIT_SIGINT

@@ -61,6 +61,12 @@ class TrainCallback(BaseCallback):
         return "" if last is None else f"eval reward {last:.1f}"
 
     def _on_step(self) -> bool:
+        if self.n_calls % 100 == 0:  # an unstable sim poisons the replay buffer: stop early
+            from hexpipe.guards import check_physics
+
+            for env in getattr(self.training_env, "envs", []):
+                u = env.unwrapped
+                check_physics(u.model, u.data, "training env")
         infos = self.locals.get("infos", [])
         rewards = self.locals.get("rewards", np.zeros(len(infos)))
         dones = self.locals.get("dones", np.zeros(len(infos), bool))

@@ -226,6 +226,13 @@ class Trainer:
         done_steps = int(model.num_timesteps)
         remaining = cfg.steps - done_steps
         callback = TrainCallback(self, eval_env, progress=progress)
+        from hexpipe import guards
+
+        guards.route_mujoco_warnings()
+        # Wall-clock guard: 10 min to set up + 0.25 s per env step (~10x what 2 cores need).
+        guards.set_wall_limit(600 + 0.25 * max(remaining, 0),
+                              f"training of {remaining} steps ran past its limit (10 min + "
+                              "0.25 s per step); the checkpoint was saved")
         interrupted = False
         try:
             if remaining > 0:
@@ -241,7 +248,9 @@ class Trainer:
             vec_env.close()
             eval_env.close()
         if interrupted:
-            raise HexpipeError(f"interrupted at {model.num_timesteps} steps; checkpoint saved. "
+            from hexpipe.errors import UserInterrupted
+
+            raise UserInterrupted(f"interrupted at {model.num_timesteps} steps; checkpoint saved. "
                                f"Continue with: hexpipe train --resume {self.run_dir}")
         model.save(str(self.run_dir / "model.zip"))
         summary = {"run_dir": str(self.run_dir), "num_timesteps": int(model.num_timesteps),

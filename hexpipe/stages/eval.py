@@ -70,7 +70,9 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
                "policy_sha256": loaded.sha256, "controller": loaded.controller,
                "open_loop": open_loop, "seed": seed, "per_episode": per_episode,
                "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
+    from hexpipe.atomic import write_text_atomic
+
+    write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2, default=float))
     labels = [f"seed {t.meta['terrain_seed']}" for t in trajectories]
     plot_speed(trajectories, out / "speed.png", v_tar_mps=env_cfg.v_tar_mps, labels=labels,
                title=f"Forward speed on {terrain} ({'open-loop CPG' if open_loop else 'policy'})")
