@@ -162,6 +162,29 @@ def set_wall_limit(seconds: float | None, what: str) -> None:
     signal.setitimer(signal.ITIMER_REAL, seconds)
 
 
+@contextmanager
+def wall_limit(seconds: float, what: str) -> Iterator[None]:
+    """`set_wall_limit` for one block (a stage inside a bigger command: `demo` runs `run`,
+    `compare --closed-loop` runs the loop); an outer, tighter limit stays in force, and the
+    outer limit comes back when the block ends."""
+    wd = _current
+    if wd is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    prev_deadline, prev_what = wd.wall_deadline, wd.wall_what
+    if prev_deadline is not None and prev_deadline <= time.monotonic() + seconds:
+        yield
+        return
+    set_wall_limit(seconds, what)
+    try:
+        yield
+    finally:
+        if prev_deadline is None:
+            set_wall_limit(None, "")
+        else:
+            set_wall_limit(max(prev_deadline - time.monotonic(), 0.01), prev_what)
+
+
 def set_signal_grace(seconds: float) -> None:
     """How long the command may take to clean up after a first SIGINT / SIGTERM (e.g. the
     robot's stand-down, or a training checkpoint) before the watchdog ends it."""
@@ -199,8 +222,12 @@ def physics_unstable(model, data) -> str | None:
     if warning is not None:
         import mujoco
 
-        if warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            return last_mujoco_warning() or "MuJoCo reported NaN, Inf or huge values in QACC"
+        w = mujoco.mjtWarning
+        for kind, field in ((w.mjWARN_BADQACC, "QACC"), (w.mjWARN_BADQVEL, "QVEL"),
+                            (w.mjWARN_BADQPOS, "QPOS"), (w.mjWARN_BADCTRL, "CTRL")):
+            if warning[kind].number > 0:
+                return (last_mujoco_warning()
+                        or f"MuJoCo reported NaN, Inf or huge values in {field}")
     for name in ("qpos", "qvel", "qacc"):
         values = getattr(data, name, None)
         if values is not None and not np.isfinite(values).all():

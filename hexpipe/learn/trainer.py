@@ -229,16 +229,16 @@ class Trainer:
         from hexpipe import guards
 
         guards.route_mujoco_warnings()
-        # Wall-clock guard: 10 min to set up + 0.25 s per env step (~10x what 2 cores need).
-        guards.set_wall_limit(600 + 0.25 * max(remaining, 0),
-                              f"training of {remaining} steps ran past its limit (10 min + "
-                              "0.25 s per step); the checkpoint was saved")
         interrupted = False
         try:
-            if remaining > 0:
-                model.learn(total_timesteps=remaining, callback=callback,
-                            reset_num_timesteps=not self.resume, tb_log_name="run",
-                            progress_bar=False)
+            # Wall-clock guard: 10 min + 0.25 s per env step (~10x what 2 cores need).
+            with guards.wall_limit(600 + 0.25 * max(remaining, 0),
+                                   f"training of {remaining} steps ran past its limit (10 min "
+                                   "+ 0.25 s per step); the checkpoint was saved"):
+                if remaining > 0:
+                    model.learn(total_timesteps=remaining, callback=callback,
+                                reset_num_timesteps=not self.resume, tb_log_name="run",
+                                progress_bar=False)
         except KeyboardInterrupt:
             interrupted = True
         finally:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -147,11 +148,16 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
     duration = cfg.resolved_duration_s
     sd = cfg.safety
     guards.set_signal_grace(sd.stand_down_s + sd.hold_s + 2.0)  # the stand-down must finish
-    if duration is not None:
-        # Start-up (policy, model) + the run + stand-down; --fast sim runs at >= 1x real time.
-        limit = 60.0 + duration + sd.stand_down_s + sd.hold_s
-        guards.set_wall_limit(limit, f"run of {duration:g} s did not end within {limit:.0f} s "
-                                     "of wall-clock time (its duration + stand-down + 60 s)")
+    # Start-up (policy, model) + the run + stand-down; --fast sim runs at >= 1x real time.
+    # No duration (the robot, until Ctrl-C): no limit.
+    limit = None if duration is None else 60.0 + duration + sd.stand_down_s + sd.hold_s
+    with guards.wall_limit(limit if limit is not None else math.inf,
+                           f"run of {duration} s did not end within {limit or 0:.0f} s of "
+                           "wall-clock time (its duration + stand-down + 60 s)"):
+        return _run(cfg, progress)
+
+
+def _run(cfg: RunConfig, progress: bool) -> dict:
     policy = None
     policy_meta: dict = {}
     if cfg.policy:
