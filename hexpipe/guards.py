@@ -106,8 +106,16 @@ class _Watchdog:
 _current: _Watchdog | None = None
 
 
+_raised = False
+
+
 def _on_signal(signum, _frame) -> None:
-    raise Interrupted(signum)
+    """First signal: unwind with Interrupted. Later ones: the watchdog ends the process in 1 s
+    (raising again would interrupt the cleanup the first one started)."""
+    global _raised
+    if not _raised:
+        _raised = True
+        raise Interrupted(signum)
 
 
 def _on_alarm(_signum, _frame) -> None:
@@ -123,6 +131,8 @@ def command_guard() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread() or _current is not None:
         yield  # signals can only be handled in the main thread; nested guards share one
         return
+    global _raised
+    _raised = False
     wd = _Watchdog()
     old_handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM,
                                                      signal.SIGALRM)}
