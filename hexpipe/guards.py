@@ -136,6 +136,7 @@ def command_guard() -> Iterator[None]:
     wd = _Watchdog()
     old_handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM,
                                                      signal.SIGALRM)}
+    old_timer, t_enter = signal.getitimer(signal.ITIMER_REAL), time.monotonic()  # pytest-timeout
     old_fd = signal.set_wakeup_fd(wd.write_fd, warn_on_full_buffer=False)
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _on_signal)
@@ -150,6 +151,9 @@ def command_guard() -> Iterator[None]:
         signal.set_wakeup_fd(old_fd)
         for s, h in old_handlers.items():
             signal.signal(s, h if h is not None else signal.SIG_DFL)
+        if old_timer[0] > 0:  # someone else's alarm (a test timeout): give it back
+            left = old_timer[0] - (time.monotonic() - t_enter)
+            signal.setitimer(signal.ITIMER_REAL, max(left, 0.001), old_timer[1])
         _current = None
         wd.thread.join(timeout=1.0)
         for fd in (wd.read_fd, wd.write_fd):

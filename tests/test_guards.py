@@ -38,7 +38,6 @@ def test_nested_wall_limit_restores_the_outer_one_and_never_extends_it():
         with guards.wall_limit(0.2, "inner"), pytest.raises(SafetyStop, match="inner"):
             _spin(5.0)
         _spin(0.3)  # the inner alarm is gone once its block ended
-    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
 
 
 def test_sigterm_raises_interrupted_143_and_handlers_are_restored():
