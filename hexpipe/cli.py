@@ -576,6 +576,14 @@ def compare_cmd(
                               "--v-tar": v_tar, "--move-time-s": move_time,
                               "--imu-offset-s": imu_offset})
     check_writable_parent(out / "metrics.json", "--out")
+    from hexpipe import guards
+
+    # Wall-clock guard from the logs' size: a recording is ~50 kB per second of robot time
+    # (measured on `run` recordings); the replay runs faster than real time, so 5 s per 50 kB.
+    size = sum(p.stat().st_size for lg in (log, log_b) if lg is not None and lg.exists()
+               for p in ([lg] if lg.is_file() else lg.rglob("*")) if p.is_file())
+    guards.set_wall_limit(300 + 5.0 * size / 50_000,
+                          f"compare of {size / 1e6:.1f} MB of logs ran past its limit")
     cfg = CompareConfig(
         log=str(log), log_b=str(log_b) if log_b else None, out=str(out), terrain=terrain,
         seed=seed, params=str(params) if params else None, joints_topic=joints_topic,
