@@ -55,8 +55,13 @@ def make_policy(path: Path, seed: int, hidden: int = 16) -> Path:
         initializer=[w1, w2])
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
     model.ir_version = 8
+    # The policy contract (runtime.policy.check_policy_contract) needs the CPG config too:
+    # copy the shipped policy's.
+    shipped = onnx.load(str(Path(__file__).resolve().parents[1] / "models" / "rocky"
+                            / "policy.onnx"))
+    cpg = next(p.value for p in shipped.metadata_props if p.key == "hexpipe.cpg")
     helper.set_model_props(model, {"hexpipe.control": json.dumps(
-        {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02})})
+        {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02}), "hexpipe.cpg": cpg})
     onnx.checker.check_model(model)
     path.parent.mkdir(parents=True, exist_ok=True)
     onnx.save(model, str(path))
