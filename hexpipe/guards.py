@@ -206,27 +206,6 @@ def set_signal_grace(seconds: float) -> None:
         _current.grace_s = float(seconds)
 
 
-def signals_received() -> int:
-    """SIGINT / SIGTERM seen by the watchdog so far (0 outside a guarded command)."""
-    return len(_current.signals) if _current is not None else 0
-
-
-@contextmanager
-def signals_to(callback) -> Iterator[None]:
-    """Route SIGINT / SIGTERM to `callback(signum)` instead of raising (the control loop's
-    controlled stand-down); the watchdog still counts them."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {s: signal.signal(s, lambda signum, _f: callback(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-
-
 # ---- unstable physics ---------------------------------------------------------------------------
 def physics_unstable(model, data) -> str | None:
     """Why a MuJoCo simulation is no longer trustworthy, or None if it is fine."""

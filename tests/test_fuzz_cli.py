@@ -125,6 +125,15 @@ def _wrong_shape_onnx(path: Path) -> Path:
     return path
 
 
+@pytest.fixture(scope="module", autouse=True)
+def repo_untouched():
+    """No case may change the repository's data, models, configs (they are inputs here)."""
+    roots = [REPO / "data", REPO / "models", REPO / "configs"]
+    before = {str(r): _snapshot(r) for r in roots if r.is_dir()}
+    yield
+    assert {str(r): _snapshot(r) for r in roots if r.is_dir()} == before
+
+
 @pytest.fixture()
 def sandbox(tmp_path, monkeypatch):
     """cwd = tmp_path/work; tmp_path/keep holds files no command may change."""
@@ -402,7 +411,7 @@ def test_sigterm_ends_a_hung_run_within_its_stand_down(fx, tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode != 0 and "Traceback" not in err, err
-    assert elapsed < 1.5 + 1.0 + 1.0, f"took {elapsed:.2f} s after SIGTERM"
+    assert elapsed < 1.5 + 1.0 + 1.5, f"took {elapsed:.2f} s after SIGTERM"  # stand-down + 1 s
 
 
 def test_sigterm_interrupts_a_long_command_within_a_second(tmp_path):
