@@ -318,6 +318,17 @@ def test_a_backwards_clock_jump_is_reported_on_the_console(fx, sandbox):
     assert any("duplicate_stamps x100" in w for w in warnings)
 
 
+def test_build_terrain_never_deletes_a_users_file_in_its_folder(sandbox):
+    work, _ = sandbox
+    assert cli("build-terrain", "flat", "--out", "t", "--no-preview").exit_code == 0
+    assert cli("build-terrain", "flat", "--out", "t", "--no-preview").exit_code == 0  # rebuild
+    (work / "t" / "notes.txt").write_text("mine\n")
+    r = cli("build-terrain", "flat", "--out", "t", "--no-preview")
+    assert r.exit_code == 2 and "notes.txt" in r.stderr
+    assert (work / "t" / "notes.txt").read_text() == "mine\n"
+    assert not [p for p in work.iterdir() if p.name.startswith(".")]
+
+
 def test_existing_outputs_replaced_only_with_force(fx, sandbox):
     work, keep = sandbox
     r = cli("randomize", "--n", "3", "--out", "sets")

@@ -31,6 +31,7 @@ ROBOT_XML = "robot.xml"
 HEIGHTFIELD_PNG = "heightfield.png"
 STALKS_STL = "stalks.stl"
 PREVIEW_PNG = "preview.png"
+BUILD_FILES = {SCENE_XML, ROBOT_XML, HEIGHTFIELD_PNG, STALKS_STL, PREVIEW_PNG, TERRAIN_YAML}
 
 
 def build(name: str, seed: int = 0, size_m: tuple[float, float] = DEFAULT_SIZE_M,
@@ -175,6 +176,15 @@ class _staging_dir:
         if exc_type is not None:
             shutil.rmtree(self.tmp, ignore_errors=True)
             return False
+        if self.final.is_dir():
+            # Never delete what build-terrain did not write (a user's notes in the folder).
+            ours = {p.name for p in self.tmp.iterdir()} | BUILD_FILES
+            extra = sorted(p.name for p in self.final.iterdir() if p.name not in ours)
+            if extra:
+                shutil.rmtree(self.tmp, ignore_errors=True)
+                raise HexpipeError(f"--out {self.final} holds files build-terrain did not "
+                                   f"write ({', '.join(extra[:5])}); move them away or choose "
+                                   "another --out")
         try:
             if self.final.exists():
                 old = self.final.parent / f".{self.final.name}.old-{uuid.uuid4().hex[:8]}"
