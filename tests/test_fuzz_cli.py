@@ -372,6 +372,40 @@ def test_every_numeric_option_has_a_documented_range():
     assert options.markdown_table() in page, "docs/option-ranges.md is out of date"
 
 
+BASE_ARGS = {  # the least each command needs to get to its option checks
+    "build-terrain": ["flat", "--no-preview"], "cpg": [], "randomize": ["--out", "r"],
+    "eval": ["--terrain", "flat", "--open-loop"], "train": ["--terrain", "flat", "--no-progress"],
+    "plot-training": [str(REPO / "models" / "rocky")],
+    "export": [str(REPO / "models" / "rocky"), "--out", "p.onnx"],
+    "run": ["--open-loop", "--fast"], "compare": ["{fx:good}", "--out", "c"],
+    "demo": ["--out", "d"], "deploy": ["--host", "nowhere", "--dry-run", "--policy", str(POLICY)],
+    "logs pull": ["--host", "nowhere", "--out", "pulled"],
+}
+
+
+def _all_numeric_options():
+    from hexpipe import options
+
+    return [(c, o) for c, table in options.RANGES.items() for o in table]
+
+
+@pytest.mark.parametrize("command, option", _all_numeric_options(),
+                         ids=[f"{c} {o}" for c, o in _all_numeric_options()])
+def test_every_numeric_option_refuses_nan_and_huge_values(command, option, fx, sandbox):
+    work, keep = sandbox
+    base = _expand(BASE_ARGS[command], fx, keep)
+    for value in ("nan", "-inf", "1e300" if "--seed" not in option else "-5"):
+        if value != "-5" and option in ("--seed", "--n", "--steps", "--smooth", "--n-obs",
+                                        "--episodes", "--i2c-bus", "--rt-priority", "--port",
+                                        "--bwlimit", "--settle-s"):
+            value = "-1" if value == "nan" else ("99999999999" if value == "1e300" else "-7")
+        r = cli(*command.split(), *base, option, value)
+        assert r.exit_code == 2, f"{command} {option} {value}: exit {r.exit_code}: {r.output}"
+        assert "Traceback" not in r.output
+        assert option in r.stderr or "Invalid value" in r.stderr, r.stderr
+    assert not list(work.iterdir()), "a refused command wrote output"
+
+
 # ---- signals: real processes -----------------------------------------------------------------
 def _spawn(*args: str, cwd: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
