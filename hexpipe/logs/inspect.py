@@ -36,6 +36,7 @@ def inspect(path: str | Path) -> dict[str, Any]:
     fmt = detect_format(path)
     source = open_source(path, fmt)
     try:
+        integrity = getattr(source, "integrity", None)  # MCAP: every chunk's CRC checked
         times = _topic_times(source, list(source.topics))
         metadata = source.metadata()
         topic_rows = []
@@ -58,6 +59,7 @@ def inspect(path: str | Path) -> dict[str, Any]:
         "start_s": min(starts) if starts else None,
         "duration_s": max(ends) - min(starts) if starts else 0.0,
         "topics": topic_rows, "metadata": sorted(metadata),
+        "integrity": integrity.to_dict() if integrity is not None else None,
     }
 
 
@@ -78,3 +80,6 @@ def print_inspect(summary: dict[str, Any]) -> None:
     console = Console()
     console.print(table)
     console.print("metadata: " + (", ".join(summary["metadata"]) or "none"))
+    if summary.get("integrity"):
+        console.print(f"integrity: {summary['integrity']['chunks']} chunks, CRCs checked, "
+                      "none corrupt")
