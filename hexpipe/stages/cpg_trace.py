@@ -124,9 +124,12 @@ def run(gait: str = "tripod", seconds: float = 10.0, out: Path = Path("cpg.csv")
 
     out.parent.mkdir(parents=True, exist_ok=True)
     header = ",".join(("t", *JOINT_NAMES))
-    np.savetxt(out, np.column_stack((t, q)), delimiter=",", header=header, comments="",
-               fmt="%.6f")
-    sidecar_path.write_text(json.dumps(sidecar, indent=2) + "\n")
+    from hexpipe.atomic import atomic_output, write_text_atomic
+
+    with atomic_output(out) as tmp:  # a failure or Ctrl-C leaves no half-written CSV
+        np.savetxt(tmp, np.column_stack((t, q)), delimiter=",", header=header, comments="",
+                   fmt="%.6f")
+    write_text_atomic(sidecar_path, json.dumps(sidecar, indent=2) + "\n")
     if plot is not None:
         Path(plot).parent.mkdir(parents=True, exist_ok=True)
         plot_traces(Path(plot), t, q, stance, config, g0, g1, at_s)
