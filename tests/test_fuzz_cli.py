@@ -165,7 +165,6 @@ def _snapshot(root: Path) -> dict[str, tuple]:
 # ---- the cases ---------------------------------------------------------------------------------
 K = "{keep}"  # replaced by the sandbox's keep folder
 F = "{fx:%s}"  # replaced by a fixture file
-PARAMS_BY_ISSUE_10 = "typed physical parameters: issue 10 (sim/randomization) owns this"
 
 CASES = [
     # tracebacks -> one line (exit 2)
@@ -199,6 +198,9 @@ CASES = [
                           F % "p_kp"], 2),
     ("run link_mass_scale 2", ["run", "--open-loop", "--duration", "1", "--fast", "--params",
                                F % "p_lms"], 2),
+    ("compare kp_scale abc", ["compare", F % "good", "--params", F % "p_kp", "--out", "c"], 2),
+    ("compare link_mass_scale 2", ["compare", F % "good", "--params", F % "p_lms", "--out",
+                                   "c"], 2),
     # accepted nonsense -> refused
     ("run max-tilt -5", ["run", "--open-loop", "--duration", "1", "--fast", "--max-tilt-deg",
                          "-5"], 2),
@@ -254,7 +256,6 @@ CASES = [
                                     F % "wrongshape", "--work-dir", "dep"], 2),
 ]
 
-XFAIL = {"run kp_scale abc": PARAMS_BY_ISSUE_10, "run link_mass_scale 2": PARAMS_BY_ISSUE_10}
 
 
 def _expand(args, fx, keep: Path) -> list[str]:
@@ -268,9 +269,7 @@ def _expand(args, fx, keep: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("name, args, code", CASES, ids=[c[0] for c in CASES])
-def test_bad_input_fails_cleanly(name, args, code, fx, sandbox, request):
-    if name in XFAIL:
-        request.applymarker(pytest.mark.xfail(reason=XFAIL[name], strict=False))
+def test_bad_input_fails_cleanly(name, args, code, fx, sandbox):
     work, keep = sandbox
     t0 = time.monotonic()
     r = cli(*_expand(args, fx, keep))

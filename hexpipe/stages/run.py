@@ -84,8 +84,14 @@ def _open_backend(cfg: RunConfig):
         from hexpipe.runtime.sim_backend import open_sim
 
         route_mujoco_warnings()
+        try:
+            return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params)
+        except (TypeError, ValueError, IndexError, KeyError) as exc:
+            if not cfg.params:
+                raise
+            from hexpipe.guards import params_error
 
-        return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params)
+            raise params_error(cfg.params, exc) from None
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
 
     h = cfg.hiwonder
