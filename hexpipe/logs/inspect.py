@@ -15,8 +15,14 @@ def _topic_times(source: McapSource | RosbagsSource, topics: list[str]) -> dict[
     """Log times per topic without decoding payloads."""
     times: dict[str, list[int]] = {t: [] for t in topics}
     if isinstance(source, McapSource):
-        for _, channel, message in source._reader.iter_messages(log_time_order=False):
-            times[channel.topic].append(message.log_time)
+        try:
+            for _, channel, message in source._reader.iter_messages(log_time_order=False):
+                times[channel.topic].append(message.log_time)
+        except Exception as exc:  # noqa: BLE001 - damage the chunk check could not see
+            from hexpipe.errors import DamagedData
+
+            raise DamagedData(f"{source.path} could not be read ({type(exc).__name__}); run "
+                              f"`hexpipe recover {source.path} --out FIXED.mcap`") from None
     else:
         reader = source._reader
         for connection, log_ns, _ in reader.messages(connections=reader.connections):
@@ -30,6 +36,7 @@ def inspect(path: str | Path) -> dict[str, Any]:
     fmt = detect_format(path)
     source = open_source(path, fmt)
     try:
+        integrity = getattr(source, "integrity", None)  # MCAP: every chunk's CRC checked
         times = _topic_times(source, list(source.topics))
         metadata = source.metadata()
         topic_rows = []
@@ -52,6 +59,7 @@ def inspect(path: str | Path) -> dict[str, Any]:
         "start_s": min(starts) if starts else None,
         "duration_s": max(ends) - min(starts) if starts else 0.0,
         "topics": topic_rows, "metadata": sorted(metadata),
+        "integrity": integrity.to_dict() if integrity is not None else None,
     }
 
 
@@ -72,3 +80,6 @@ def print_inspect(summary: dict[str, Any]) -> None:
     console = Console()
     console.print(table)
     console.print("metadata: " + (", ".join(summary["metadata"]) or "none"))
+    if summary.get("integrity"):
+        console.print(f"integrity: {summary['integrity']['chunks']} chunks, CRCs checked, "
+                      "none corrupt")

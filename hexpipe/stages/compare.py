@@ -198,7 +198,9 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
     title = (f"hexpipe compare: {Path(cfg.log).name} vs "
              f"{Path(cfg.log_b).name if cfg.log_b else 'sim (' + cfg.terrain + ')'}")
     write_html(out / "report.html", metrics, final, labels, title)
-    (out / "metrics.json").write_text(jsonio.dumps(metrics, indent=2) + "\n")
+    from hexpipe.atomic import write_text_atomic
+
+    write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2) + "\n")
     (out / "config.json").write_text(jsonio.dumps(_jsonable(asdict(cfg)), indent=2) + "\n")
     return metrics
 
@@ -213,13 +215,23 @@ def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool, after_read=No
     cfg = after_read(cfg) if after_read is not None else resolve_terrain(cfg)
     timing["read"] = time.perf_counter() - t
     t = time.perf_counter()
+    from hexpipe.guards import route_mujoco_warnings
+
+    route_mujoco_warnings()
     params = None
     if cfg.params:
         from hexpipe.runtime.sim_backend import load_params_file
 
         params = load_params_file(cfg.params)
     with tempfile.TemporaryDirectory(prefix="hexpipe-scene-") as tmp:
-        model, heightmap = load_replay_model(cfg.terrain, cfg.seed, Path(tmp), params)
+        try:
+            model, heightmap = load_replay_model(cfg.terrain, cfg.seed, Path(tmp), params)
+        except (TypeError, ValueError, IndexError, KeyError) as exc:
+            if not cfg.params:
+                raise
+            from hexpipe.guards import params_error
+
+            raise params_error(cfg.params, exc) from None
     prepared = prepare_log(log, model_dt_s=float(model.opt.timestep), grid_hz=cfg.grid_hz,
                            imu_offset_s=cfg.imu_offset_s)
     timing["prepare"] = time.perf_counter() - t
@@ -266,9 +278,16 @@ def _closed_loop(cfg: CompareConfig, timing: dict, after_read=None):
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     record = out / "closed_loop_sim.mcap"
-    run_loop(RunConfig(backend="sim", policy=cfg.closed_loop_policy, terrain=cfg.terrain,
-                       duration_s=duration_s, record=str(record), params=cfg.params,
-                       realtime=False, seed=cfg.seed), progress=False)
+    summary = run_loop(RunConfig(backend="sim", policy=cfg.closed_loop_policy,
+                                 terrain=cfg.terrain, duration_s=duration_s,
+                                 record=str(record), params=cfg.params, realtime=False,
+                                 seed=cfg.seed), progress=False)
+    if summary["end_reason"] == "safety_stop":
+        from hexpipe.errors import SafetyStop
+
+        trips = ", ".join(t["reason"] for t in summary["safety"]["trips"])
+        raise SafetyStop(f"the closed-loop sim run stopped early ({trips}); its comparison "
+                         "would be meaningless: check --params and the policy")
     timing["closed_loop_sim"] = time.perf_counter() - t
     metrics, pair, _, heightmap = _log_vs_log(replace(cfg, log_b=str(record)), timing)
     metrics["input"]["mode"] = "closed-loop"

@@ -33,6 +33,12 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
         raise HexpipeError(f"--episodes must be >= 1, got {episodes}")
     if episode_s <= 0:
         raise HexpipeError(f"--episode-s must be positive, got {episode_s}")
+    if not 0 <= seed < 2**32 - episodes:
+        raise HexpipeError(f"--seed = {seed} is out of range; allowed: 0 .. 2^32-1 (minus "
+                           "--episodes)")
+    from hexpipe.guards import route_mujoco_warnings
+
+    route_mujoco_warnings()
     terrain = resolve_name(terrain)
     loaded = load_policy(policy)
     base_env = {k: v for k, v in loaded.env_config.items() if k not in ("terrain",)}
@@ -64,7 +70,9 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
                "policy_sha256": loaded.sha256, "controller": loaded.controller,
                "open_loop": open_loop, "seed": seed, "per_episode": per_episode,
                "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
-    (out / "metrics.json").write_text(jsonio.dumps(metrics, indent=2, default=float))
+    from hexpipe.atomic import write_text_atomic
+
+    write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2, default=float))
     labels = [f"seed {t.meta['terrain_seed']}" for t in trajectories]
     plot_speed(trajectories, out / "speed.png", v_tar_mps=env_cfg.v_tar_mps, labels=labels,
                title=f"Forward speed on {terrain} ({'open-loop CPG' if open_loop else 'policy'})")

@@ -13,6 +13,7 @@ config, the policy's metadata, the backend description and, at the end, the loop
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import time
 from collections.abc import Iterator
@@ -79,9 +80,18 @@ def cpg_from_config(cfg: dict, cpg_dt_s: float):
 
 def _open_backend(cfg: RunConfig):
     if cfg.backend == "sim":
+        from hexpipe.guards import route_mujoco_warnings
         from hexpipe.runtime.sim_backend import open_sim
 
-        return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params)
+        route_mujoco_warnings()
+        try:
+            return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params)
+        except (TypeError, ValueError, IndexError, KeyError) as exc:
+            if not cfg.params:
+                raise
+            from hexpipe.guards import params_error
+
+            raise params_error(cfg.params, exc) from None
     from hexpipe.runtime.hiwonder import bringup
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
 
@@ -142,7 +152,22 @@ def summary_path(record: str | Path) -> Path:
 
 def run(cfg: RunConfig, progress: bool = True) -> dict:
     """Run the loop; returns the summary dict (also written beside the recording)."""
+    from hexpipe import guards
+
     _validate(cfg)
+    duration = cfg.resolved_duration_s
+    sd = cfg.safety
+    guards.set_signal_grace(sd.stand_down_s + sd.hold_s + 2.0)  # the stand-down must finish
+    # Start-up (policy, model) + the run + stand-down; --fast sim runs at >= 1x real time.
+    # No duration (the robot, until Ctrl-C): no limit.
+    limit = None if duration is None else 60.0 + duration + sd.stand_down_s + sd.hold_s
+    with guards.wall_limit(limit if limit is not None else math.inf,
+                           f"run of {duration} s did not end within {limit or 0:.0f} s of "
+                           "wall-clock time (its duration + stand-down + 60 s)"):
+        return _run(cfg, progress)
+
+
+def _run(cfg: RunConfig, progress: bool) -> dict:
     policy = None
     policy_meta: dict = {}
     if cfg.policy:
@@ -197,8 +222,10 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
                "safety": result.safety, "record": cfg.record, "config": run_meta}
     if cfg.record:
         from hexpipe import jsonio
+        from hexpipe.atomic import write_text_atomic
 
-        summary_path(cfg.record).write_text(jsonio.dumps(summary, indent=2, default=_jsonable))
+        write_text_atomic(summary_path(cfg.record),
+                          jsonio.dumps(summary, indent=2, default=_jsonable))
     return summary
 
 
