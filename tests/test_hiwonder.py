@@ -13,6 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hexpipe.control.attitude import AttitudeFilter as ComplementaryFilter
+from hexpipe.control.attitude import body_up
+from hexpipe.control.quaternion import quat_mul as quat_multiply
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.names import JOINT_NAMES
 from hexpipe.runtime.emulators.fake_mpu6050 import FakeMPU6050
@@ -25,7 +28,6 @@ from hexpipe.runtime.hiwonder.calibration import (
     JointCalibration,
 )
 from hexpipe.runtime.hiwonder.mpu6050 import MPU6050, ImuError, axis_map_matrix
-from hexpipe.runtime.hiwonder.orientation import ComplementaryFilter, body_up, quat_multiply
 from hexpipe.runtime.hiwonder.servo_bus import (
     ServoBus,
     ServoChecksumError,

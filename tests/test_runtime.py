@@ -15,18 +15,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hexpipe.control.attitude import AttitudeFilter
 from hexpipe.control.estimator import (
-    AttitudeFilter,
     BodyVelocityEstimator,
     foot_positions_body,
     quat_to_matrix,
     tilt_angle_rad,
 )
+from hexpipe.control.sensor_model import PRESETS
 from hexpipe.logs import topics
 from hexpipe.robot.names import FOOT_SITES, JOINT_NAMES
 from hexpipe.robot.spec import JETHEXA
 from hexpipe.runtime.backend import SensorFrame
-from hexpipe.runtime.config import RunConfig, SimFaults, SimSensorConfig
+from hexpipe.runtime.config import RunConfig, SimFaults
 from hexpipe.runtime.loop import ControlLoop, LoopTiming, Pacer
 from hexpipe.runtime.safety import SafetyConfig, SafetyLayer, SafetyState
 
@@ -85,7 +86,7 @@ def test_velocity_estimator_integrates_acceleration_and_trusts_static_feet():
 
 
 def test_attitude_filter_converges_to_a_static_tilt():
-    filt = AttitudeFilter(kp=2.0)
+    filt = AttitudeFilter(tau_s=0.5)
     q_true = _quat_about_x(math.radians(15))
     accel = quat_to_matrix(q_true).T @ np.array([0.0, 0.0, G])
     filt.update(np.zeros(3), [0.0, 0.0, G], 0.02)  # starts level
@@ -289,11 +290,13 @@ def test_sim_backend_models_robot_sensors():
         backend.command(JETHEXA.home_joint_rad, 0.02)
         backend.advance(0.02)
         frame = backend.read()
-    step = SimSensorConfig().joint_resolution_rad
+    step = PRESETS["robot"].joint_resolution_rad
     units = frame.joint_pos_rad / step
     np.testing.assert_allclose(units, np.round(units), atol=1e-9)  # 0.24 deg steps
     assert abs(frame.accel_body_mps2[2] - G) < 0.5  # gravity in the accelerometer
-    assert frame.quat_wxyz is not None and tilt_angle_rad(frame.quat_wxyz) < 0.05
+    assert frame.quat_wxyz is None  # raw MPU6050: the pipeline's attitude filter makes it
+    stamps = frame.extra["joint_pos_stamps_s"]
+    assert stamps.max() < frame.stamp_s and stamps.min() < stamps.max()  # round-robin bus
     assert frame.stamp_s == pytest.approx(0.5)
     assert "lin_vel_body_mps" in frame.extra["ground_truth"]
 
@@ -522,7 +525,7 @@ def test_run_with_a_randomized_parameter_set(tmp_path):
     path = tmp_path / "set_000.yaml"
     path.write_text(yaml.safe_dump({"name": "t", "seed": 0, "index": 0, "params": params}))
     loaded = load_params_file(path)
-    assert loaded == params
+    assert {k: loaded.to_dict()[k] for k in params} == params
     backend = SimBackend(None, params=loaded)
     nominal = SimBackend(None)
     torso = backend.model.body("torso").id

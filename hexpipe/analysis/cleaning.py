@@ -28,7 +28,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from hexpipe.analysis.signals import GRAVITY_MPS2, derivative, quat_normalize, remove_gravity
-from hexpipe.control.quaternion import quat_mul, small_rotation_quat
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.names import JOINT_NAMES
 
@@ -154,29 +153,16 @@ def derive_velocity(stream: CleanStream, key: str = "position") -> np.ndarray:
 
 def estimate_orientation(t_s: np.ndarray, gyro_radps: np.ndarray, accel_mps2: np.ndarray,
                          tau_s: float = 1.0) -> np.ndarray:
-    """Complementary filter: integrate the gyro, pull roll/pitch towards the accelerometer's
-    gravity direction with time constant `tau_s`. Yaw starts at 0 and drifts with the gyro.
-    Returns quaternions (N, 4) w, x, y, z.
-    """
-    from hexpipe.analysis.signals import quat_to_rotmat
+    """The robot's attitude filter (`hexpipe.control.attitude.AttitudeFilter`) run over a log:
+    levelled from the first accelerometer sample, yaw from 0. Returns (N, 4) w, x, y, z."""
+    from hexpipe.control.attitude import AttitudeFilter
 
     n = len(t_s)
     q = np.empty((n, 4))
-    a0 = accel_mps2[0] / max(np.linalg.norm(accel_mps2[0]), 1e-9)
-    roll, pitch = np.arctan2(a0[1], a0[2]), np.arctan2(-a0[0], np.hypot(a0[1], a0[2]))
-    cr, sr, cp, sp = np.cos(roll / 2), np.sin(roll / 2), np.cos(pitch / 2), np.sin(pitch / 2)
-    q[0] = (cr * cp, sr * cp, cr * sp, -sr * sp)
+    filt = AttitudeFilter(tau_s=tau_s)
+    q[0] = filt.reset(accel_mps2[0])
     for k in range(1, n):
-        dt = t_s[k] - t_s[k - 1]
-        w = gyro_radps[k - 1]
-        # Tilt correction: rotate the body so that measured "up" moves towards world up.
-        rot = quat_to_rotmat(q[k - 1:k])[0]
-        up_meas = rot @ (accel_mps2[k] / max(np.linalg.norm(accel_mps2[k]), 1e-9))
-        corr_world = np.cross(up_meas, [0.0, 0.0, 1.0]) * (dt / tau_s)
-        w_total = w + rot.T @ corr_world
-        dq = small_rotation_quat(w_total * dt)
-        q[k] = quat_mul(q[k - 1], dq)
-        q[k] /= np.linalg.norm(q[k])
+        q[k] = filt.update(gyro_radps[k - 1], accel_mps2[k], t_s[k] - t_s[k - 1])
     return q
 
 

@@ -33,7 +33,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from hexpipe.control.quaternion import quat_mul
 from hexpipe.robot.spec import JETHEXA, JetHexaSpec
 
 GRAVITY_MPS2 = 9.81
@@ -135,51 +134,3 @@ class BodyVelocityEstimator:
             v = np.zeros(3)  # a NaN input must not poison every later estimate
         self.v_body_mps = v
         return v.copy()
-
-
-class AttitudeFilter:
-    """Orientation from gyro + accelerometer (Mahony complementary filter), for IMUs without
-    an on-chip orientation (the MPU6050 read raw, no DMP).
-
-    The gyro is integrated; the accelerometer's gravity direction pulls roll and pitch back with
-    gain `kp` [1/s] (time constant ~1/kp) when the specific force is within `accel_gate` of 1 g
-    (a robot stepping hard is not a gravity reference). Yaw is unobservable and drifts with the
-    gyro bias, as on the robot's own filter. The first update levels from the accelerometer.
-    """
-
-    def __init__(self, kp: float = 1.0, ki: float = 0.02, accel_gate: float = 0.25,
-                 gravity_mps2: float = GRAVITY_MPS2) -> None:
-        self.kp, self.ki, self.accel_gate, self.gravity_mps2 = kp, ki, accel_gate, gravity_mps2
-        self.reset()
-
-    def reset(self) -> None:
-        self.quat_wxyz: np.ndarray | None = None
-        self._bias_integral = np.zeros(3)
-
-    def _level_from_accel(self, accel: np.ndarray) -> np.ndarray:
-        ax, ay, az = accel / max(np.linalg.norm(accel), 1e-9)
-        roll, pitch = np.arctan2(ay, az), np.arctan2(-ax, np.hypot(ay, az))
-        cr, sr, cp, sp = np.cos(roll / 2), np.sin(roll / 2), np.cos(pitch / 2), np.sin(pitch / 2)
-        return np.array([cr * cp, sr * cp, cr * sp, -sr * sp])
-
-    def update(self, gyro_radps: np.ndarray, accel_with_gravity_mps2: np.ndarray,
-               dt_s: float) -> np.ndarray:
-        """One step; returns the body->world quaternion (w, x, y, z)."""
-        gyro = np.asarray(gyro_radps, dtype=np.float64).reshape(3)
-        accel = np.asarray(accel_with_gravity_mps2, dtype=np.float64).reshape(3)
-        if not (np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel))):
-            return (self.quat_wxyz if self.quat_wxyz is not None
-                    else np.array([1.0, 0.0, 0.0, 0.0])).copy()
-        if self.quat_wxyz is None:
-            self.quat_wxyz = self._level_from_accel(accel)
-            return self.quat_wxyz.copy()
-        omega = gyro.copy()
-        norm = np.linalg.norm(accel)
-        if abs(norm / self.gravity_mps2 - 1.0) < self.accel_gate:
-            up_body = quat_to_matrix(self.quat_wxyz)[2]  # world z seen in the body frame
-            err = np.cross(accel / norm, up_body)
-            self._bias_integral += self.ki * err * dt_s
-            omega += self.kp * err + self._bias_integral
-        q = self.quat_wxyz + 0.5 * dt_s * quat_mul(self.quat_wxyz, np.concatenate([[0.0], omega]))
-        self.quat_wxyz = q / np.linalg.norm(q)
-        return self.quat_wxyz.copy()

@@ -6,40 +6,13 @@ loop runs at the rate the policy was trained for. `rate_hz` only overrides that 
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 
 from hexpipe.control.estimator import EstimatorConfig
-from hexpipe.robot.spec import JETHEXA
+from hexpipe.control.sensor_model import SensorConfig
 from hexpipe.runtime.safety import SafetyConfig
 
 BACKENDS = ("sim", "hiwonder")
-
-
-@dataclass(frozen=True)
-class SimSensorConfig:
-    """How the sim backend degrades MuJoCo's perfect sensors to the real robot's (FACTS.md).
-
-    Biases are drawn once per run from the run's seed; noise is white, per sample.
-    """
-
-    # HX-35H readback: 1000 units over 240 deg -> positions come in 0.24 deg steps.
-    joint_resolution_rad: float = JETHEXA.servo.position_resolution_rad
-    joint_noise_rad: float = 0.0  # extra white noise before quantization
-    # MPU6050 gyro: datasheet noise ~0.005 deg/s/sqrt(Hz); body vibration on a walking robot
-    # dominates, so 0.01 rad/s per sample; residual bias after power-on calibration U(+-0.02).
-    gyro_noise_radps: float = 0.01
-    gyro_bias_radps: float = 0.02
-    # MPU6050 accel: ~400 ug/sqrt(Hz) plus vibration -> 0.05 m/s^2; zero-g offset after
-    # calibration U(+-0.1) m/s^2 per axis. Gravity stays in the reading, as on the robot.
-    accel_noise_mps2: float = 0.05
-    accel_bias_mps2: float = 0.1
-    # DMP orientation: jitter of the fused quaternion [rad] and its yaw drift (no magnetometer).
-    quat_noise_rad: float = math.radians(0.3)
-    yaw_drift_radps: float = math.radians(1.0) / 60.0  # about 1 deg per minute
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -81,7 +54,8 @@ class RunConfig:
     rt_priority: int | None = None  # SCHED_FIFO priority of the loop thread (1..99; needs root)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
-    sensors: SimSensorConfig = field(default_factory=SimSensorConfig)
+    # sim: the simulated robot's sensors (preset robot, bus lx115200 by default)
+    sensors: SensorConfig = field(default_factory=lambda: SensorConfig(preset="robot"))
     faults: SimFaults = field(default_factory=SimFaults)
     hiwonder: HiwonderConfig = field(default_factory=HiwonderConfig)
 

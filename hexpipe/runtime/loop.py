@@ -2,12 +2,14 @@
 
 One tick, every 1 / rate_hz seconds (the policy period from the policy's metadata):
 
-    read sensors -> orientation (IMU quaternion, or `AttitudeFilter` when the IMU gives none)
-    -> safety checks (NaN, stale, tilt) -> joint velocities by finite differences (the servos
-    report none) -> body velocity (`BodyVelocityEstimator`, stance from the commanded CPG phase)
-    -> `build_observation` (THE builder) -> policy (ONNX) -> `ActionMapping` -> CPG (one period at
-    its cpg_dt) -> `SafetyLayer.filter` (limits, rate, hold / stand-down) -> backend.command ->
-    record -> backend.advance (sim physics; no-op on hardware) -> wait for the next deadline.
+    read sensors -> `ObservationPipeline.update` (THE pipeline, the env's too: per-joint
+    velocities, attitude filter, stance from the commanded CPG phase, body-velocity estimator,
+    `build_observation`) -> safety checks (NaN, stale, tilt) -> policy (ONNX) ->
+    `ActionMapping` -> CPG (one period at its cpg_dt) -> `SafetyLayer.filter` (limits, rate,
+    hold / stand-down) -> backend.command -> record -> backend.advance (sim physics; no-op on
+    hardware) -> wait for the next deadline -> read sensors ...
+
+The first tick uses the frame `backend.start()` returned (as the env's reset observation).
 
 Pacing uses absolute deadlines t0 + k * period (no drift); the wait sleeps until shortly
 before the deadline and spins the rest (`spin_s`), because `time.sleep` alone wakes up to a
@@ -28,8 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hexpipe.control.action_mapping import ACTION_SIZE, ActionMapping
-from hexpipe.control.estimator import AttitudeFilter, BodyVelocityEstimator
-from hexpipe.control.observation import build_observation
+from hexpipe.control.estimator import BodyVelocityEstimator
+from hexpipe.control.frame import joint_stamps  # noqa: F401 - re-exported
+from hexpipe.control.pipeline import ObservationPipeline
 from hexpipe.logs import topics
 from hexpipe.robot.names import JOINT_NAMES
 from hexpipe.runtime.backend import Backend, SensorFrame
@@ -114,14 +117,6 @@ class Pacer:
         timing.late_s.append(max(self.clock() - deadline, 0.0))
 
 
-def joint_stamps(frame: SensorFrame) -> np.ndarray:
-    """(18,) reading time of each joint: the backend's per-joint stamps, else the frame's."""
-    per_joint = frame.extra.get("joint_pos_stamps_s") if frame.extra else None
-    if per_joint is not None:
-        return np.asarray(per_joint, dtype=np.float64).reshape(18).copy()
-    return np.full(18, float(frame.joint_pos_stamp_s))
-
-
 def stance_mask_from_cpg(cpg) -> np.ndarray | None:
     """Which legs the CPG commands in stance now, or None if the CPG cannot say."""
     fn = getattr(getattr(cpg, "network", None), "hip_in_stance", None)
@@ -143,7 +138,7 @@ class ControlLoop:
     """Runs a backend with policy + CPG + safety at a fixed rate (see the module docstring)."""
 
     def __init__(self, backend: Backend, cpg, safety: SafetyLayer,
-                 estimator: BodyVelocityEstimator, *, rate_hz: float,
+                 estimator: ObservationPipeline | BodyVelocityEstimator, *, rate_hz: float,
                  nominal_rate_cpm: float, policy: Callable[[np.ndarray], np.ndarray] | None = None,
                  mapping: ActionMapping | None = None, duration_s: float | None = None,
                  realtime: bool = True, recorder=None, rng: np.random.Generator | None = None,
@@ -152,14 +147,19 @@ class ControlLoop:
                  on_tick: Callable[[int, float], None] | None = None) -> None:
         if rate_hz <= 0:
             raise ValueError("rate_hz must be positive")
-        self.backend, self.cpg, self.safety, self.estimator = backend, cpg, safety, estimator
+        self.backend, self.cpg, self.safety = backend, cpg, safety
         self.policy, self.mapping = policy, mapping or ActionMapping()
         self.period_s = 1.0 / rate_hz
+        if isinstance(estimator, BodyVelocityEstimator):  # the estimator alone: default pipeline
+            pipeline = ObservationPipeline(self.period_s, "estimated", estimator.config)
+        else:
+            pipeline = estimator
+        self.pipeline = pipeline
+        self.estimator = pipeline.estimator
         self.nominal_rate_cpm = float(nominal_rate_cpm)
         self.duration_s, self.realtime, self.recorder = duration_s, realtime, recorder
         self.rng = rng or np.random.default_rng(0)
         self.clock, self.sleep, self.on_tick = clock, sleep, on_tick
-        self.attitude = AttitudeFilter()
         self.timing = LoopTiming(self.period_s, paced=realtime)
         self._stop_reason: str | None = None
         self._abort = False
@@ -177,14 +177,9 @@ class ControlLoop:
         backend = self.backend
         frame = backend.start()
         self.cpg.reset(self.rng)
-        self.estimator.reset()
-        self.attitude.reset()
+        self.pipeline.reset()
         self.safety.start(frame.stamp_s, frame.joint_pos_rad)
         t_begin = frame.stamp_s
-        prev_q, prev_q_stamps = frame.joint_pos_rad.copy(), joint_stamps(frame)
-        prev_imu_stamp = frame.imu_stamp_s
-        last_joint_stamp = frame.joint_pos_stamp_s
-        joint_vel = np.zeros(18)
         self._record_events()
         # Backends with their own threads (the hiwonder bus worker) need the GIL while we wait.
         threaded = bool(getattr(backend, "threaded", False))
@@ -196,46 +191,25 @@ class ControlLoop:
             while True:
                 tick_start = self.clock()
                 self.timing.tick_start_s.append(tick_start)
-                try:
-                    frame = backend.read()
-                except Exception as exc:  # noqa: BLE001 - any driver failure is a safety stop
-                    # No reading, no control: the servos keep the last (safe) command.
-                    self.safety.trip(frame.stamp_s, "sensor_error",
-                                     error=f"{type(exc).__name__}: {exc}")
-                    end_reason = "safety_stop"
-                    break
+                if ticks > 0:
+                    try:
+                        frame = backend.read()
+                    except Exception as exc:  # noqa: BLE001 - any driver failure: safety stop
+                        # No reading, no control: the servos keep the last (safe) command.
+                        self.safety.trip(frame.stamp_s, "sensor_error",
+                                         error=f"{type(exc).__name__}: {exc}")
+                        end_reason = "safety_stop"
+                        break
                 now = frame.stamp_s
-                # Orientation: the IMU's own if it has one, else our filter on gyro + accel.
-                imu_dt = frame.imu_stamp_s - prev_imu_stamp
-                prev_imu_stamp = frame.imu_stamp_s
-                quat = frame.quat_wxyz
-                if quat is None:
-                    quat = self.attitude.update(frame.gyro_body_radps, frame.accel_body_mps2,
-                                                imu_dt if imu_dt > 0 else self.period_s)
+                stance = stance_mask_from_cpg(self.cpg)
+                obs = self.pipeline.update(frame, stance)
+                quat, joint_vel, stance = (self.pipeline.quat, self.pipeline.joint_vel,
+                                           self.pipeline.stance)
                 self.safety.check(frame, quat)
                 if self._stop_reason is not None:
                     self.safety.request_stand_down(now, self._stop_reason)
                 if self.duration_s is not None and now - t_begin >= self.duration_s:
                     self.safety.request_stand_down(now, "duration")
-                # Joint velocities by finite differences, per joint over its own reading times
-                # (a round-robin servo readback refreshes only a few joints a tick).
-                stamps = joint_stamps(frame)
-                fresh = stamps > prev_q_stamps
-                if fresh.any():
-                    dt_j = stamps[fresh] - prev_q_stamps[fresh]
-                    joint_vel[fresh] = (frame.joint_pos_rad[fresh] - prev_q[fresh]) / dt_j
-                    prev_q[fresh] = frame.joint_pos_rad[fresh]
-                    prev_q_stamps[fresh] = stamps[fresh]
-                dq_dt = frame.joint_pos_stamp_s - last_joint_stamp
-                last_joint_stamp = frame.joint_pos_stamp_s
-                stance = stance_mask_from_cpg(self.cpg)
-                if stance is None:
-                    stance = np.ones(6, dtype=bool)
-                v_body = self.estimator.update(frame.gyro_body_radps, frame.accel_body_mps2,
-                                               quat, frame.joint_pos_rad, stance,
-                                               dt_s=dq_dt if dq_dt > 0 else None)
-                obs = build_observation(quat, v_body, frame.gyro_body_radps,
-                                        frame.joint_pos_rad, joint_vel)
                 action = np.zeros(ACTION_SIZE)
                 t_pol = self.clock()
                 if self.policy is not None and self.safety.state == SafetyState.RUN:

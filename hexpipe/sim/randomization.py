@@ -1,10 +1,11 @@
 """Domain randomization: one pure sampler, one applier.
 
-`sample_params(cfg, rng)` draws one physical parameter set (a plain dict, JSON/YAML-safe) from the
-ranges in `RandomizationConfig`; `apply_params(model, params, nominal)` writes it into an MjModel,
-starting from the nominal values each time so repeated resets never compound. The same dict is
-what `hexpipe randomize` writes to disk, what the env reports in `info["randomization"]`, and what
-`hexpipe run --backend sim --params FILE` loads as the "real" robot.
+`sample_params(cfg, rng)` draws one physical parameter set (`hexpipe.sim.params.PhysicalParams`)
+from the ranges in `RandomizationConfig`; `apply_params(model, params, nominal)` writes it into an
+MjModel, starting from the nominal values each time so repeated resets never compound. The same
+set is what `hexpipe randomize` writes to disk, what the env reports (as a dict) in
+`info["randomization"]`, and what `hexpipe run --backend sim --params FILE` loads as the "real"
+robot.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexpipe.config import bounded
 from hexpipe.robot.names import JOINT_NAMES
+from hexpipe.sim.params import PhysicalParams, as_params
 
 # Evaluation terrain seeds start here (training draws its seeds from the episode rng, so these
 # are held out in practice); `hexpipe eval` and the trainer's periodic eval both use them.
@@ -23,63 +26,68 @@ EVAL_TERRAIN_SEED_BASE = 900_000
 @dataclass(frozen=True)
 class RandomizationConfig:
     enabled: bool = True
-    friction: tuple[float, float] = (0.5, 1.25)  # ground/foot sliding friction: U(0.5, 1.25)
-    torso_mass_scale: tuple[float, float] = (0.85, 1.2)  # torso mass x U(0.85, 1.2)
-    torso_com_offset_m: float = 0.015  # torso CoM shift in x and y: U(-1.5, 1.5) cm
-    link_mass_scale: tuple[float, float] = (0.9, 1.1)  # each leg link mass x U(0.9, 1.1)
-    damping_scale: tuple[float, float] = (0.5, 2.0)  # joint damping x logU(0.5, 2)
-    frictionloss_scale: tuple[float, float] = (0.5, 2.0)  # joint friction x logU(0.5, 2)
-    kp_scale: tuple[float, float] = (0.8, 1.2)  # servo kp x U(0.8, 1.2) (per joint)
-    torque_scale: tuple[float, float] = (0.8, 1.05)  # motor strength x U(0.8, 1.05)
-    obs_latency_steps: tuple[int, int] = (0, 1)  # observation delay: integer U{0, 1} steps
-    action_latency_steps: tuple[int, int] = (0, 1)  # action delay: integer U{0, 1} steps
-    sensor_noise_scale: tuple[float, float] = (0.5, 1.5)  # sensor noise std x U(0.5, 1.5)
-    gyro_bias_radps: float = 0.02  # constant gyro bias per axis: U(-0.02, 0.02) rad/s
-    push_interval_s: tuple[float, float] = (4.0, 8.0)  # time between pushes: U(4, 8) s
-    push_force_n: float = 6.0  # horizontal push on the torso: |F| ~ U(0, 6) N
-    push_duration_s: float = 0.1  # each push lasts 0.1 s
-    terrain_seed_range: tuple[int, int] = (0, 1_000_000)  # new terrain seed: U{0, 1e6}
+    friction: tuple[float, float] = bounded((0.5, 1.25), gt=0, le=10)  # ground/foot sliding friction: U(0.5, 1.25)
+    torso_mass_scale: tuple[float, float] = bounded((0.85, 1.2), gt=0, le=10)  # torso mass x U(0.85, 1.2)
+    torso_com_offset_m: float = bounded(0.015, ge=0, le=0.1)  # torso CoM shift in x and y: U(-1.5, 1.5) cm
+    link_mass_scale: tuple[float, float] = bounded((0.9, 1.1), gt=0, le=10)  # each leg link mass x U(0.9, 1.1)
+    damping_scale: tuple[float, float] = bounded((0.5, 2.0), gt=0, le=100)  # joint damping x logU(0.5, 2)
+    frictionloss_scale: tuple[float, float] = bounded((0.5, 2.0), gt=0, le=100)  # joint friction x logU(0.5, 2)
+    kp_scale: tuple[float, float] = bounded((0.8, 1.2), gt=0, le=10)  # servo kp x U(0.8, 1.2) (per joint)
+    torque_scale: tuple[float, float] = bounded((0.8, 1.05), gt=0, le=10)  # motor strength x U(0.8, 1.05)
+    obs_latency_steps: tuple[int, int] = bounded((0, 1), ge=0, le=10)  # observation delay: integer U{0, 1} steps
+    action_latency_steps: tuple[int, int] = bounded((0, 1), ge=0, le=10)  # action delay: integer U{0, 1} steps
+    sensor_noise_scale: tuple[float, float] = bounded((0.5, 1.5), ge=0, le=10)  # sensor noise std x U(0.5, 1.5)
+    gyro_bias_radps: float = bounded(0.02, ge=0, le=1)  # constant gyro bias per axis: U(-0.02, 0.02) rad/s
+    push_interval_s: tuple[float, float] = bounded((4.0, 8.0), gt=0, le=3600)  # time between pushes: U(4, 8) s
+    push_force_n: float = bounded(6.0, ge=0, le=200)  # horizontal push on the torso: |F| ~ U(0, 6) N
+    push_duration_s: float = bounded(0.1, ge=0, le=10)  # each push lasts 0.1 s
+    terrain_seed_range: tuple[int, int] = bounded((0, 1_000_000), ge=0)  # new terrain seed: U{0, 1e6}
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
     return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
 
 
-def nominal_params() -> dict:
+def nominal_params() -> PhysicalParams:
     """The parameter set that leaves the model at its nominal values."""
-    return {"friction": None, "torso_mass_scale": 1.0, "torso_com_offset_m": [0.0, 0.0],
-            "link_mass_scale": [1.0] * 18, "damping_scale": 1.0, "frictionloss_scale": 1.0,
-            "kp_scale": [1.0] * 18, "torque_scale": 1.0, "obs_latency_steps": 0,
-            "action_latency_steps": 0, "sensor_noise_scale": 1.0, "gyro_bias_radps": [0.0] * 3,
-            "push_interval_s": None, "push_force_n": 0.0, "push_duration_s": 0.0,
-            "terrain_seed": None}
+    return PhysicalParams()
 
 
-def sample_params(cfg: RandomizationConfig, rng: np.random.Generator) -> dict:
+def sample_params(cfg: RandomizationConfig, rng: np.random.Generator) -> PhysicalParams:
     """Draw one physical parameter set. Pure: the result depends only on cfg and rng."""
     if not cfg.enabled:
         return nominal_params()
-    return {
+    for name in ("friction", "torso_mass_scale", "link_mass_scale", "damping_scale",
+                 "frictionloss_scale", "kp_scale", "torque_scale", "obs_latency_steps",
+                 "action_latency_steps", "sensor_noise_scale", "push_interval_s",
+                 "terrain_seed_range"):
+        lo, hi = getattr(cfg, name)
+        if lo > hi:
+            from hexpipe.errors import HexpipeError
+
+            raise HexpipeError(f"randomization.{name} = {[lo, hi]} is not a range; give [low, high]"
+                               " with low <= high")
+    return PhysicalParams(**{
         "friction": float(rng.uniform(*cfg.friction)),
         "torso_mass_scale": float(rng.uniform(*cfg.torso_mass_scale)),
-        "torso_com_offset_m": rng.uniform(-cfg.torso_com_offset_m, cfg.torso_com_offset_m,
-                                          2).tolist(),
-        "link_mass_scale": rng.uniform(*cfg.link_mass_scale, 18).tolist(),
+        "torso_com_offset_m": tuple(rng.uniform(-cfg.torso_com_offset_m, cfg.torso_com_offset_m,
+                                                2).tolist()),
+        "link_mass_scale": tuple(rng.uniform(*cfg.link_mass_scale, 18).tolist()),
         "damping_scale": _log_uniform(rng, *cfg.damping_scale),
         "frictionloss_scale": _log_uniform(rng, *cfg.frictionloss_scale),
-        "kp_scale": rng.uniform(*cfg.kp_scale, 18).tolist(),
+        "kp_scale": tuple(rng.uniform(*cfg.kp_scale, 18).tolist()),
         "torque_scale": float(rng.uniform(*cfg.torque_scale)),
         "obs_latency_steps": int(rng.integers(cfg.obs_latency_steps[0],
                                               cfg.obs_latency_steps[1] + 1)),
         "action_latency_steps": int(rng.integers(cfg.action_latency_steps[0],
                                                  cfg.action_latency_steps[1] + 1)),
         "sensor_noise_scale": float(rng.uniform(*cfg.sensor_noise_scale)),
-        "gyro_bias_radps": rng.uniform(-cfg.gyro_bias_radps, cfg.gyro_bias_radps, 3).tolist(),
+        "gyro_bias_radps": tuple(rng.uniform(-cfg.gyro_bias_radps, cfg.gyro_bias_radps, 3).tolist()),
         "push_interval_s": float(rng.uniform(*cfg.push_interval_s)),
         "push_force_n": float(cfg.push_force_n),
         "push_duration_s": float(cfg.push_duration_s),
         "terrain_seed": int(rng.integers(*cfg.terrain_seed_range)),
-    }
+    })
 
 
 class NominalModel:
@@ -96,31 +104,32 @@ class NominalModel:
             getattr(model, name)[:] = value
 
 
-def apply_params(model, params: dict, nominal: NominalModel | None = None) -> None:
+def apply_params(model, params: PhysicalParams | dict | None,
+                 nominal: NominalModel | None = None) -> None:
     """Write a parameter set into `model` (in place). Physics fields only; latency, noise,
-    pushes and terrain seed are read by the env / sim backend from the same dict."""
+    pushes and terrain seed are read by the sim robot (`hexpipe.sim.robot`) from the same set."""
     import mujoco
 
     if nominal is not None:
         nominal.restore(model)
-    p = {**nominal_params(), **(params or {})}
-    if p["friction"] is not None:
-        model.geom_friction[:, 0] = float(p["friction"])
+    p = as_params(params)
+    if p.friction is not None:
+        model.geom_friction[:, 0] = float(p.friction)
     torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
-    scale = float(p["torso_mass_scale"])
+    scale = float(p.torso_mass_scale)
     model.body_mass[torso] *= scale
     model.body_inertia[torso] *= scale
-    model.body_ipos[torso, :2] += np.asarray(p["torso_com_offset_m"], dtype=float)
+    model.body_ipos[torso, :2] += np.asarray(p.torso_com_offset_m, dtype=float)
     for j, name in enumerate(JOINT_NAMES):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         body = model.jnt_bodyid[jid]
-        model.body_mass[body] *= p["link_mass_scale"][j]
-        model.body_inertia[body] *= p["link_mass_scale"][j]
+        model.body_mass[body] *= p.link_mass_scale[j]
+        model.body_inertia[body] *= p.link_mass_scale[j]
         dof = model.jnt_dofadr[jid]
-        model.dof_damping[dof] *= p["damping_scale"]
-        model.dof_frictionloss[dof] *= p["frictionloss_scale"]
+        model.dof_damping[dof] *= p.damping_scale
+        model.dof_frictionloss[dof] *= p.frictionloss_scale
         act = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-        kp = model.actuator_gainprm[act, 0] * p["kp_scale"][j]
+        kp = model.actuator_gainprm[act, 0] * p.kp_scale[j]
         model.actuator_gainprm[act, 0] = kp
         model.actuator_biasprm[act, 1] = -kp  # position servo: bias = -kp * q - kv * qdot
-        model.actuator_forcerange[act] *= p["torque_scale"]
+        model.actuator_forcerange[act] *= p.torque_scale

@@ -31,7 +31,7 @@ def run(config: Path | None, n: int, out: Path, seed: int = 0) -> Path:
     index = {"seed": seed, "n": n, "config": to_dict(cfg), "sets": []}
     for k in range(n):
         name = f"set_{k:03d}"
-        dump_yaml({"name": name, "seed": seed, "index": k, "params": sample_params(cfg, rng)},
+        dump_yaml({"name": name, "seed": seed, "index": k, "params": sample_params(cfg, rng).to_dict()},
                   tmp / f"{name}.yaml")
         index["sets"].append(f"{name}.yaml")
     (tmp / "index.json").write_text(json.dumps(index, indent=2))

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hexpipe.control.action_mapping import ActionMapping
-from hexpipe.control.estimator import BodyVelocityEstimator
+from hexpipe.control.pipeline import ObservationPipeline
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.spec import JETHEXA
 from hexpipe.runtime.config import BACKENDS, RunConfig
@@ -77,11 +77,11 @@ def cpg_from_config(cfg: dict, cpg_dt_s: float):
     return controller_from_config(cfg, cpg_dt_s)
 
 
-def _open_backend(cfg: RunConfig):
+def _open_backend(cfg: RunConfig, period_s: float = 0.02):
     if cfg.backend == "sim":
         from hexpipe.runtime.sim_backend import open_sim
 
-        return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params)
+        return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params, period_s)
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
 
     h = cfg.hiwonder
@@ -152,8 +152,9 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
     cpg = cpg_from_config(spec.cpg_config, float(spec.control["cpg_dt_s"]))
     rate_hz = cfg.rate_hz or 1.0 / float(spec.control["policy_dt_s"])
     period_s = 1.0 / rate_hz
-    estimator = BodyVelocityEstimator(period_s, cfg.estimator)
-    backend = _open_backend(cfg)
+    pipeline = ObservationPipeline(period_s, "estimated", cfg.estimator,
+                                   attitude_tau_s=cfg.sensors.attitude_tau_s)
+    backend = _open_backend(cfg, period_s)
     safety_cfg = readback_aware_safety(cfg.safety, backend, period_s)
     safety = SafetyLayer(safety_cfg, rest_pose_rad=JETHEXA.home_joint_rad)
     describe = backend.describe() if hasattr(backend, "describe") else {"backend": backend.name}
@@ -168,7 +169,7 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
         recorder = McapRecorder(cfg.record, metadata=run_meta)
         if policy_meta:
             recorder.add_metadata("hexpipe.policy", policy_meta)
-    loop = ControlLoop(backend, cpg, safety, estimator, rate_hz=rate_hz,
+    loop = ControlLoop(backend, cpg, safety, pipeline, rate_hz=rate_hz,
                        nominal_rate_cpm=cpg.gait.rate_cpm, policy=policy, mapping=spec.mapping,
                        duration_s=cfg.resolved_duration_s, realtime=cfg.realtime,
                        recorder=recorder, rng=np.random.default_rng(cfg.seed))

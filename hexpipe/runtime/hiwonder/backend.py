@@ -36,13 +36,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from hexpipe.control.attitude import AttitudeFilter
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.names import JOINT_NAMES
 from hexpipe.runtime.backend import SensorFrame
 from hexpipe.runtime.hiwonder.bus_worker import BusWorker
 from hexpipe.runtime.hiwonder.calibration import Calibration
 from hexpipe.runtime.hiwonder.mpu6050 import MPU6050, ImuError, ImuSample, open_smbus
-from hexpipe.runtime.hiwonder.orientation import ComplementaryFilter
 from hexpipe.runtime.hiwonder.readback import ServoReadback
 from hexpipe.runtime.hiwonder.servo_bus import (
     MOVE_FRAME_BYTES,
@@ -123,7 +123,7 @@ class HiwonderBackend:
         self._commands_since_refresh = 0
         self.unload_on_close = unload_on_close
         self.gyro_calibration_samples = gyro_calibration_samples
-        self.filter = ComplementaryFilter(tau_s=filter_tau_s)
+        self.filter = AttitudeFilter(tau_s=filter_tau_s)
         self.clock = clock
         self._ids = calibration.ids
         self.readback = ServoReadback(bus, self._ids, housekeeping_every=housekeeping_every,

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
+from hexpipe.control.bus_model import HOUSEKEEPING, RoundRobinSchedule
 from hexpipe.runtime.hiwonder.servo_bus import PositionReading, ServoBus, ServoBusError
 
 
@@ -57,10 +59,10 @@ class ServoReadback:
         self._failures = np.zeros(n, dtype=int)
         self._temp_c = np.full(n, np.nan)
         self._vin_mv = math.nan
-        self._cursor = 0
-        self._rounds = 0
+        # The same schedule the simulation's bus model follows (hexpipe.control.bus_model).
+        self.schedule = RoundRobinSchedule(n, housekeeping_every, probe_every)
+        self.read_log: deque[int] = deque(maxlen=4096)  # joint of each recent position read
         self._position_reads = 0
-        self._since_housekeeping = 0
         self._housekeeping_count = 0
         self._housekeeping_cursor = 0
 
@@ -85,29 +87,17 @@ class ServoReadback:
         Returns the reads made (fewer when every servo is failing and none is due a probe)."""
         done = 0
         for _ in range(n_slots):
-            if self.housekeeping_every and self._since_housekeeping >= self.housekeeping_every:
-                self._since_housekeeping = 0
+            slot = self.schedule.next_slot(self._failures >= self.skip_failing_after)
+            if slot == HOUSEKEEPING:
                 self._housekeeping()
                 done += 1
                 continue
-            j = self._next_joint()
-            if j is None:
+            if slot is None:
                 break
-            self._store(j, self.bus.try_pos_read(self.ids[j]))
-            self._since_housekeeping += 1
+            self.read_log.append(slot)
+            self._store(slot, self.bus.try_pos_read(self.ids[slot]))
             done += 1
         return done
-
-    def _next_joint(self) -> int | None:
-        for _ in range(len(self.ids)):
-            j = self._cursor
-            self._cursor = (self._cursor + 1) % len(self.ids)
-            if self._cursor == 0:
-                self._rounds += 1
-            failing = self._failures[j] >= self.skip_failing_after
-            if not failing or self._rounds % self.probe_every == 0:
-                return j
-        return None
 
     def _store(self, j: int, r: PositionReading) -> None:
         with self._lock:

@@ -31,28 +31,24 @@ from typing import TYPE_CHECKING
 
 import serial
 
+from hexpipe.control.bus_model import (  # noqa: F401 - re-exported for the backend and tests
+    BITS_PER_BYTE,
+    MOVE_FRAME_BYTES,
+    POS_REPLY_BYTES,
+    READ_REQUEST_BYTES,
+    tick_bus_time_s,
+    wire_time_s,
+)
 from hexpipe.runtime.hiwonder import protocol as proto
 
 if TYPE_CHECKING:
     from typing_extensions import Self
 
-BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
-MOVE_FRAME_BYTES = proto.frame_length(4)  # 10
-READ_REQUEST_BYTES = proto.frame_length(0)  # 6
-POS_REPLY_BYTES = proto.frame_length(2)  # 8
-
-
-def wire_time_s(n_bytes: int, baudrate: int = 115200) -> float:
-    """Time [s] `n_bytes` occupy the wire at `baudrate`, 8N1."""
-    return n_bytes * BITS_PER_BYTE / baudrate
-
-
-def tick_bus_time_s(
-    n_writes: int, n_reads: int, baudrate: int = 115200, reply_latency_s: float = 0.0
-) -> float:
-    """Bus time [s] of one control tick: `n_writes` MOVE_TIME_WRITEs and `n_reads` POS_READs."""
-    n_bytes = n_writes * MOVE_FRAME_BYTES + n_reads * (READ_REQUEST_BYTES + POS_REPLY_BYTES)
-    return wire_time_s(n_bytes, baudrate) + n_reads * reply_latency_s
+# The wire arithmetic is the bus model's (shared with the simulation); the frame sizes must
+# agree with this protocol module's encoder.
+assert MOVE_FRAME_BYTES == proto.frame_length(4)
+assert READ_REQUEST_BYTES == proto.frame_length(0)
+assert POS_REPLY_BYTES == proto.frame_length(2)
 
 
 class ServoBusError(Exception):

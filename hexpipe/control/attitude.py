@@ -1,4 +1,8 @@
-"""Complementary filter: gyro integration corrected towards the accelerometer's gravity.
+"""The one attitude filter: gyro integration corrected towards the accelerometer's gravity.
+
+The JetHexa's MPU6050 is read raw (no DMP), so the robot's orientation is this filter's; the
+observation pipeline (`hexpipe.control.pipeline`) runs it for the robot, the simulation and
+log replay alike (`hexpipe.analysis.cleaning.estimate_orientation` loops it over a log).
 
 The quaternion q (w, x, y, z) is the body's orientation in the world frame, the convention of
 MuJoCo's `framequat` sensor (v_world = q v_body q*), so the sim and the robot feed the policy
@@ -23,9 +27,6 @@ from hexpipe.control.quaternion import quat_mul
 STANDARD_GRAVITY_MPS2 = 9.80665
 
 
-quat_multiply = quat_mul  # Hamilton product a * b, both (w, x, y, z)
-
-
 def quat_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """exp of a rotation vector [rad] as a unit quaternion (w, x, y, z)."""
     angle = float(np.linalg.norm(rotvec))
@@ -48,13 +49,15 @@ def quat_from_tilt(accel_body: np.ndarray) -> np.ndarray:
     pitch = np.arctan2(-ax, np.hypot(ay, az))
     qy = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
     qx = np.array([np.cos(roll / 2), np.sin(roll / 2), 0.0, 0.0])
-    return quat_multiply(qy, qx)
+    return quat_mul(qy, qx)
 
 
-class ComplementaryFilter:
+class AttitudeFilter:
     """Orientation from gyro [rad/s] and accelerometer [m/s^2], both in the body frame."""
 
     def __init__(self, tau_s: float = 1.0, accel_gate_g: tuple[float, float] = (0.8, 1.2)):
+        # tau_s 1 s: the accelerometer of a walking robot carries step impacts of a few m/s^2
+        # at 1-2 Hz; a 1 s time constant averages them while the gyro holds the fast motion.
         if tau_s <= 0:
             raise ValueError("tau_s must be positive")
         self.tau_s = tau_s
@@ -62,6 +65,9 @@ class ComplementaryFilter:
         self.q = np.array([1.0, 0.0, 0.0, 0.0])
         self.initialized = False
 
+    @property
+    def quat_wxyz(self) -> np.ndarray:
+        return self.q
     def reset(self, accel_body_mps2: np.ndarray | None = None) -> np.ndarray:
         """Start level (or at the tilt the accelerometer shows), yaw zero."""
         if accel_body_mps2 is None or not np.linalg.norm(accel_body_mps2) > 0:
@@ -73,16 +79,18 @@ class ComplementaryFilter:
 
     def update(self, gyro_radps: np.ndarray, accel_mps2: np.ndarray, dt_s: float) -> np.ndarray:
         """Advance by `dt_s` and return the new quaternion (w, x, y, z), w >= 0."""
-        if not self.initialized:
-            return self.reset(accel_mps2)
         omega = np.asarray(gyro_radps, dtype=float).copy()
         accel = np.asarray(accel_mps2, dtype=float)
+        if not (np.isfinite(omega).all() and np.isfinite(accel).all()):
+            return self.q.copy()  # a NaN sample must not poison the state
+        if not self.initialized:
+            return self.reset(accel)
         norm_g = np.linalg.norm(accel) / STANDARD_GRAVITY_MPS2
         lo, hi = self.accel_gate_g
         if lo <= norm_g <= hi:
             up_meas = accel / np.linalg.norm(accel)
             omega += np.cross(up_meas, body_up(self.q)) / self.tau_s
-        q = quat_multiply(self.q, quat_from_rotvec(omega * dt_s))
+        q = quat_mul(self.q, quat_from_rotvec(omega * dt_s))
         q /= np.linalg.norm(q)
         self.q = q if q[0] >= 0 else -q
         return self.q.copy()

@@ -1,0 +1,114 @@
+"""The one observation pipeline: a `SensorFrame` in, the policy's observation out (numpy only).
+
+    per-joint readings with stamps  ->  per-joint velocities (each joint's own two latest
+    readings)  ->  attitude (`AttitudeFilter` on gyro + accel, unless the device gives a
+    quaternion)  ->  stance (given: the commanded CPG phase)  ->  body velocity
+    (`BodyVelocityEstimator`, or the sim's velocimeter with lin_vel_source "true")  ->
+    `build_observation`
+
+The training env (`hexpipe.sim.env`), the robot loop (`hexpipe.runtime.loop.ControlLoop`) and
+with it `hexpipe run` and `hexpipe compare --closed-loop` call `ObservationPipeline.update`; no
+other code turns sensor readings into an observation.
+
+Joint velocities: the servos report none, and a round-robin bus reads each joint at its own
+time (`hexpipe.control.bus_model`), so a joint's velocity is (q_new - q_old) / (t_new - t_old)
+of that joint's two latest readings, held until its next reading; 0 until it has two.
+The estimator's leg odometry takes the joint angles brought to the frame's time with those
+velocities (q + qd (t_frame - t_joint)), so a joint read 100 ms ago does not look frozen.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from hexpipe.control.attitude import AttitudeFilter
+from hexpipe.control.estimator import BodyVelocityEstimator, EstimatorConfig
+from hexpipe.control.frame import SensorFrame, joint_stamps
+from hexpipe.control.observation import build_observation
+
+N_JOINTS = 18
+LinVelSource = Literal["true", "estimated"]
+
+
+class ObservationPipeline:
+    """Stateful: call `reset()` at the start of an episode / run, then `update` every period.
+
+    Args:
+        period_s: control period [s] (the estimator's nominal step).
+        lin_vel_source: "estimated" (IMU + leg odometry) or "true" (the frame's
+            `extra["lin_vel_body_mps"]`, a sim velocimeter; a frame without one, as from
+            the robot, falls back to the estimator).
+        estimator: estimator settings.
+        attitude_tau_s: attitude filter time constant [s].
+    """
+
+    def __init__(self, period_s: float, lin_vel_source: LinVelSource = "estimated",
+                 estimator: EstimatorConfig | None = None, attitude_tau_s: float = 1.0) -> None:
+        if lin_vel_source not in ("true", "estimated"):
+            raise ValueError(f"lin_vel_source {lin_vel_source!r} is not 'true' or 'estimated'")
+        self.period_s = float(period_s)
+        self.lin_vel_source = lin_vel_source
+        self.estimator = BodyVelocityEstimator(self.period_s, estimator)
+        self.attitude = AttitudeFilter(tau_s=attitude_tau_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.estimator.reset()
+        self.attitude.reset()
+        self.attitude.initialized = False
+        self._prev_q: np.ndarray | None = None
+        self._prev_stamps = np.full(N_JOINTS, -np.inf)
+        self._prev_imu_stamp = -np.inf
+        self._prev_frame_stamp = -np.inf
+        self.joint_vel = np.zeros(N_JOINTS)
+        self.quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self.lin_vel = np.zeros(3)
+        self.stance = np.ones(6, dtype=bool)
+
+    def update(self, frame: SensorFrame, stance: np.ndarray | None) -> np.ndarray:
+        """One period: the observation (46,) float32 for `frame`; state kept for the next."""
+        q = frame.joint_pos_rad
+        stamps = joint_stamps(frame)
+        # Per-joint velocities from each joint's own two latest readings.
+        if self._prev_q is None:
+            self._prev_q = q.copy()
+            self._prev_stamps = stamps.copy()
+        else:
+            fresh = stamps > self._prev_stamps
+            if fresh.all():
+                self.joint_vel = (q - self._prev_q) / (stamps - self._prev_stamps)
+                self._prev_q = q.copy()
+                self._prev_stamps = stamps.copy()
+            elif fresh.any():
+                self.joint_vel[fresh] = ((q[fresh] - self._prev_q[fresh])
+                                         / (stamps[fresh] - self._prev_stamps[fresh]))
+                self._prev_q[fresh] = q[fresh]
+                self._prev_stamps[fresh] = stamps[fresh]
+        # Attitude: the device's own quaternion if it has one, else the one filter.
+        gyro, accel = frame.gyro_body_radps, frame.accel_body_mps2
+        if frame.quat_wxyz is not None:
+            self.quat = np.asarray(frame.quat_wxyz, dtype=np.float64)
+        elif not self.attitude.initialized:
+            if np.isfinite(accel).all():
+                self.quat = self.attitude.reset(accel)
+        else:
+            dt_imu = frame.imu_stamp_s - self._prev_imu_stamp
+            if dt_imu > 0:
+                self.quat = self.attitude.update(gyro, accel, dt_imu)
+        self._prev_imu_stamp = frame.imu_stamp_s
+        self.stance = (np.ones(6, dtype=bool) if stance is None
+                       else np.asarray(stance, dtype=bool).reshape(6))
+        # Body velocity.
+        measured = frame.extra.get("lin_vel_body_mps") if frame.extra else None
+        dt = frame.stamp_s - self._prev_frame_stamp
+        self._prev_frame_stamp = frame.stamp_s
+        if self.lin_vel_source == "true" and measured is not None:
+            self.lin_vel = np.asarray(measured, dtype=np.float64)
+        elif dt > 0:  # a frame seen again (observation latency) leaves the estimate as is
+            age = frame.stamp_s - stamps
+            q_now = q + self.joint_vel * np.where(np.isfinite(age), age, 0.0)
+            self.lin_vel = self.estimator.update(gyro, accel, self.quat, q_now, self.stance,
+                                                 dt_s=dt if dt < np.inf else None)
+        return build_observation(self.quat, self.lin_vel, gyro, q, self.joint_vel)

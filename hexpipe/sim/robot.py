@@ -1,0 +1,312 @@
+"""`SimRobot`: the one simulated JetHexa. The training env (`hexpipe.sim.env`) is its Gymnasium
+face, the `sim` backend of `hexpipe run` (`hexpipe.runtime.sim_backend`) its `Backend` face.
+
+It owns the MuJoCo model and data and everything between the policy's joint targets and the
+sensor frame the observation pipeline reads:
+
+| stage            | model                                                                  |
+|------------------|------------------------------------------------------------------------|
+| action latency   | a command takes effect `action_latency_steps` commands later           |
+| servo ramp       | SERVO_MOVE_TIME_WRITE: the position target moves linearly from where it |
+|                  | is to the new target over `move_time_s`, one physics step at a time     |
+| pushes           | every `push_interval_s`, U(0, push_force_n) N horizontally for          |
+|                  | `push_duration_s`, direction U(0, 2 pi)                                 |
+| joint readback   | the bus model (`hexpipe.control.bus_model`): which joints are read in   |
+|                  | each period and when; each reading quantized to 0.24 deg, with noise    |
+| IMU              | gyro + accel (gravity in it) through the MPU6050 DLPF (first-order lag),|
+|                  | bias per episode + white noise; no orientation (the pipeline filters)   |
+| velocimeter      | body velocity + noise (sim only; `lin_vel_source: true`)                |
+| obs latency      | `read()` returns the frame `obs_latency_steps` reads old                |
+
+The numbers come from `hexpipe.control.sensor_model` (presets) and the physical parameter set
+(`hexpipe.sim.params.PhysicalParams`). All randomness comes from the generator given to
+`reset`, in a fixed order, so two faces driven the same way see the same frames.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import mujoco
+import numpy as np
+
+from hexpipe.control.bus_model import HOUSEKEEPING, BusModel
+from hexpipe.control.frame import SensorFrame
+from hexpipe.control.sensor_model import SensorConfig
+from hexpipe.errors import HexpipeError
+from hexpipe.robot.names import (
+    JOINT_NAMES,
+    LEGS,
+    SENSOR_ACC,
+    SENSOR_GYRO,
+    SENSOR_VEL,
+    TORSO_BODY,
+)
+from hexpipe.sim.params import PhysicalParams, as_params
+from hexpipe.sim.randomization import NominalModel, apply_params
+
+N_JOINTS = len(JOINT_NAMES)
+
+
+class SimRobot:
+    """A MuJoCo JetHexa with the robot's servo bus and sensors (module docstring).
+
+    Args:
+        model: a compiled scene with hexpipe's robot in it.
+        sensors: preset, bus and velocity source (`SensorConfig`).
+        policy_dt_s: the control period the bus model schedules reads for.
+        sim_dt_s: physics step [s] (None: the model's).
+        faults: optional test faults (`hexpipe.runtime.config.SimFaults`-like: push_torque_nm,
+            push_at_s, push_duration_s, freeze_imu_at_s, freeze_joints_at_s).
+        ground_truth: put the truth into every frame's `extra["ground_truth"]` (recordings).
+        keyframe: the start pose.
+    """
+
+    def __init__(self, model: mujoco.MjModel, *, sensors: SensorConfig | None = None,
+                 policy_dt_s: float = 0.02, sim_dt_s: float | None = None, faults=None,
+                 ground_truth: bool = False, keyframe: str = "home") -> None:
+        self.sensors = sensors or SensorConfig()
+        self.noise = self.sensors.noise
+        self.policy_dt_s = float(policy_dt_s)
+        self.faults = faults
+        self.ground_truth = ground_truth
+        self.keyframe = keyframe
+        self.sim_dt_s = sim_dt_s
+        self.bus = BusModel(self.sensors.bus, self.policy_dt_s)
+        self.params = PhysicalParams()
+        self.bind(model)
+
+    # ---- model binding ------------------------------------------------------------------------
+    def bind(self, model: mujoco.MjModel) -> None:
+        """(Re)bind everything that depends on the compiled model (after a terrain rebuild)."""
+        self.model = m = model
+        if self.sim_dt_s is not None:
+            m.opt.timestep = self.sim_dt_s
+        self.data = mujoco.MjData(m)
+        self.dt_s = float(m.opt.timestep)
+        self.nominal = NominalModel(m)
+
+        def sensor(name: str) -> slice:
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            if sid < 0:
+                raise HexpipeError(f"scene has no sensor '{name}'; build it with hexpipe's "
+                                   "robot MJCF (hexpipe robot / build-terrain)")
+            return slice(int(m.sensor_adr[sid]), int(m.sensor_adr[sid] + m.sensor_dim[sid]))
+
+        gyro, acc = sensor(SENSOR_GYRO), sensor(SENSOR_ACC)
+        if gyro.stop != acc.start:
+            raise HexpipeError("the scene's gyro and accelerometer sensors must be adjacent")
+        self._s_imu = slice(gyro.start, acc.stop)  # gyro 3, accel 3
+        self._s_vel = sensor(SENSOR_VEL)
+        act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j) for j in JOINT_NAMES]
+        if min(act) < 0:
+            raise HexpipeError("scene lacks the 18 position actuators named like the joints")
+        self._act = np.asarray(act)
+        self._act_all = bool(np.array_equal(self._act, np.arange(m.nu)))
+        self.ctrl_lo = m.actuator_ctrlrange[self._act, 0].copy()
+        self.ctrl_hi = m.actuator_ctrlrange[self._act, 1].copy()
+        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
+        self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
+        self.torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
+        touch = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{leg}_foot_touch")
+                 for leg in LEGS]
+        self._s_touch = [int(m.sensor_adr[t]) for t in touch] if min(touch) >= 0 else None
+        self._key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, self.keyframe)
+        # MPU6050 DLPF as a first-order lag per physics step (accel and gyro delays).
+        lag = np.repeat([self.noise.gyro_lag_s, self.noise.accel_lag_s], 3)
+        self._dlpf_alpha = self.dt_s / (lag + self.dt_s)
+
+    # ---- episode ------------------------------------------------------------------------------
+    def reset(self, params: PhysicalParams | dict | None, rng: np.random.Generator) -> SensorFrame:
+        """Apply `params`, go to the start pose, draw the episode's biases; the first frame."""
+        p = self.params = as_params(params)
+        self.rng = rng
+        m, d = self.model, self.data
+        apply_params(m, p, self.nominal)
+        if self._key >= 0:
+            mujoco.mj_resetDataKeyframe(m, d, self._key)
+        else:
+            mujoco.mj_resetData(m, d)
+        mujoco.mj_forward(m, d)
+        n = self.noise
+        k = self._noise_scale = float(p.sensor_noise_scale)
+        self._imu_bias = np.concatenate([
+            rng.uniform(-n.gyro_bias_radps, n.gyro_bias_radps, 3) + np.asarray(p.gyro_bias_radps),
+            rng.uniform(-n.accel_bias_mps2, n.accel_bias_mps2, 3)])
+        self._imu_std = k * np.repeat([n.gyro_noise_radps, n.accel_noise_mps2], 3)
+        self._vel_std = k * n.lin_vel_noise_mps
+        self._joint_std = k * n.joint_noise_rad
+        # DLPF state, settled at the start: a robot standing still (mj_forward leaves the
+        # accelerometer unset before the first step).
+        self._imu = np.zeros(6)
+        if self.torso >= 0:
+            self._imu[3:] = d.xmat[self.torso].reshape(3, 3).T @ np.array([0.0, 0.0, 9.81])
+        self._imu_tmp = np.empty(6)
+        self.targets = d.ctrl[self._act].copy()
+        self._ramp_delta = np.zeros(N_JOINTS)
+        self._ramp_left = 0
+        self._commands: deque = deque([self.targets.copy()] * p.action_latency_steps)
+        self._push_next_s = float(p.push_interval_s) if p.push_interval_s else np.inf
+        self._push_until_s, self._push_force = -1.0, np.zeros(3)
+        d.xfrc_applied[:] = 0.0
+        self._frozen: dict[str, tuple] = {}
+        self.bus.reset()
+        self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
+        self._q_stamp = np.full(N_JOINTS, float(d.time))  # start-up reads every servo once
+        frame = self._sense()
+        self._frames: deque = deque([frame] * (p.obs_latency_steps + 1),
+                                    maxlen=p.obs_latency_steps + 1)
+        return frame
+
+    def command(self, joint_targets_rad: np.ndarray, move_time_s: float) -> None:
+        """Start a servo move (the one commanded `action_latency_steps` calls ago)."""
+        targets = np.minimum(np.maximum(joint_targets_rad, self.ctrl_lo), self.ctrl_hi)
+        self._commands.append(targets)
+        target = self._commands.popleft()
+        ctrl = self.data.ctrl if self._act_all else self.data.ctrl[self._act]
+        steps = max(int(round(max(move_time_s, 0.0) / self.dt_s)), 1)
+        self._ramp_delta = (target - ctrl) / steps
+        self._ramp_left = steps
+        self.targets = target
+
+    def advance(self, dt_s: float) -> None:
+        """Step physics for `dt_s`: servo ramp, pushes, DLPF, and this period's bus reads."""
+        m, d = self.model, self.data
+        n = max(int(round(dt_s / self.dt_s)), 1)
+        self._maybe_push()
+        samples = self._bus_samples(n)
+        imu, tmp, alpha = self._imu, self._imu_tmp, self._dlpf_alpha
+        sd_imu = d.sensordata[self._s_imu]
+        ctrl = d.ctrl
+        torque = self._fault_torque_active()
+        t0 = float(d.time)
+        for i in range(n):
+            if samples is not None and i in samples:
+                self._sample(samples[i], t0)
+            if self._ramp_left > 0:
+                self._ramp_left -= 1
+                if self._ramp_left == 0:
+                    self._set_ctrl(self.targets)
+                elif self._act_all:
+                    np.add(ctrl, self._ramp_delta, out=ctrl)
+                else:
+                    ctrl[self._act] += self._ramp_delta
+            if torque:
+                self._apply_fault_torque()
+            mujoco.mj_step(m, d)
+            np.subtract(sd_imu, imu, out=tmp)
+            tmp *= alpha
+            imu += tmp
+        if samples is None:  # ideal bus: every joint at the end of the period
+            self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
+            self._q_stamp[:] = float(d.time)
+        elif n in samples:
+            self._sample(samples[n], t0)
+
+    def read(self) -> SensorFrame:
+        """The frame `obs_latency_steps` reads old (0: now)."""
+        self._frames.append(self._sense())
+        return self._frames[0]
+
+    # ---- internals ----------------------------------------------------------------------------
+    def _set_ctrl(self, values: np.ndarray) -> None:
+        if self._act_all:
+            self.data.ctrl[:] = values
+        else:
+            self.data.ctrl[self._act] = values
+
+    def _quantize(self, q: np.ndarray) -> np.ndarray:
+        step = self.noise.joint_resolution_rad
+        return np.round(q / step) * step if step > 0 else q
+
+    def _joint_noise(self, size: int):
+        return self.rng.normal(0.0, self._joint_std, size) if self._joint_std > 0 else 0.0
+
+    def _bus_samples(self, n: int) -> dict[int, list[tuple[int, float]]] | None:
+        """{physics step index: [(joint, offset_s)]}: the reads of this period, each taken
+        from the state at the last physics step at or before its reply's arrival."""
+        if self.bus.kind == "ideal":
+            return None
+        out: dict[int, list[tuple[int, float]]] = {}
+        for joint, offset in zip(self.bus.tick(), self.bus.read_offsets_s):
+            if joint == HOUSEKEEPING:
+                continue
+            k = min(int(offset / self.dt_s + 1e-9), n)
+            out.setdefault(k, []).append((joint, float(offset)))
+        return out
+
+    def _sample(self, reads: list[tuple[int, float]], t0: float) -> None:
+        joints = [j for j, _ in reads]
+        q = self.data.qpos[self._qadr[joints]] + self._joint_noise(len(joints))
+        self._q_read[joints] = self._quantize(q)
+        self._q_stamp[joints] = [t0 + off for _, off in reads]
+
+    def _maybe_push(self) -> None:
+        p, d = self.params, self.data
+        if p.push_force_n <= 0 or self.torso < 0:
+            return
+        t = float(d.time)
+        if t >= self._push_next_s:
+            angle = self.rng.uniform(0.0, 2.0 * np.pi)
+            magnitude = self.rng.uniform(0.0, p.push_force_n)
+            self._push_force = magnitude * np.array([np.cos(angle), np.sin(angle), 0.0])
+            self._push_until_s = t + p.push_duration_s
+            self._push_next_s = t + float(p.push_interval_s)
+        d.xfrc_applied[self.torso, 0:3] = self._push_force if t < self._push_until_s else 0.0
+
+    def _fault_torque_active(self) -> bool:
+        f = self.faults
+        return f is not None and f.push_at_s is not None and self.torso >= 0
+
+    def _apply_fault_torque(self) -> None:
+        f, d = self.faults, self.data
+        pushing = f.push_at_s <= d.time < f.push_at_s + f.push_duration_s
+        rot = d.xmat[self.torso].reshape(3, 3)
+        d.xfrc_applied[self.torso, 3:6] = rot @ np.asarray(f.push_torque_nm) if pushing else 0.0
+
+    def _sense(self) -> SensorFrame:
+        d = self.data
+        t = float(d.time)
+        noise = self.rng.standard_normal(9)  # gyro 3, accel 3, velocimeter 3
+        imu = self._imu + self._imu_bias + noise[:6] * self._imu_std
+        vel = d.sensordata[self._s_vel] + noise[6:] * self._vel_std
+        q, stamps = self._q_read.copy(), self._q_stamp.copy()
+        gyro, accel, imu_stamp = imu[:3], imu[3:], t
+        f = self.faults
+        if f is not None:
+            if f.freeze_joints_at_s is not None and t >= f.freeze_joints_at_s:
+                q, stamps = self._freeze("joints", (q, stamps))
+            if f.freeze_imu_at_s is not None and t >= f.freeze_imu_at_s:
+                gyro, accel, imu_stamp = self._freeze("imu", (gyro, accel, t))
+        extra = {"joint_pos_stamps_s": stamps, "lin_vel_body_mps": vel}
+        if self.ground_truth:
+            extra["ground_truth"] = self.truth_summary()
+        return SensorFrame(stamp_s=t, joint_pos_rad=q, joint_pos_stamp_s=float(stamps.min()),
+                           gyro_body_radps=gyro, accel_body_mps2=accel, imu_stamp_s=imu_stamp,
+                           quat_wxyz=None, extra=extra)
+
+    def _freeze(self, key: str, values: tuple) -> tuple:
+        """The first frozen reading is kept and returned from then on (a sensor that died)."""
+        return self._frozen.setdefault(key, tuple(np.copy(v) if isinstance(v, np.ndarray)
+                                                  else v for v in values))
+
+    # ---- truth --------------------------------------------------------------------------------
+    def truth_summary(self) -> dict:
+        """World pose and velocity of the torso, body-frame velocity, foot contacts."""
+        d = self.data
+        gt = {"pos_world_m": d.qpos[0:3].copy(), "quat_wxyz": d.qpos[3:7].copy(),
+              "lin_vel_world_mps": d.qvel[0:3].copy(),
+              "lin_vel_body_mps": d.sensordata[self._s_vel].copy(),
+              "ang_vel_body_radps": d.qvel[3:6].copy()}
+        if self._s_touch is not None:
+            gt["foot_contact"] = [bool(d.sensordata[a] > 0) for a in self._s_touch]
+        return gt
+
+    def joint_pos_true(self) -> np.ndarray:
+        return self.data.qpos[self._qadr].copy()
+
+    def joint_vel_true(self) -> np.ndarray:
+        return self.data.qvel[self._vadr].copy()
+
+    def expected_joint_age_s(self) -> float:
+        return self.bus.expected_joint_age_s()

@@ -1,0 +1,140 @@
+"""One simulated robot: the env and `ControlLoop` + `SimBackend` see the same observations, and
+the simulated servo bus reads the joints the bus model (and the hiwonder backend) reads."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hexpipe.config import to_dict
+from hexpipe.control.action_mapping import ActionMapping
+from hexpipe.control.bus_model import HOUSEKEEPING, BusModel
+from hexpipe.control.cpg_config import controller_from_config
+from hexpipe.control.pipeline import ObservationPipeline
+from hexpipe.robot.spec import JETHEXA
+from hexpipe.runtime.loop import ControlLoop
+from hexpipe.runtime.safety import SafetyConfig, SafetyLayer
+
+STEPS = 200
+PARAMS = {"friction": 0.8, "torso_mass_scale": 1.1, "obs_latency_steps": 1,
+          "action_latency_steps": 1, "sensor_noise_scale": 1.3,
+          "gyro_bias_radps": [0.01, -0.01, 0.005], "push_interval_s": 1.0,
+          "push_force_n": 4.0, "push_duration_s": 0.1}
+OPEN = SafetyConfig(joint_lower_rad=(-10.0,) * 18, joint_upper_rad=(10.0,) * 18,
+                    limit_margin_rad=0.0, max_joint_speed_radps=1e9, max_tilt_deg=180.0,
+                    stale_timeout_s=100.0)
+
+
+def _env_observations(bus: str, lin_vel_source: str, actions: np.ndarray):
+    from hexpipe.sim.env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(terrain="flat", config={"sensors": {
+        "preset": "robot", "bus": bus, "lin_vel_source": lin_vel_source}})
+    obs = [env.reset(seed=11, options={"params": PARAMS})[0]]
+    for a in actions[:STEPS]:
+        obs.append(env.step(a)[0])
+    seeds = env.robot_seed, env.cpg_seed
+    cfg = env.cfg
+    env.close()
+    return np.array(obs), seeds, cfg
+
+
+def _loop_observations(cfg, seeds, actions: np.ndarray) -> np.ndarray:
+    from hexpipe.runtime.sim_backend import SimBackend
+    from hexpipe.sim.scene import load_scene
+
+    scene = load_scene("flat", seed=cfg.terrain_seed)
+    period = cfg.control.policy_dt_s
+    backend = SimBackend(scene.model, seed=seeds[0], sensors=cfg.sensors, params=PARAMS,
+                         period_s=period)
+    seen: list[np.ndarray] = []
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        seen.append(obs.copy())
+        return actions[len(seen) - 1]
+
+    loop = ControlLoop(
+        backend, controller_from_config(to_dict(cfg.cpg), cfg.control.cpg_dt_s),
+        SafetyLayer(OPEN, JETHEXA.home_joint_rad),
+        ObservationPipeline(period, cfg.sensors.lin_vel_source,
+                            attitude_tau_s=cfg.sensors.attitude_tau_s),
+        rate_hz=1.0 / period, nominal_rate_cpm=cfg.cpg.rate_cpm, policy=policy,
+        mapping=ActionMapping(**dataclasses.asdict(cfg.action_mapping)),
+        duration_s=(STEPS + 0.5) * period, realtime=False,
+        rng=np.random.default_rng(seeds[1]))
+    loop.run()
+    scene.close()
+    return np.array(seen[:STEPS + 1])
+
+
+@pytest.mark.parametrize("bus,lin_vel_source", [("lx115200", "estimated"),
+                                                ("ideal", "estimated"),
+                                                ("lx115200", "true")])
+def test_env_and_control_loop_see_the_same_observations(bus, lin_vel_source):
+    actions = np.random.default_rng(5).uniform(-1, 1, (STEPS + 5, 2))
+    env_obs, seeds, cfg = _env_observations(bus, lin_vel_source, actions)
+    loop_obs = _loop_observations(cfg, seeds, actions)
+    assert loop_obs.shape == env_obs.shape == (STEPS + 1, 46)
+    assert np.max(np.abs(env_obs.astype(np.float64) - loop_obs)) <= 1e-9
+    assert np.ptp(env_obs[:, 10:28], axis=0).max() > 0.1  # it walked: joints moved
+
+
+def test_sim_backend_joint_ages_follow_the_bus_model():
+    from hexpipe.control.sensor_model import SensorConfig
+    from hexpipe.runtime.sim_backend import SimBackend
+
+    period = 0.02
+    backend = SimBackend(None, seed=0, sensors=SensorConfig(preset="robot", bus="lx115200"),
+                         period_s=period)
+    bus = BusModel("lx115200", period)
+    assert bus.reads_per_tick == 3  # 18 writes (15.6 ms) + 3 reads (3.6 ms) in 20 ms
+    frame = backend.start()
+    np.testing.assert_array_equal(frame.extra["joint_pos_stamps_s"], 0.0)  # start-up read
+    expected = np.zeros(18)
+    for k in range(60):
+        t0 = k * period
+        for joint, offset in zip(bus.tick(), bus.read_offsets_s):
+            if joint != HOUSEKEEPING:
+                expected[joint] = t0 + offset
+        backend.command(JETHEXA.home_joint_rad, period)
+        backend.advance(period)
+        frame = backend.read()
+        np.testing.assert_allclose(frame.extra["joint_pos_stamps_s"], expected, atol=1e-12)
+    ages = frame.stamp_s - frame.extra["joint_pos_stamps_s"]
+    # Every joint is read every 6 ticks: the oldest reading is 5 ticks + its offset old.
+    assert ages.max() == pytest.approx(6 * period - bus.read_offsets_s[0], abs=1e-9)
+    assert ages.max() <= bus.expected_joint_age_s()
+
+
+def test_ideal_bus_reads_every_joint_every_tick():
+    from hexpipe.control.sensor_model import SensorConfig
+    from hexpipe.runtime.sim_backend import SimBackend
+
+    backend = SimBackend(None, sensors=SensorConfig(bus="ideal"))
+    backend.start()
+    backend.command(JETHEXA.home_joint_rad, 0.02)
+    backend.advance(0.02)
+    frame = backend.read()
+    np.testing.assert_allclose(frame.extra["joint_pos_stamps_s"], frame.stamp_s)
+
+
+def test_hiwonder_backend_on_the_emulated_bus_reads_what_the_bus_model_schedules():
+    from hexpipe.runtime.emulators.servo_bus_emulator import ServoBusEmulator
+    from hexpipe.runtime.hiwonder.backend import open_hiwonder
+
+    bus = BusModel("lx115200", 0.02)
+    with ServoBusEmulator(n=18) as emu:
+        backend = open_hiwonder(emu.port, None, None, timeout_s=0.05, threaded=False,
+                                reads_per_tick=bus.reads_per_tick)
+        backend.start()
+        backend.readback.read_log.clear()
+        ticks = 40  # > 50 position reads: one housekeeping slot falls in
+        for _ in range(ticks):
+            backend.command(JETHEXA.home_joint_rad, 0.02)
+            backend.read()
+        backend.close()
+    expected = [j for _ in range(ticks) for j in bus.tick() if j != HOUSEKEEPING]
+    assert list(backend.readback.read_log) == expected
+    assert len(expected) < ticks * bus.reads_per_tick  # the housekeeping slot took one
