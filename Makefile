@@ -33,6 +33,7 @@ test-slow: system-deps install
 
 lint: install
 	@$(BIN)/ruff check hexpipe tests benchmarks
+	@$(BIN)/lint-imports
 
 bench: install
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

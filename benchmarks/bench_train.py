@@ -19,7 +19,7 @@ import gymnasium as gym
 import torch
 from stable_baselines3 import SAC
 
-import hexpipe  # noqa: F401
+import hexpipe.sim  # noqa: F401  (registers the env ids)
 
 
 def throughput(env, steps: int, warmup: int) -> float:

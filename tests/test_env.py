@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import hexpipe  # noqa: F401  (registers the ids)
+import hexpipe.sim  # noqa: F401  (registers the env ids)
 from hexpipe.control.observation import OBS_SIZE
 from hexpipe.sim.rewards import RewardConfig, cost_orientation, reward_terms, reward_velocity
 

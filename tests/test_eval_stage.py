@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-import hexpipe  # noqa: F401
+import hexpipe.sim  # noqa: F401  (registers the env ids)
 
 
 def hexpipe_cli(*args):
@@ -33,7 +33,7 @@ def test_open_loop_walks_forward_on_flat():
 @pytest.mark.parametrize("terrain", ["low-grass", "rocky", "tall-grass"])
 def test_open_loop_does_not_fall_in_60_s(terrain):
     env = gym.make("hexpipe/HexapodCPG-v0", terrain=terrain, randomization=False,
-                   episode_s=60.0)
+                   episode_s=60.0, max_episode_steps=3000)  # the spec's default is 20 s
     env.reset(seed=0)
     steps, done = 0, False
     while not done:

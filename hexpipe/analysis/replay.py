@@ -75,11 +75,8 @@ def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | No
         except ValueError as exc:
             raise HexpipeError(f"cannot load scene '{scene}': {exc}") from None
     if params:
-        try:
-            from hexpipe.sim.randomization import apply_params
-        except ImportError:
-            raise HexpipeError("--params needs hexpipe.sim.randomization, which is not "
-                               "installed; run without --params (nominal physics)") from None
+        from hexpipe.sim.randomization import apply_params
+
         apply_params(model, params)
     return model, heightmap
 

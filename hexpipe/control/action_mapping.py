@@ -21,17 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexpipe.cpg.command import CPGCommand
 from hexpipe.robot.names import LEFT_LEGS, RIGHT_LEGS
+
+__all__ = ["ACTION_SIZE", "ActionMapping", "CPGCommand"]
 
 ACTION_SIZE = 2
 _LEFT_MASK = np.isin(np.arange(6), LEFT_LEGS).astype(np.float64)
 _RIGHT_MASK = np.isin(np.arange(6), RIGHT_LEGS).astype(np.float64)
-
-
-@dataclass(frozen=True)
-class CPGCommand:
-    rate_cpm: float  # gait rate N [cycles/min]
-    hip_scale: np.ndarray  # (6,) hip amplitude multiplier per leg, LEGS order
 
 
 @dataclass(frozen=True)

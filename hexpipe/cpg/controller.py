@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexpipe.control.action_mapping import CPGCommand
+from hexpipe.cpg.command import CPGCommand
 from hexpipe.cpg.gaits import TWO_PI, Gait
 from hexpipe.cpg.mapping import JointMapper, JointMapping
 from hexpipe.cpg.network import DEFAULT_CPG_DT_S, CPGParams, HopfCPG

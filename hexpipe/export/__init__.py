@@ -2,5 +2,5 @@
 
 Entry points: `hexpipe.export.onnx_export.export_onnx(...)` and
 `hexpipe.export.sb3_model.load_sb3_model(path)` (also re-exported by onnx_export).
-This package's __init__ imports nothing heavy: the robot runtime imports trt_verify from it.
+This package's __init__ imports nothing heavy: the robot runtime imports nothing from it.
 """

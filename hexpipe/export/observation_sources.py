@@ -73,10 +73,7 @@ def env_rollout_observations(n: int, act_fn: ActFn, terrain: str | None,
         import gymnasium as gym
     except ImportError as exc:  # pragma: no cover - gymnasium is a dependency
         return None, f"gymnasium not importable ({exc})"
-    try:
-        import hexpipe.sim  # noqa: F401 - registers hexpipe/HexapodCPG-v0 if it exists
-    except ImportError:
-        pass
+    import hexpipe.sim  # noqa: F401 - registers hexpipe/HexapodCPG-v0
     kwargs = {"terrain": terrain} if terrain else {}
     try:
         env = gym.make(ENV_ID, **kwargs)

@@ -6,7 +6,7 @@ Jetson itself (JetPack 4.6: TensorRT 8.2, ONNX opset <= 13). The bundle is self-
     <stem>_tensorrt/
       policy.onnx           the exported policy (metadata inside)
       build_engine.sh       trtexec build (+ --fp16 if asked), then runs verify_engine.py
-      verify_engine.py      parity check of the engine (hexpipe/export/trt_verify.py, numpy only)
+      verify_engine.py      parity check of the engine (hexpipe/runtime/trt_verify.py, numpy only)
       parity_inputs.npy     (N, 46) float32 observations
       parity_outputs.npy    (N, 2) float32 reference actions (onnxruntime == torch within 1e-5)
       trtexec_inputs/obs_NNN.bin   the first inputs as raw float32 for trtexec --loadInputs
@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from hexpipe.errors import HexpipeError
-from hexpipe.export.trt_verify import TOL_FP16, TOL_FP32
+from hexpipe.runtime.trt_verify import TOL_FP16, TOL_FP32
 
 N_TRTEXEC_BINS = 32
-VERIFY_SCRIPT = Path(__file__).with_name("trt_verify.py")
+VERIFY_SCRIPT = Path(__file__).parents[1] / "runtime" / "trt_verify.py"
 
 BUILD_SCRIPT = """#!/usr/bin/env bash
 # Build policy.engine from policy.onnx with trtexec, on the device that will run it, then check

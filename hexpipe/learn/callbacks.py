@@ -7,7 +7,7 @@ import time
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from hexpipe.learn.trainer import EVAL_FIELDS, PROGRESS_FIELDS, append_csv, evaluate
+from hexpipe.learn.evaluation import EVAL_FIELDS, PROGRESS_FIELDS, append_csv, evaluate
 
 
 class TrainCallback(BaseCallback):

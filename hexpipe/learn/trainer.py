@@ -14,7 +14,6 @@ Run directory layout:
 
 from __future__ import annotations
 
-import csv
 import json
 import time
 from dataclasses import replace
@@ -25,11 +24,12 @@ import numpy as np
 from hexpipe.config import dump_yaml, from_dict, merge, to_dict
 from hexpipe.errors import HexpipeError
 from hexpipe.learn.config import TrainConfig
-
-PROGRESS_FIELDS = ("env_steps", "wall_s", "episode_reward", "episode_length", "forward_speed",
-                   "eval_reward")
-EVAL_FIELDS = ("env_steps", "wall_s", "eval_reward", "eval_forward_speed", "eval_speed_error",
-               "eval_falls", "success")
+from hexpipe.learn.evaluation import (  # noqa: F401 - re-exported
+    EVAL_FIELDS,
+    PROGRESS_FIELDS,
+    append_csv,
+    evaluate,
+)
 
 
 def env_config_dict(cfg: TrainConfig, evaluation: bool = False) -> dict:
@@ -43,10 +43,14 @@ def env_config_dict(cfg: TrainConfig, evaluation: bool = False) -> dict:
 def make_env(cfg: TrainConfig, evaluation: bool = False):
     import gymnasium as gym
 
-    import hexpipe  # noqa: F401  (registers the env ids)
+    import hexpipe.sim  # noqa: F401  (registers the env ids)
     from hexpipe.learn.wrappers import EpisodeSpeed
+    from hexpipe.sim.env import resolve_config
 
-    return EpisodeSpeed(gym.make(cfg.env_id, config=env_config_dict(cfg, evaluation)))
+    env_cfg = env_config_dict(cfg, evaluation)
+    resolved = resolve_config(env_cfg)
+    steps = int(round(resolved.episode_s / resolved.control.policy_dt_s))
+    return EpisodeSpeed(gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps))
 
 
 def _build_model(cfg: TrainConfig, vec_env, tb_dir: Path):
@@ -88,37 +92,6 @@ def open_loop_baseline(cfg: TrainConfig) -> dict:
         return evaluate(OpenLoopCPG(), env, cfg)
     finally:
         env.close()
-
-
-def evaluate(model, env, cfg: TrainConfig, episodes: int | None = None,
-             baseline_reward: float | None = None) -> dict:
-    """Deterministic episodes on held-out terrain seeds with nominal physics.
-
-    success = no falls, mean speed within `success_speed_tolerance` of v_tar, and (when a
-    baseline is given) a higher reward than the open-loop CPG on the same seeds.
-    """
-    v_tar = env.unwrapped.cfg.v_tar_mps
-    rewards, speeds, falls = [], [], 0
-    for k in range(episodes or cfg.eval_episodes):
-        obs, _ = env.reset(seed=cfg.eval_seed_base + k,
-                           options={"terrain_seed": cfg.eval_seed_base + k})
-        total, done, info = 0.0, False, {}
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, term, trunc, info = env.step(action)
-            total += reward
-            done = term or trunc
-        rewards.append(total)
-        speeds.append(info["episode_forward_speed"])
-        falls += int(info["fell"])
-    speed = float(np.mean(speeds))
-    error = abs(speed - v_tar)
-    reward = float(np.mean(rewards))
-    beats = baseline_reward is None or reward > baseline_reward
-    return {"eval_reward": reward, "eval_forward_speed": speed,
-            "eval_speed_error": error, "eval_falls": falls,
-            "success": bool(falls == 0 and error <= cfg.success_speed_tolerance * v_tar
-                            and beats)}
 
 
 def default_run_dir(cfg: TrainConfig, root: Path = Path("runs")) -> Path:
@@ -248,12 +221,3 @@ class Trainer:
                    **{k: v for k, v in self.state.items() if k != "num_timesteps"}}
         (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
         return summary
-
-
-def append_csv(path: Path, fields: tuple[str, ...], row: dict) -> None:
-    new = not path.is_file()
-    with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=fields)
-        if new:
-            writer.writeheader()
-        writer.writerow({k: row.get(k) for k in fields})

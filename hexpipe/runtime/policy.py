@@ -141,6 +141,6 @@ def _load_tensorrt_runner(engine: Path):
     except ImportError:
         raise HexpipeError("tensorrt is not importable here; run the .onnx with onnxruntime "
                            "(omit the engine) or install TensorRT's python bindings") from None
-    from hexpipe.export.trt_verify import TensorRTEngineRunner
+    from hexpipe.runtime.trt_verify import TensorRTEngineRunner
 
     return TensorRTEngineRunner(str(engine))

@@ -162,9 +162,9 @@ def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool):
     t = time.perf_counter()
     params = None
     if cfg.params:
-        from hexpipe.runtime.sim_backend import load_params_file
+        from hexpipe.sim.params import load_params
 
-        params = load_params_file(cfg.params)
+        params = load_params(cfg.params)
     with tempfile.TemporaryDirectory(prefix="hexpipe-scene-") as tmp:
         model, heightmap = load_replay_model(cfg.terrain, cfg.seed, Path(tmp), params)
     prepared = prepare_log(log, model_dt_s=float(model.opt.timestep), grid_hz=cfg.grid_hz,
@@ -181,7 +181,7 @@ def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool):
     timing["compare"] = time.perf_counter() - t
     inp = {**prepared.info, "mode": "sim-vs-real",
            "issues": [i.to_dict() for i in prepared.issues],
-           "replay": {"terrain": cfg.terrain, "seed": cfg.seed, "params": params or "nominal",
+           "replay": {"terrain": cfg.terrain, "seed": cfg.seed, "params": params.to_dict() if params else "nominal",
                       "move_time_s": move_time_s, "timestep_s": float(model.opt.timestep),
                       "settle_s": cfg.settle_s if prepared.init.pos_world_m is None else 0.0,
                       "sim_fell": sim.fell},

@@ -20,11 +20,12 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     import gymnasium as gym
 
     import hexpipe
+    import hexpipe.sim  # noqa: F401  (registers the env ids)
     from hexpipe.analysis.metrics import aggregate, trajectory_metrics
     from hexpipe.analysis.plots import plot_path_topview, plot_speed, plot_stability
+    from hexpipe.analysis.rollout import heightmap, load_policy, run_episode
     from hexpipe.config import merge, to_dict
     from hexpipe.sim.env import resolve_config
-    from hexpipe.sim.rollout import heightmap, load_policy, run_episode
     from hexpipe.terrain.names import resolve_name
 
     if open_loop == (policy is not None):
@@ -45,7 +46,8 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
         raise HexpipeError(f"cannot create output directory '{out}': {exc.strerror}") from None
     env_id = ("hexpipe/HexapodCPG-v0" if loaded.controller == "cpg"
               else "hexpipe/HexapodJoints-v0")
-    env = gym.make(env_id, config=env_cfg)
+    env = gym.make(env_id, config=env_cfg, max_episode_steps=int(round(
+        env_cfg.episode_s / env_cfg.control.policy_dt_s)))
     trajectories, per_episode = [], []
     from rich.progress import Progress
 
