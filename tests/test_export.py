@@ -21,15 +21,14 @@ from hexpipe.control.observation import layout_table
 from hexpipe.errors import HexpipeError
 
 REPO = Path(__file__).resolve().parents[1]
-METADATA_KEYS = ("hexpipe.version", "hexpipe.source_sha256", "hexpipe.observation_layout",
-                 "hexpipe.obs_size", "hexpipe.action_size", "hexpipe.action_mapping",
-                 "hexpipe.cpg", "hexpipe.control", "hexpipe.config")
+METADATA_KEYS = ("hexpipe.version", "hexpipe.source_sha256", "hexpipe.policy_spec",
+                 "hexpipe.config")
 CONFIG = {
     "env": {"terrain": "rocky",
             "control": {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02},
             "action_mapping": {**ActionMapping(rate_span=0.3).to_dict(), "rate_span": 0.3},
-            "cpg": {"gait": {"name": "tripod", "rate_cpm": 72.0}, "params": {"sigma": 10.0},
-                    "mapping": {"hip_amp_rad": 0.25}, "cpg_dt_s": 0.005}},
+            "cpg": {"gait": "tripod", "rate_cpm": 72.0, "params": {"sigma": 10.0},
+                    "mapping": {"hip_amp_rad": 0.25}}},
     "train": {"algo": "sac", "steps": 300, "seed": 0},
 }
 
@@ -158,12 +157,14 @@ def test_metadata_present_and_decoded(exported_small, small_sac_dir):
     meta = policy.metadata
     sha = hashlib.sha256((small_sac_dir / "policy.zip").read_bytes()).hexdigest()
     assert meta["hexpipe.source_sha256"] == sha == report["source_sha256"]
-    assert meta["hexpipe.observation_layout"] == layout_table()
-    assert meta["hexpipe.obs_size"] == 46 == policy.obs_size
-    assert meta["hexpipe.action_size"] == 2 == policy.action_size
-    assert meta["hexpipe.control"] == CONFIG["env"]["control"] == policy.control
-    assert meta["hexpipe.action_mapping"] == CONFIG["env"]["action_mapping"]
-    assert meta["hexpipe.cpg"] == CONFIG["env"]["cpg"]
+    spec = meta["hexpipe.policy_spec"]
+    assert spec["observation_layout"] == layout_table()
+    assert spec["obs_size"] == 46 == policy.obs_size
+    assert spec["action_size"] == 2 == policy.action_size
+    assert spec["control"] == CONFIG["env"]["control"] == policy.control
+    assert spec["action_mapping"] == {"rate_span": 0.3, "turn_span": 0.4}
+    assert spec["cpg"] == CONFIG["env"]["cpg"]
+    assert policy.spec.nominal_rate_cpm == 72.0
     assert meta["hexpipe.config"] == CONFIG
     assert meta["hexpipe.version"] == report["hexpipe_version"]
     assert report["defaults_used"] == []
@@ -179,8 +180,9 @@ def test_defaults_when_config_missing(small_sac_dir, rollout_npy, tmp_path):
     notes = " ".join(report["defaults_used"])
     assert "no config.yaml" in notes and "policy_dt_s" in notes
     meta = OnnxPolicy(tmp_path / "lone.onnx").metadata
-    assert meta["hexpipe.control"] == {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02}
-    assert meta["hexpipe.action_mapping"] == ActionMapping().to_dict()
+    spec = meta["hexpipe.policy_spec"]
+    assert spec["control"] == {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02}
+    assert spec["action_mapping"] == {"rate_span": 0.5, "turn_span": 0.4}
     assert meta["hexpipe.config"] == {}
 
 
@@ -201,10 +203,10 @@ def test_training_run_dir_and_resolved_env(small_sac_dir, rollout_npy, tmp_path)
     report = export_onnx(run, tmp_path / "run.onnx", rollout_obs=rollout_npy)
     meta = report["metadata"]
     assert report["source"].endswith("model.zip") and report["defaults_used"] == []
-    assert meta["hexpipe.control"] == resolved["control"]
-    assert meta["hexpipe.cpg"] == resolved["cpg"]
-    assert meta["hexpipe.action_mapping"]["type"] == "rate_and_turn"
-    assert meta["hexpipe.action_mapping"]["rate_span"] == 0.25
+    spec = meta["hexpipe.policy_spec"]
+    assert spec["control"] == resolved["control"]
+    assert spec["cpg"] == resolved["cpg"]
+    assert spec["action_mapping"] == {"rate_span": 0.25, "turn_span": 0.1}
 
 
 def test_ppo_mean_action_clipped(rollout_npy, tmp_path):
@@ -476,3 +478,18 @@ def test_runtime_policy_imports_no_torch(exported_small):
                           cwd=REPO, check=False, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "HEAVY []" in proc.stdout, proc.stdout
+
+
+@pytest.mark.parametrize("terrain", ["low-grass", "rocky", "tall-grass"])
+def test_shipped_models_load_through_the_one_legacy_conversion(terrain):
+    """models/* were exported before the policy contract: converted once, as they trained."""
+    from hexpipe.control.policy_spec import SPEC_KEY
+    from hexpipe.runtime.policy import OnnxPolicy
+
+    policy = OnnxPolicy(REPO / "models" / terrain / "policy.onnx")
+    assert SPEC_KEY not in policy.metadata
+    spec = policy.spec
+    assert spec.control.policy_dt_s == 0.02 and spec.control.cpg_dt_s == 0.005
+    assert spec.sensors.bus == "ideal" and spec.sensors.lin_vel_source == "estimated"
+    assert spec.nominal_rate_cpm == 60.0
+    assert policy(np.zeros(46, np.float32)).shape == (2,)

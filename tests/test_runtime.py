@@ -226,10 +226,9 @@ class FakeBackend:
 
 
 def _loop(backend, duration_s=3.0, **kw) -> ControlLoop:
-    from hexpipe.stages.run import _env_defaults, cpg_from_config
+    from hexpipe.stages.run import _env_defaults
 
-    spec = _env_defaults()
-    cpg = cpg_from_config(spec.cpg_config, spec.control["cpg_dt_s"])
+    cpg = _env_defaults().make_cpg()
     return ControlLoop(backend, cpg, SafetyLayer(SafetyConfig(), JETHEXA.home_joint_rad),
                        BodyVelocityEstimator(0.02), rate_hz=50.0,
                        nominal_rate_cpm=cpg.gait.rate_cpm, duration_s=duration_s,
@@ -344,9 +343,7 @@ def _tiny_policy(path: Path) -> Path:
         [helper.make_tensor_value_info("action", TensorProto.FLOAT, [1, 2])], [w, b])
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
     spec = _env_defaults()
-    meta = {"hexpipe.cpg": spec.cpg_config, "hexpipe.control": spec.control,
-            "hexpipe.action_mapping": spec.mapping.to_dict(), "hexpipe.obs_size": 46,
-            "hexpipe.action_size": 2}
+    meta = spec.to_metadata()
     for key, value in meta.items():
         entry = model.metadata_props.add()
         entry.key, entry.value = key, json.dumps(value)
@@ -494,10 +491,9 @@ def test_loop_drives_hiwonder_backend_on_emulated_bus():
     with ServoBusEmulator(n=18) as emu:
         backend = open_hiwonder(emu.port, FakeMPU6050(accel_noise_g=0.002, gyro_noise_dps=0.05,
                                                      seed=1))
-        from hexpipe.stages.run import _env_defaults, cpg_from_config, readback_aware_safety
+        from hexpipe.stages.run import _env_defaults, readback_aware_safety
 
-        spec = _env_defaults()
-        cpg = cpg_from_config(spec.cpg_config, spec.control["cpg_dt_s"])
+        cpg = _env_defaults().make_cpg()
         widened = readback_aware_safety(SafetyConfig(), backend, 0.02)
         assert widened.stale_timeout_s > backend.expected_joint_age_s(0.02)
         # The emulator's worker thread competes for 2 loaded cores here: allow 0.5 s.

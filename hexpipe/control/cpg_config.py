@@ -9,11 +9,22 @@ runs (numpy only). It accepts both forms:
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
+from hexpipe.config import bounded
 from hexpipe.cpg.controller import CPGController
 from hexpipe.cpg.gaits import get_gait
 from hexpipe.cpg.mapping import JointMapping
 from hexpipe.cpg.network import CPGParams
 from hexpipe.errors import HexpipeError
+
+
+@dataclass(frozen=True)
+class CPGConfig:
+    gait: str = "tripod"
+    rate_cpm: float = bounded(60.0, gt=0, le=600)  # nominal gait rate N [cycles/min] -> 1 s period
+    params: dict = field(default_factory=dict)  # CPGParams overrides (sigma, lambda, ...)
+    mapping: dict = field(default_factory=dict)  # JointMapping overrides (defaults there)
 
 
 def controller_from_config(config: dict, cpg_dt_s: float | None = None) -> CPGController:

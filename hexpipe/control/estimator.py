@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from hexpipe.config import bounded
 from hexpipe.robot.spec import JETHEXA, JetHexaSpec
 
 GRAVITY_MPS2 = 9.81
@@ -70,10 +71,10 @@ def stance_from_foot_height(feet_body_m: np.ndarray, quat_wxyz: np.ndarray,
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    leg_tau_s: float = 0.08  # time constant of the pull towards leg odometry [s]
-    leak_tau_s: float = 1.0  # leak of the integrated accelerometer velocity [s]
-    gravity_mps2: float = GRAVITY_MPS2
-    max_leg_speed_mps: float = 1.5  # leg-odometry samples above this are glitches, dropped
+    leg_tau_s: float = bounded(0.08, gt=0, le=10)  # pull towards leg odometry [s]
+    leak_tau_s: float = bounded(1.0, gt=0, le=100)  # leak of the integrated accel velocity [s]
+    gravity_mps2: float = bounded(GRAVITY_MPS2, gt=9, lt=10.5)
+    max_leg_speed_mps: float = bounded(1.5, gt=0, le=10)  # faster leg-odometry samples: glitches
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -107,3 +107,20 @@ class SensorConfig:
     @property
     def noise(self) -> SensorNoise:
         return PRESETS[self.preset]
+
+
+# The sensors section before this model: its numbers were the training noise (now the `train`
+# preset), and the env then refreshed every joint every step (bus "ideal").
+LEGACY_SENSOR_KEYS = ("joint_quantization_rad", "joint_noise_rad", "gyro_noise_radps",
+                      "accel_noise_mps2", "quat_noise_rad", "lin_vel_noise_mps")
+
+
+def upgrade_sensor_dict(sensors: dict | None) -> dict:
+    """A sensors section of the old layout as a SensorConfig dict (the one conversion)."""
+    sensors = dict(sensors or {})
+    if not any(k in sensors for k in LEGACY_SENSOR_KEYS):
+        return sensors
+    new = {k: v for k, v in sensors.items() if k not in LEGACY_SENSOR_KEYS}
+    new.setdefault("preset", "train")
+    new.setdefault("bus", "ideal")
+    return new

@@ -192,6 +192,18 @@ def write_parity_samples(policy: Path, info: dict, out_dir: Path) -> None:
     (out_dir / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
 
 
+def _spec_part(meta: dict, key: str):
+    """One part of the policy contract, or None for a graph without hexpipe metadata."""
+    from hexpipe.control.policy_spec import SPEC_KEY, PolicySpec
+
+    if SPEC_KEY not in meta and "hexpipe.control" not in meta:
+        return None
+    try:
+        return PolicySpec.from_metadata(meta).to_dict()[key]
+    except Exception:  # noqa: BLE001 - a partial legacy record: keep what it has
+        return meta.get(f"hexpipe.{key}")
+
+
 def runtime_config(info: dict, calibration_name: str | None, overrides: dict | None) -> dict:
     """runtime.yaml: rates and gait from the policy's metadata, calibration, runner command."""
     meta = info["metadata"]
@@ -201,8 +213,8 @@ def runtime_config(info: dict, calibration_name: str | None, overrides: dict | N
                    "input_shape": info["input_shape"], "output": info["output_name"],
                    "output_shape": info["output_shape"]},
         # Control periods travel inside the policy; copied here for the record only.
-        "rates_s": meta.get("hexpipe.control"),
-        "gait": meta.get("hexpipe.cpg"),
+        "rates_s": _spec_part(meta, "control"),
+        "gait": _spec_part(meta, "cpg"),
         "servo_calibration": calibration_name,
         "runner": {
             # {release}: the live release dir, {logs}: DIR/logs, {time}: UTC start stamp.

@@ -23,8 +23,9 @@ import numpy as np
 from hexpipe import __version__
 from hexpipe.control.action_mapping import ACTION_SIZE
 from hexpipe.control.observation import OBS_SIZE
+from hexpipe.control.policy_spec import PolicySpec
 from hexpipe.errors import HexpipeError
-from hexpipe.export.metadata import build_metadata, encode_metadata, nominal_rate_cpm
+from hexpipe.export.metadata import build_metadata, encode_metadata
 from hexpipe.export.observation_sources import (
     RolloutObs,
     random_observations,
@@ -87,6 +88,7 @@ def export_onnx_with_data(model_path: str | Path, out_path: str | Path, check_pa
         "source": str(files.vecnormalize_pkl.name), "clip_obs": obs_norm["clip_obs"],
         "epsilon": obs_norm["epsilon"], "folded_into_graph": True}
     meta, notes = build_metadata(config, sha, policy_info, norm_info)
+    spec = PolicySpec.from_metadata(meta)
     terrain = terrain or _config_terrain(config)
     if files.config_yaml is None:
         notes.insert(0, "no config.yaml beside the model: all env sections from defaults")
@@ -106,8 +108,7 @@ def export_onnx_with_data(model_path: str | Path, out_path: str | Path, check_pa
                 tmp_onnx, model, module, obs_norm, sb3_reference_actions, rollout_obs,
                 n_random=n_random, n_rollout=n_rollout, terrain=terrain, seed=seed, tol=tol,
                 model_dir=files.policy_zip.parent,
-                rate_cpm=nominal_rate_cpm(meta["hexpipe.cpg"]),
-                policy_dt_s=float(meta["hexpipe.control"]["policy_dt_s"]))
+                rate_cpm=spec.nominal_rate_cpm, policy_dt_s=spec.control.policy_dt_s)
             if not parity["ok"]:
                 raise HexpipeError(
                     f"parity failed: onnxruntime vs torch max abs diff "

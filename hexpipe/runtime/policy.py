@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from hexpipe.config import to_dict
 from hexpipe.errors import HexpipeError
 
 METADATA_PREFIX = "hexpipe."
@@ -78,10 +79,13 @@ class OnnxPolicy:
             raise HexpipeError(f"{self.path} is not a hexpipe policy (inputs "
                                f"{[i.name for i in inputs]}, outputs {[o.name for o in outputs]});"
                                " export it with `hexpipe export`")
-        self.obs_size = int(self.metadata.get("hexpipe.obs_size", inputs[0].shape[-1]))
         out_shape = next(o.shape for o in outputs if o.name == OUTPUT_NAME)
-        self.action_size = int(self.metadata.get("hexpipe.action_size", out_shape[-1]))
-        self.control = self.metadata.get("hexpipe.control") or {}
+        # The contract (new models: hexpipe.policy_spec; older ones converted once), else None
+        # for a bare ONNX graph that carries no hexpipe metadata (shapes from the graph).
+        self.spec = _spec_or_none(self.metadata, self.path)
+        self.obs_size = self.spec.obs_size if self.spec else int(inputs[0].shape[-1])
+        self.action_size = self.spec.action_size if self.spec else int(out_shape[-1])
+        self.control = to_dict(self.spec.control) if self.spec else {}
         self._in = np.zeros((1, self.obs_size), dtype=np.float32)
         self._out = np.zeros((1, self.action_size), dtype=np.float32)
         self._in_row, self._out_row = self._in[0], self._out[0]  # views, made once
@@ -129,6 +133,14 @@ class OnnxPolicy:
         sha = str(self.metadata.get("hexpipe.source_sha256", "?"))[:12]
         return (f"{self.path.name} [{self.backend}] source={sha} "
                 f"version={self.metadata.get('hexpipe.version', '?')} control={self.control}")
+
+
+def _spec_or_none(meta: dict, path: Path):
+    from hexpipe.control.policy_spec import SPEC_KEY, PolicySpec
+
+    if SPEC_KEY not in meta and "hexpipe.control" not in meta:
+        return None
+    return PolicySpec.from_metadata(meta, str(path))
 
 
 def _load_tensorrt_runner(engine: Path):

@@ -113,6 +113,7 @@ class HexapodEnv(gym.Env):
         self.robot = SimRobot(self.scene.model, sensors=self.cfg.sensors, policy_dt_s=self.dt,
                               sim_dt_s=c.sim_dt_s)
         self.pipeline = ObservationPipeline(self.dt, self.cfg.sensors.lin_vel_source,
+                                            self.cfg.estimator,
                                             attitude_tau_s=self.cfg.sensors.attitude_tau_s)
         self._bind_model()
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.action_size,), np.float32)

@@ -11,15 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hexpipe.config import bounded
+from hexpipe.control.cpg_config import CPGConfig
+from hexpipe.control.estimator import EstimatorConfig
 from hexpipe.control.periods import ControlConfig
-from hexpipe.control.sensor_model import SensorConfig
+from hexpipe.control.sensor_model import LEGACY_SENSOR_KEYS, SensorConfig, upgrade_sensor_dict
 from hexpipe.sim.randomization import RandomizationConfig
 from hexpipe.sim.rewards import RewardConfig
-
-# The sensors section before the one sensor model: these numbers were the training noise,
-# now the `train` preset; the env then refreshed every joint every step (bus "ideal").
-LEGACY_SENSOR_KEYS = ("joint_quantization_rad", "joint_noise_rad", "gyro_noise_radps",
-                      "accel_noise_mps2", "quat_noise_rad", "lin_vel_noise_mps")
 
 
 def upgrade_env_dict(env: dict) -> dict:
@@ -27,18 +24,7 @@ def upgrade_env_dict(env: dict) -> dict:
     sensors = env.get("sensors")
     if not isinstance(sensors, dict) or not any(k in sensors for k in LEGACY_SENSOR_KEYS):
         return env
-    new = {k: v for k, v in sensors.items() if k not in LEGACY_SENSOR_KEYS}
-    new.setdefault("preset", "train")
-    new.setdefault("bus", "ideal")
-    return {**env, "sensors": new}
-
-
-@dataclass(frozen=True)
-class CPGConfig:
-    gait: str = "tripod"
-    rate_cpm: float = bounded(60.0, gt=0, le=600)  # nominal gait rate N [cycles/min] -> 1 s period
-    params: dict = field(default_factory=dict)  # CPGParams overrides (sigma, lambda, ...)
-    mapping: dict = field(default_factory=dict)  # JointMapping overrides (defaults there)
+    return {**env, "sensors": upgrade_sensor_dict(sensors)}
 
 
 @dataclass(frozen=True)
@@ -68,5 +54,6 @@ class EnvConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     termination: TerminationConfig = field(default_factory=TerminationConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)  # lin_vel "estimated"
     randomization: RandomizationConfig = field(
         default_factory=lambda: RandomizationConfig(enabled=False))

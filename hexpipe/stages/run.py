@@ -17,13 +17,13 @@ import json
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hexpipe.control.action_mapping import ActionMapping
+from hexpipe.config import to_dict
 from hexpipe.control.pipeline import ObservationPipeline
+from hexpipe.control.policy_spec import PolicySpec
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.spec import JETHEXA
 from hexpipe.runtime.config import BACKENDS, RunConfig
@@ -31,50 +31,17 @@ from hexpipe.runtime.loop import ControlLoop, LoopResult, stop_signals
 from hexpipe.runtime.safety import SafetyConfig, SafetyLayer
 
 
-@dataclass
-class ControlSpec:
-    """What the loop needs from the policy (or, open loop, from the env's defaults)."""
-
-    cpg_config: dict
-    control: dict  # sim_dt_s, cpg_dt_s, policy_dt_s
-    mapping: ActionMapping
-    source: str  # "policy metadata" | "env defaults (open loop)"
-
-
-def _env_defaults() -> ControlSpec:
+def _env_defaults() -> PolicySpec:
     """Open loop: the CPG, periods and mapping the env trains with by default."""
-    from dataclasses import asdict
-
+    from hexpipe.config import to_dict
     from hexpipe.sim.env_config import EnvConfig  # pure dataclasses, no mujoco
 
-    env = EnvConfig()
-    return ControlSpec(cpg_config=asdict(env.cpg), control=asdict(env.control),
-                       mapping=ActionMapping(**asdict(env.action_mapping)),
-                       source="env defaults (open loop)")
+    return PolicySpec.from_env(to_dict(EnvConfig()))[0]
 
 
-def control_spec_from_metadata(meta: dict, path: str) -> ControlSpec:
-    """The CPG config, control periods and action mapping an exported policy carries."""
-    cpg = meta.get("hexpipe.cpg")
-    control = meta.get("hexpipe.control")
-    if not isinstance(cpg, dict) or not isinstance(control, dict) or "policy_dt_s" not in control:
-        raise HexpipeError(f"policy {path} lacks hexpipe.cpg / hexpipe.control metadata; "
-                           "re-export it with `hexpipe export`")
-    mapping_meta = meta.get("hexpipe.action_mapping") or {}
-    mapping = ActionMapping(rate_span=float(mapping_meta.get("rate_span", 0.5)),
-                            turn_span=float(mapping_meta.get("turn_span", 0.4)))
-    if mapping_meta.get("type", "rate_and_turn") != "rate_and_turn":
-        raise HexpipeError(f"policy {path} uses action mapping {mapping_meta.get('type')!r}, "
-                           "which this runtime does not know; update hexpipe on the robot")
-    return ControlSpec(cpg_config=cpg, control=control, mapping=mapping,
-                       source="policy metadata")
-
-
-def cpg_from_config(cfg: dict, cpg_dt_s: float):
-    """A CPGController from either config form (see hexpipe.control.cpg_config)."""
-    from hexpipe.control.cpg_config import controller_from_config
-
-    return controller_from_config(cfg, cpg_dt_s)
+def control_spec_from_metadata(meta: dict, path: str) -> PolicySpec:
+    """The policy contract an exported policy carries (`PolicySpec.from_metadata`)."""
+    return PolicySpec.from_metadata(meta, f"policy {path}")
 
 
 def _open_backend(cfg: RunConfig, period_s: float = 0.02):
@@ -147,20 +114,25 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
         policy = OnnxPolicy(cfg.policy)
         policy_meta = policy.metadata
         spec = control_spec_from_metadata(policy_meta, cfg.policy)
+        source, estimator = "policy metadata", spec.estimator
     else:
         spec = _env_defaults()
-    cpg = cpg_from_config(spec.cpg_config, float(spec.control["cpg_dt_s"]))
-    rate_hz = cfg.rate_hz or 1.0 / float(spec.control["policy_dt_s"])
+        source, estimator = "env defaults (open loop)", cfg.estimator
+    cpg = spec.make_cpg()
+    rate_hz = cfg.rate_hz or 1.0 / spec.control.policy_dt_s
     period_s = 1.0 / rate_hz
-    pipeline = ObservationPipeline(period_s, "estimated", cfg.estimator,
-                                   attitude_tau_s=cfg.sensors.attitude_tau_s)
+    # The policy's own pipeline settings; a velocimeter exists only in sim ("true" falls back
+    # to the estimator on the robot, whose frames carry none).
+    pipeline = ObservationPipeline(period_s, spec.lin_vel_source, estimator,
+                                   attitude_tau_s=spec.sensors.attitude_tau_s)
     backend = _open_backend(cfg, period_s)
     safety_cfg = readback_aware_safety(cfg.safety, backend, period_s)
     safety = SafetyLayer(safety_cfg, rest_pose_rad=JETHEXA.home_joint_rad)
     describe = backend.describe() if hasattr(backend, "describe") else {"backend": backend.name}
-    run_meta = {"config": cfg.to_dict(), "safety": safety_cfg.to_dict(), "rate_hz": rate_hz, "control": spec.control,
-                "control_source": spec.source, "cpg": cpg.to_config(),
-                "action_mapping": spec.mapping.to_dict(), "backend": describe,
+    run_meta = {"config": cfg.to_dict(), "safety": safety_cfg.to_dict(), "rate_hz": rate_hz,
+                "control": to_dict(spec.control), "control_source": source,
+                "policy_spec": spec.to_dict(), "cpg": cpg.to_config(),
+                "action_mapping": spec.action_mapping.to_dict(), "backend": describe,
                 "policy_path": cfg.policy}
     recorder = None
     if cfg.record:
@@ -170,7 +142,8 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
         if policy_meta:
             recorder.add_metadata("hexpipe.policy", policy_meta)
     loop = ControlLoop(backend, cpg, safety, pipeline, rate_hz=rate_hz,
-                       nominal_rate_cpm=cpg.gait.rate_cpm, policy=policy, mapping=spec.mapping,
+                       nominal_rate_cpm=cpg.gait.rate_cpm, policy=policy,
+                       mapping=spec.action_mapping,
                        duration_s=cfg.resolved_duration_s, realtime=cfg.realtime,
                        recorder=recorder, rng=np.random.default_rng(cfg.seed))
     try:
