@@ -16,8 +16,9 @@ Model (a complementary filter, body frame x fwd, y left, z up):
 2. Correction from leg odometry. A stance foot is static in the world, so in the body frame
    0 = v_b + omega x p_i + dp_i/dt  =>  v_leg = -(dp_i/dt + omega x p_i),
    averaged over the stance legs, p_i from forward kinematics (`JETHEXA.foot_positions_body`)
-   and dp_i/dt by finite differences of consecutive joint readings. (The brief's
-   v = -dp/dt is this with the rotation term omega x p, which matters when the body yaws.)
+   and dp_i/dt by finite differences of consecutive joint positions (the pipeline brings each
+   joint's reading to the frame time with its own velocity first). (The simpler
+   v = -dp/dt misses the rotation term omega x p, which matters when the body yaws.)
    The estimate moves towards v_leg with time constant `leg_tau_s`. With no stance leg (or on
    the first call) only the prediction runs.
 

@@ -1,6 +1,6 @@
 """The JetHexa as numbers: one frozen spec from which the MJCF and the leg kinematics are made.
 
-Sources (see also ../shared/FACTS.md):
+Sources (collected with the rest in docs/hardware.md):
 - Leg base positions: Wang et al. 2025, Table 2 (mm, +y left): front (93.6, +-50.805), middle
   (0, +-73.575), rear (-93.6, +-50.805). Overall size 397 x 426 x 238 mm (section 6.1).
 - Link lengths and mount yaw: the public JetHexa ROS description (URDF): coxa 45.05 mm, femur

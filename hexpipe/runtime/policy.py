@@ -3,7 +3,7 @@
 `OnnxPolicy(path)` loads the `.onnx` that `hexpipe export` wrote, decodes its metadata (the
 observation layout, action mapping, CPG config and control periods travel inside it) and runs
 it with onnxruntime on one intra-op thread (the control loop owns the other cores) with
-io-binding to preallocated buffers: FACTS.md measured ~10 us a call plain, ~7 us bound.
+io-binding to preallocated buffers: docs/hardware.md lists the measured ~10 us a call plain, ~7 us bound.
 Given an `engine=` path and an importable `tensorrt`, it runs the TensorRT engine instead.
 
 Imports only numpy and onnxruntime (tensorrt lazily): the robot extra has no torch.
