@@ -28,7 +28,7 @@ def bench(terrain: str, steps: int, repeats: int) -> dict:
     from mujoco import rollout
 
     env = gym.make("hexpipe/HexapodCPG-v0", terrain=terrain, randomization=False,
-                   episode_s=1e6, max_episode_steps=-1)
+                   episode_s=3600.0, max_episode_steps=-1)
     u = env.unwrapped
     action = np.zeros(2)
     nsub = u.n_substeps

@@ -89,23 +89,29 @@ def test_sim_backend_joint_ages_follow_the_bus_model():
     backend = SimBackend(None, seed=0, sensors=SensorConfig(preset="robot", bus="lx115200"),
                          period_s=period)
     bus = BusModel("lx115200", period)
-    assert bus.reads_per_tick == 3  # 18 writes (15.6 ms) + 3 reads (3.6 ms) in 20 ms
+    # 18 writes (15.6 ms) leave 4.4 ms: 3.6 reads of 1.22 ms a tick on average.
+    assert bus.reads_per_period == pytest.approx((0.02 - 0.015625) / (140 / 115200))
     frame = backend.start()
     np.testing.assert_array_equal(frame.extra["joint_pos_stamps_s"], 0.0)  # start-up read
     expected = np.zeros(18)
+    counts = []
     for k in range(60):
         t0 = k * period
-        for joint, offset in zip(bus.tick(), bus.read_offsets_s):
+        reads = bus.tick()
+        counts.append(len(reads))
+        for joint, offset in reads:
+            assert 0 < offset <= period
             if joint != HOUSEKEEPING:
                 expected[joint] = t0 + offset
         backend.command(JETHEXA.home_joint_rad, period)
         backend.advance(period)
         frame = backend.read()
         np.testing.assert_allclose(frame.extra["joint_pos_stamps_s"], expected, atol=1e-12)
+    assert set(counts) == {3, 4}
     ages = frame.stamp_s - frame.extra["joint_pos_stamps_s"]
-    # Every joint is read every 6 ticks: the oldest reading is 5 ticks + its offset old.
-    assert ages.max() == pytest.approx(6 * period - bus.read_offsets_s[0], abs=1e-9)
-    assert ages.max() <= bus.expected_joint_age_s()
+    assert 0.08 < ages.max() <= bus.expected_joint_age_s() == pytest.approx(0.12)
+    # The simulated reading is the joint's position at its reply's time (to a physics step).
+    assert np.all(ages > 0)
 
 
 def test_ideal_bus_reads_every_joint_every_tick():
@@ -121,20 +127,24 @@ def test_ideal_bus_reads_every_joint_every_tick():
 
 
 def test_hiwonder_backend_on_the_emulated_bus_reads_what_the_bus_model_schedules():
+    """Same joints in the same order, housekeeping slots included (the synchronous backend
+    makes a fixed number of reads a tick; the order is the shared schedule's)."""
     from hexpipe.runtime.emulators.servo_bus_emulator import ServoBusEmulator
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
 
-    bus = BusModel("lx115200", 0.02)
     with ServoBusEmulator(n=18) as emu:
         backend = open_hiwonder(emu.port, None, None, timeout_s=0.05, threaded=False,
-                                reads_per_tick=bus.reads_per_tick)
+                                reads_per_tick=4)
         backend.start()
         backend.readback.read_log.clear()
-        ticks = 40  # > 50 position reads: one housekeeping slot falls in
-        for _ in range(ticks):
+        for _ in range(20):  # 80 slots: more than 50 position reads, a housekeeping slot
             backend.command(JETHEXA.home_joint_rad, 0.02)
             backend.read()
+        model = backend.bus_model(0.02)
         backend.close()
-    expected = [j for _ in range(ticks) for j in bus.tick() if j != HOUSEKEEPING]
-    assert list(backend.readback.read_log) == expected
-    assert len(expected) < ticks * bus.reads_per_tick  # the housekeeping slot took one
+    seen = list(backend.readback.read_log)
+    expected: list[int] = []
+    while len(expected) < len(seen):
+        expected += [j for j, _ in model.tick() if j != HOUSEKEEPING]
+    assert seen == expected[:len(seen)]
+    assert len(seen) == 80 - 1  # one of the 80 slots went to housekeeping

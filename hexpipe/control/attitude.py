@@ -20,6 +20,8 @@ accelerating, so the accelerometer is not measuring gravity).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hexpipe.control.quaternion import quat_mul
@@ -68,6 +70,7 @@ class AttitudeFilter:
     @property
     def quat_wxyz(self) -> np.ndarray:
         return self.q
+
     def reset(self, accel_body_mps2: np.ndarray | None = None) -> np.ndarray:
         """Start level (or at the tilt the accelerometer shows), yaw zero."""
         if accel_body_mps2 is None or not np.linalg.norm(accel_body_mps2) > 0:
@@ -78,19 +81,41 @@ class AttitudeFilter:
         return self.q.copy()
 
     def update(self, gyro_radps: np.ndarray, accel_mps2: np.ndarray, dt_s: float) -> np.ndarray:
-        """Advance by `dt_s` and return the new quaternion (w, x, y, z), w >= 0."""
-        omega = np.asarray(gyro_radps, dtype=float).copy()
-        accel = np.asarray(accel_mps2, dtype=float)
-        if not (np.isfinite(omega).all() and np.isfinite(accel).all()):
+        """Advance by `dt_s` and return the new quaternion (w, x, y, z), w >= 0.
+
+        Scalar arithmetic: the env runs this every policy step, and numpy's per-call overhead
+        on 3-vectors costs more than the math."""
+        gx, gy, gz = (float(v) for v in gyro_radps)
+        ax, ay, az = (float(v) for v in accel_mps2)
+        if not all(math.isfinite(v) for v in (gx, gy, gz, ax, ay, az)):
             return self.q.copy()  # a NaN sample must not poison the state
         if not self.initialized:
-            return self.reset(accel)
-        norm_g = np.linalg.norm(accel) / STANDARD_GRAVITY_MPS2
+            return self.reset(np.array([ax, ay, az]))
+        w, x, y, z = (float(v) for v in self.q)
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
         lo, hi = self.accel_gate_g
-        if lo <= norm_g <= hi:
-            up_meas = accel / np.linalg.norm(accel)
-            omega += np.cross(up_meas, body_up(self.q)) / self.tau_s
-        q = quat_mul(self.q, quat_from_rotvec(omega * dt_s))
-        q /= np.linalg.norm(q)
-        self.q = q if q[0] >= 0 else -q
+        if lo <= norm / STANDARD_GRAVITY_MPS2 <= hi:
+            # up_meas x up_est / tau, up_est = R(q)^T e_z (body_up)
+            ux, uy, uz = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+            mx, my, mz = ax / norm, ay / norm, az / norm
+            k = 1.0 / self.tau_s
+            gx += (my * uz - mz * uy) * k
+            gy += (mz * ux - mx * uz) * k
+            gz += (mx * uy - my * ux) * k
+        # q <- q * exp(omega dt / 2)
+        rx, ry, rz = gx * dt_s, gy * dt_s, gz * dt_s
+        angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if angle < 1e-12:
+            dw, dx, dy, dz = 1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz
+        else:
+            sa = math.sin(angle / 2) / angle
+            dw, dx, dy, dz = math.cos(angle / 2), sa * rx, sa * ry, sa * rz
+        qw = w * dw - x * dx - y * dy - z * dz
+        qx = w * dx + x * dw + y * dz - z * dy
+        qy = w * dy - x * dz + y * dw + z * dx
+        qz = w * dz + x * dy - y * dx + z * dw
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        if qw < 0:
+            n = -n
+        self.q = np.array([qw / n, qx / n, qy / n, qz / n])
         return self.q.copy()

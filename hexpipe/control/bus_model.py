@@ -6,15 +6,18 @@ bits a byte on the wire. Each control tick the runtime writes all 18 targets
 (SERVO_MOVE_TIME_WRITE, 4 params: 10 bytes, no reply) and spends the rest of the period on
 position reads (SERVO_POS_READ: a 6-byte request and an 8-byte reply), round-robin over the
 joints. At 50 Hz: writes 18 x 10 x 10 / 115200 = 15.6 ms, a read 14 x 10 / 115200 = 1.22 ms,
-so 3 reads fit in a 20 ms tick and a joint is read every 6 ticks (about 120 ms, the same
-order as benchmarks/bench_servo_bus.py measured on the emulator: 2-3 reads a tick).
+so 3.6 reads fit in a 20 ms tick on average and a joint is read every 5 ticks (100 ms; the
+oldest reading is up to 120 ms old; benchmarks/bench_servo_bus.py measured 2-3 reads a tick on
+the pty emulator of a loaded machine).
 
 `BusModel` turns that into a schedule that the `hiwonder` backend (`ServoReadback` takes its
 next joint from `RoundRobinSchedule`) and the simulation (`hexpipe.sim.robot`) both follow:
-- `reads_per_tick`: position reads in one tick;
-- `read_offsets_s`: when, after the tick's start, each read's reply has arrived;
-- `tick()`: the joints read in the next tick (`HOUSEKEEPING` marks a slot spent on a
-  temperature / voltage read, every `housekeeping_every` position reads, as on the robot).
+- `reads_per_period`: position reads the bus has room for in one period, on average (3.6);
+- `tick()`: the reads of the next tick, each with the time its reply arrives after the
+  tick's start (`HOUSEKEEPING` marks a slot spent on a temperature / voltage read, every
+  `housekeeping_every` position reads, as on the robot). This is the hiwonder backend's
+  threaded bus worker: writes first, reads in all the time left, a read that does not fit
+  finishing early in the next tick (3 or 4 replies a tick).
 
 `kind="ideal"` is the old behaviour: every joint read at the end of every tick.
 """
@@ -115,33 +118,50 @@ class BusModel:
         self.read_time_s = wire_time_s(READ_REQUEST_BYTES + POS_REPLY_BYTES, baudrate) \
             + reply_latency_s
         if kind == "ideal":
-            self.reads_per_tick = n_joints
-            self.read_offsets_s = np.full(n_joints, self.period_s)
-        else:
-            free_s = self.period_s - self.write_time_s
-            self.reads_per_tick = max(int(math.floor(free_s / self.read_time_s + 1e-9)), 0)
-            self.read_offsets_s = (self.write_time_s
-                                   + self.read_time_s * np.arange(1, self.reads_per_tick + 1))
+            self.reads_per_period = float(n_joints)
+        else:  # all the time the writes leave, on average (a read may straddle two ticks)
+            self.reads_per_period = max(self.period_s - self.write_time_s, 0.0) / self.read_time_s
         self.schedule = RoundRobinSchedule(n_joints, self.housekeeping_every)
+        self.reset()
 
     def reset(self) -> None:
         self.schedule.reset()
+        self._pending: int | None = None  # the read on the wire when the last tick ended
+        self._carry_s = 0.0  # when, into the next tick, its reply arrives
 
-    def tick(self) -> list[int]:
-        """The slots of the next tick, in bus order: joint indices or HOUSEKEEPING."""
+    def tick(self) -> list[tuple[int, float]]:
+        """The reads whose replies arrive in the next tick, in bus order: (slot, offset_s)
+        with slot a joint index or HOUSEKEEPING and offset_s in (0, period_s] the arrival
+        time after the tick's start. A tick: the read still on the wire completes, the 18
+        writes go out (as soon as `command` hands them over, at the tick's start), then reads
+        back to back; the one that does not fit completes early in the next tick."""
         if self.kind == "ideal":
-            return list(range(self.n_joints))
-        out = []
-        for _ in range(self.reads_per_tick):
+            return [(j, self.period_s) for j in range(self.n_joints)]
+        out: list[tuple[int, float]] = []
+        t = 0.0
+        if self._pending is not None:
+            out.append((self._pending, self._carry_s))
+            t, self._pending = self._carry_s, None
+        t += self.write_time_s
+        if self.read_time_s <= 0:
+            return out
+        while t < self.period_s:
             slot = self.schedule.next_slot()
-            out.append(HOUSEKEEPING if slot is None else slot)
+            slot = HOUSEKEEPING if slot is None else slot
+            done = t + self.read_time_s
+            if done <= self.period_s:
+                out.append((slot, done))
+                t = done
+            else:
+                self._pending, self._carry_s = slot, done - self.period_s
+                break
         return out
 
     def joint_period_s(self) -> float:
         """How often one joint is read [s] (housekeeping aside)."""
-        if self.reads_per_tick <= 0:
+        if self.reads_per_period <= 0:
             return math.inf
-        return math.ceil(self.n_joints / self.reads_per_tick) * self.period_s
+        return math.ceil(self.n_joints / self.reads_per_period) * self.period_s
 
     def expected_joint_age_s(self) -> float:
         """Worst age [s] of the oldest joint reading, as a staleness limit must allow:
@@ -152,7 +172,6 @@ class BusModel:
 
     def describe(self) -> dict:
         return {"kind": self.kind, "period_s": self.period_s, "baudrate": self.baudrate,
-                "reads_per_tick": self.reads_per_tick,
-                "read_offsets_s": self.read_offsets_s.tolist(),
+                "reads_per_period": self.reads_per_period,
                 "write_time_s": self.write_time_s, "read_time_s": self.read_time_s,
                 "housekeeping_every": self.housekeeping_every}

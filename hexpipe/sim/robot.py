@@ -106,6 +106,7 @@ class SimRobot:
         self.ctrl_lo = m.actuator_ctrlrange[self._act, 0].copy()
         self.ctrl_hi = m.actuator_ctrlrange[self._act, 1].copy()
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
+        self._qadr_list = [int(a) for a in self._qadr]
         self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
         self.torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
         touch = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{leg}_foot_touch")
@@ -115,6 +116,17 @@ class SimRobot:
         # MPU6050 DLPF as a first-order lag per physics step (accel and gyro delays).
         lag = np.repeat([self.noise.gyro_lag_s, self.noise.accel_lag_s], 3)
         self._dlpf_alpha = self.dt_s / (lag + self.dt_s)
+        self._dlpf_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._imu_buffers: dict[int, np.ndarray] = {}
+
+    def _imu_buffer(self, n: int) -> np.ndarray:
+        """(n, 6) scratch for one period's raw IMU samples, and the DLPF weights for n."""
+        if n not in self._imu_buffers:
+            self._imu_buffers[n] = np.empty((n, 6))
+            a = self._dlpf_alpha
+            k = np.arange(n)[:, None]  # sample k of n: weight a (1 - a)^(n - 1 - k)
+            self._dlpf_weights[n] = ((1.0 - a) ** n, a * (1.0 - a) ** (n - 1 - k))
+        return self._imu_buffers[n]
 
     # ---- episode ------------------------------------------------------------------------------
     def reset(self, params: PhysicalParams | dict | None, rng: np.random.Generator) -> SensorFrame:
@@ -141,7 +153,6 @@ class SimRobot:
         self._imu = np.zeros(6)
         if self.torso >= 0:
             self._imu[3:] = d.xmat[self.torso].reshape(3, 3).T @ np.array([0.0, 0.0, 9.81])
-        self._imu_tmp = np.empty(6)
         self.targets = d.ctrl[self._act].copy()
         self._ramp_delta = np.zeros(N_JOINTS)
         self._ramp_left = 0
@@ -175,8 +186,8 @@ class SimRobot:
         n = max(int(round(dt_s / self.dt_s)), 1)
         self._maybe_push()
         samples = self._bus_samples(n)
-        imu, tmp, alpha = self._imu, self._imu_tmp, self._dlpf_alpha
         sd_imu = d.sensordata[self._s_imu]
+        buf = self._imu_buffer(n)
         ctrl = d.ctrl
         torque = self._fault_torque_active()
         t0 = float(d.time)
@@ -194,9 +205,10 @@ class SimRobot:
             if torque:
                 self._apply_fault_torque()
             mujoco.mj_step(m, d)
-            np.subtract(sd_imu, imu, out=tmp)
-            tmp *= alpha
-            imu += tmp
+            buf[i] = sd_imu
+        # The DLPF over this period's samples in one go: y_n = y_{n-1} + a (x_n - y_{n-1}).
+        decay, weights = self._dlpf_weights[n]
+        self._imu = decay * self._imu + (weights * buf).sum(axis=0)
         if samples is None:  # ideal bus: every joint at the end of the period
             self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
             self._q_stamp[:] = float(d.time)
@@ -228,7 +240,7 @@ class SimRobot:
         if self.bus.kind == "ideal":
             return None
         out: dict[int, list[tuple[int, float]]] = {}
-        for joint, offset in zip(self.bus.tick(), self.bus.read_offsets_s):
+        for joint, offset in self.bus.tick():
             if joint == HOUSEKEEPING:
                 continue
             k = min(int(offset / self.dt_s + 1e-9), n)
@@ -236,10 +248,12 @@ class SimRobot:
         return out
 
     def _sample(self, reads: list[tuple[int, float]], t0: float) -> None:
-        joints = [j for j, _ in reads]
-        q = self.data.qpos[self._qadr[joints]] + self._joint_noise(len(joints))
-        self._q_read[joints] = self._quantize(q)
-        self._q_stamp[joints] = [t0 + off for _, off in reads]
+        qpos, qadr, step = self.data.qpos, self._qadr_list, self.noise.joint_resolution_rad
+        noise = self._joint_noise(len(reads)) if self._joint_std > 0 else None
+        for r, (j, offset) in enumerate(reads):
+            q = float(qpos[qadr[j]]) + (float(noise[r]) if noise is not None else 0.0)
+            self._q_read[j] = round(q / step) * step if step > 0 else q
+            self._q_stamp[j] = t0 + offset
 
     def _maybe_push(self) -> None:
         p, d = self.params, self.data

@@ -37,6 +37,7 @@ from collections.abc import Callable
 import numpy as np
 
 from hexpipe.control.attitude import AttitudeFilter
+from hexpipe.control.bus_model import BusModel
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.names import JOINT_NAMES
 from hexpipe.runtime.backend import SensorFrame
@@ -46,8 +47,6 @@ from hexpipe.runtime.hiwonder.mpu6050 import MPU6050, ImuError, ImuSample, open_
 from hexpipe.runtime.hiwonder.readback import ServoReadback
 from hexpipe.runtime.hiwonder.servo_bus import (
     MOVE_FRAME_BYTES,
-    POS_REPLY_BYTES,
-    READ_REQUEST_BYTES,
     ServoBus,
     ServoBusError,
     tick_bus_time_s,
@@ -143,16 +142,17 @@ class HiwonderBackend:
         writes = N_JOINTS + (0.6 if self.synchronized_moves else 0.0)  # MOVE_START ~ 0.6 frame
         return tick_bus_time_s(writes, self.reads_per_tick, self.bus.baudrate, reply_latency_s)
 
+    def bus_model(self, period_s: float, reply_latency_s: float = 0.0) -> BusModel:
+        """The bus schedule at `period_s` (the simulation follows the same one)."""
+        return BusModel("lx115200", period_s, N_JOINTS, self.bus.baudrate, reply_latency_s,
+                        self.readback.housekeeping_every, self.synchronized_moves)
+
     def reads_per_period(self, period_s: float, reply_latency_s: float = 0.0) -> float:
         """Position reads the bus has room for in one control period (threaded mode: all the
-        time the 18 writes leave; synchronous mode: `reads_per_tick`)."""
+        time the 18 writes leave, `BusModel.reads_per_period`; synchronous: `reads_per_tick`)."""
         if not self.threaded:
             return float(self.reads_per_tick)
-        writes = N_JOINTS + (0.6 if self.synchronized_moves else 0.0)
-        free_s = period_s - tick_bus_time_s(writes, 0, self.bus.baudrate)
-        read_s = wire_time_s(READ_REQUEST_BYTES + POS_REPLY_BYTES, self.bus.baudrate) \
-            + reply_latency_s
-        return max(free_s, 0.0) / read_s
+        return self.bus_model(period_s, reply_latency_s).reads_per_period
 
     def expected_joint_age_s(self, period_s: float, reply_latency_s: float = 0.0) -> float:
         """Worst age [s] of the oldest joint reading at `period_s` a tick, faults aside: what
