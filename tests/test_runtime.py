@@ -295,7 +295,7 @@ def test_sim_backend_models_robot_sensors():
     assert abs(frame.accel_body_mps2[2] - G) < 0.5  # gravity in the accelerometer
     assert frame.quat_wxyz is None  # raw MPU6050: the pipeline's attitude filter makes it
     stamps = frame.extra["joint_pos_stamps_s"]
-    assert stamps.max() < frame.stamp_s and stamps.min() < stamps.max()  # round-robin bus
+    assert stamps.max() <= frame.stamp_s and stamps.min() < stamps.max() - 0.05  # round-robin
     assert frame.stamp_s == pytest.approx(0.5)
     assert "lin_vel_body_mps" in frame.extra["ground_truth"]
 
