@@ -29,6 +29,8 @@ from typing import Literal
 
 import numpy as np
 
+from hexpipe.control.periods import DEFAULT_POLICY_DT_S
+
 BusKind = Literal["ideal", "lx115200"]
 BUS_KINDS: tuple[str, ...] = ("ideal", "lx115200")
 
@@ -103,7 +105,8 @@ class BusModel:
         synchronized_moves: MOVE_TIME_WAIT_WRITE + MOVE_START (a little more write time).
     """
 
-    def __init__(self, kind: str = "lx115200", period_s: float = 0.02, n_joints: int = 18,
+    def __init__(self, kind: str = "lx115200", period_s: float = DEFAULT_POLICY_DT_S,
+                 n_joints: int = 18,
                  baudrate: int = LX_BAUDRATE, reply_latency_s: float = 0.0,
                  housekeeping_every: int = 50, synchronized_moves: bool = False) -> None:
         if kind not in BUS_KINDS:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from hexpipe.control.frame import SensorFrame
+from hexpipe.control.periods import DEFAULT_POLICY_DT_S
 from hexpipe.control.sensor_model import SensorConfig
 from hexpipe.errors import HexpipeError
 from hexpipe.runtime.config import SimFaults
@@ -48,7 +49,7 @@ class SimBackend:
 
     def __init__(self, scene=None, *, seed: int = 0, sensors: SensorConfig | None = None,
                  faults: SimFaults | None = None, params=None, keyframe: str = "home",
-                 period_s: float = 0.02) -> None:
+                 period_s: float = DEFAULT_POLICY_DT_S) -> None:
         import mujoco
 
         from hexpipe.sim.params import as_params
@@ -115,7 +116,7 @@ class SimBackend:
 
 
 def open_sim(terrain: str, seed: int, sensors: SensorConfig, faults: SimFaults,
-             params_path: str | None, period_s: float = 0.02) -> SimBackend:
+             params_path: str | None, period_s: float = DEFAULT_POLICY_DT_S) -> SimBackend:
     """Load `terrain` exactly as the sim env does (`hexpipe.sim.scene.Scene`: a name is built
     with the terrain seed, a .xml path is loaded as is) and wrap it in a SimBackend."""
     params = load_params_file(params_path) if params_path else None

@@ -32,6 +32,7 @@ import numpy as np
 
 from hexpipe.control.bus_model import HOUSEKEEPING, BusModel
 from hexpipe.control.frame import SensorFrame
+from hexpipe.control.periods import DEFAULT_POLICY_DT_S
 from hexpipe.control.sensor_model import SensorConfig
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.names import (
@@ -63,7 +64,7 @@ class SimRobot:
     """
 
     def __init__(self, model: mujoco.MjModel, *, sensors: SensorConfig | None = None,
-                 policy_dt_s: float = 0.02, sim_dt_s: float | None = None, faults=None,
+                 policy_dt_s: float = DEFAULT_POLICY_DT_S, sim_dt_s: float | None = None, faults=None,
                  ground_truth: bool = False, keyframe: str = "home") -> None:
         self.sensors = sensors or SensorConfig()
         self.noise = self.sensors.noise

@@ -44,7 +44,7 @@ def control_spec_from_metadata(meta: dict, path: str) -> PolicySpec:
     return PolicySpec.from_metadata(meta, f"policy {path}")
 
 
-def _open_backend(cfg: RunConfig, period_s: float = 0.02):
+def _open_backend(cfg: RunConfig, period_s: float):
     if cfg.backend == "sim":
         from hexpipe.runtime.sim_backend import open_sim
 
