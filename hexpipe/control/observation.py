@@ -15,6 +15,7 @@ No scaling happens here: any normalization belongs inside the policy (and its ON
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,19 +57,19 @@ def build_observation(
     joint_vel_radps: np.ndarray,
 ) -> np.ndarray:
     """Concatenate the proprioceptive state into the 46-vector the policy sees (float32)."""
-    q = np.asarray(quat_wxyz, dtype=np.float64).reshape(4)
-    norm = np.linalg.norm(q)
-    q = q / norm if norm > 0 else np.array([1.0, 0.0, 0.0, 0.0])
-    if q[0] < 0:
-        q = -q
-    parts = (
-        q,  # 4
-        np.asarray(lin_vel_body_mps, dtype=np.float64).reshape(3),  # 3
-        np.asarray(ang_vel_body_radps, dtype=np.float64).reshape(3),  # 3
-        np.asarray(joint_pos_rad, dtype=np.float64).reshape(N_JOINTS),  # 18
-        np.asarray(joint_vel_radps, dtype=np.float64).reshape(N_JOINTS),  # 18
-    )
-    return np.concatenate(parts).astype(np.float32)
+    w, x, y, z = (float(v) for v in np.asarray(quat_wxyz).reshape(4))
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not norm > 0:
+        w, x, y, z, norm = 1.0, 0.0, 0.0, 0.0, 1.0
+    if w < 0:
+        norm = -norm  # the same rotation with w >= 0
+    out = np.empty(OBS_SIZE, dtype=np.float32)
+    out[0:4] = (w / norm, x / norm, y / norm, z / norm)  # 4
+    out[4:7] = np.asarray(lin_vel_body_mps).reshape(3)  # 3
+    out[7:10] = np.asarray(ang_vel_body_radps).reshape(3)  # 3
+    out[10:28] = np.asarray(joint_pos_rad).reshape(N_JOINTS)  # 18
+    out[28:46] = np.asarray(joint_vel_radps).reshape(N_JOINTS)  # 18
+    return out
 
 
 def split_observation(obs: np.ndarray) -> dict[str, np.ndarray]:

@@ -81,11 +81,11 @@ class ObservationPipeline:
                 self.joint_vel = (q - self._prev_q) / (stamps - self._prev_stamps)
                 self._prev_q = q.copy()
                 self._prev_stamps = stamps.copy()
-            elif fresh.any():
-                self.joint_vel[fresh] = ((q[fresh] - self._prev_q[fresh])
-                                         / (stamps[fresh] - self._prev_stamps[fresh]))
-                self._prev_q[fresh] = q[fresh]
-                self._prev_stamps[fresh] = stamps[fresh]
+            else:  # a round-robin bus: a few joints are new (scalar: cheaper than masks)
+                prev_q, prev_t, vel = self._prev_q, self._prev_stamps, self.joint_vel
+                for j in np.flatnonzero(fresh).tolist():
+                    vel[j] = (q[j] - prev_q[j]) / (stamps[j] - prev_t[j])
+                    prev_q[j], prev_t[j] = q[j], stamps[j]
         # Attitude: the device's own quaternion if it has one, else the one filter.
         gyro, accel = frame.gyro_body_radps, frame.accel_body_mps2
         if frame.quat_wxyz is not None:

@@ -14,6 +14,7 @@ early can look cheaper than a stretch of negative reward.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +34,7 @@ def reward_velocity(v_mps: float, v_tar_mps: float) -> float:
 
 def cost_orientation(quat_wxyz: np.ndarray) -> float:
     """r_theta: 2 arccos(|q_w|), the body's rotation angle from the reference [rad]."""
-    return float(2.0 * np.arccos(np.clip(abs(float(quat_wxyz[0])), 0.0, 1.0)))
+    return 2.0 * math.acos(min(abs(float(quat_wxyz[0])), 1.0))  # scalar math: per env step
 
 
 def reward_terms(v_mps: float, v_tar_mps: float, quat_wxyz: np.ndarray, fell: bool,
