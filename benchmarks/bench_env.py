@@ -1,7 +1,9 @@
 """Env steps/s against raw physics of the same scene and substeps, in one run, per terrain.
 
 The env's cost ratio = (time per env step) / (time of its `n_substeps` physics steps done in C
-by `mujoco.rollout` with the very controls the env applied, from the same state). Goal: <= 1.25.
+by `mujoco.rollout` with the very controls the env applied, from the same state). The env runs
+with its defaults: the simulated servo bus (`sensors.bus: lx115200`), sensor preset `train`.
+Goal: <= 1.15.
 Run: .venv/bin/python benchmarks/bench_env.py [--steps 3000] [--out runs/bench/env.json]
 """
 
