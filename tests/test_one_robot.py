@@ -148,3 +148,84 @@ def test_hiwonder_backend_on_the_emulated_bus_reads_what_the_bus_model_schedules
         expected += [j for j, _ in model.tick() if j != HOUSEKEEPING]
     assert seen == expected[:len(seen)]
     assert len(seen) == 80 - 1  # one of the 80 slots went to housekeeping
+
+
+# ---- the pieces -------------------------------------------------------------------------------
+
+def _frame(t, q, stamps, accel=(0.0, 0.0, 9.81)):
+    from hexpipe.control.frame import SensorFrame
+
+    return SensorFrame(stamp_s=t, joint_pos_rad=np.asarray(q, float), joint_pos_stamp_s=min(stamps),
+                       gyro_body_radps=np.zeros(3), accel_body_mps2=np.asarray(accel, float),
+                       imu_stamp_s=t, extra={"joint_pos_stamps_s": np.asarray(stamps, float)})
+
+
+def test_pipeline_differentiates_each_joint_over_its_own_readings():
+    pipe = ObservationPipeline(0.02, "estimated")
+    q0 = np.zeros(18)
+    pipe.update(_frame(0.0, q0, np.zeros(18)), None)
+    q1, s1 = q0.copy(), np.zeros(18)
+    q1[[0, 1, 2]] = [0.01, 0.02, 0.03]
+    s1[[0, 1, 2]] = [0.015, 0.016, 0.018]  # three joints read again, each at its own time
+    obs = pipe.update(_frame(0.02, q1, s1), None)
+    np.testing.assert_allclose(obs[28:31], [0.01 / 0.015, 0.02 / 0.016, 0.03 / 0.018], rtol=1e-6)
+    np.testing.assert_array_equal(obs[31:46], 0.0)
+    q2, s2 = q1.copy(), s1.copy()
+    q2[3], s2[3] = -0.05, 0.035  # joint 3 moves; joints 0-2 keep their last velocity
+    obs = pipe.update(_frame(0.04, q2, s2), None)
+    assert obs[31] == pytest.approx(-0.05 / 0.035, rel=1e-6)
+    assert obs[28] == pytest.approx(0.01 / 0.015, rel=1e-6)
+
+
+def test_pipeline_levels_from_the_accelerometer():
+    import math
+
+    pipe = ObservationPipeline(0.02, "estimated")
+    tilt = math.radians(10)
+    obs = pipe.update(_frame(0.0, np.zeros(18), np.zeros(18),
+                             accel=(0.0, 9.81 * math.sin(tilt), 9.81 * math.cos(tilt))), None)
+    assert 2 * math.acos(obs[0]) == pytest.approx(tilt, abs=1e-5)
+
+
+def test_sensor_presets_follow_the_robot_driver():
+    import inspect
+
+    from hexpipe.control.sensor_model import PRESETS
+    from hexpipe.runtime.hiwonder.mpu6050 import MPU6050
+
+    dlpf = inspect.signature(MPU6050).parameters["dlpf_cfg"].default
+    for preset in PRESETS.values():
+        assert preset.dlpf_cfg == dlpf
+        assert preset.accel_bias_mps2 > 0 and preset.gyro_bias_radps > 0
+    robot, train = PRESETS["robot"], PRESETS["train"]
+    assert train.gyro_noise_radps >= robot.gyro_noise_radps
+    assert train.accel_noise_mps2 >= robot.accel_noise_mps2
+
+
+def test_batched_dlpf_equals_the_recursive_filter():
+    from hexpipe.runtime.sim_backend import SimBackend
+
+    robot = SimBackend(None).robot
+    buf = robot._imu_buffer(10)
+    rng = np.random.default_rng(0)
+    x, y0 = rng.normal(size=(10, 6)), rng.normal(size=6)
+    decay, weights = robot._dlpf_weights[10]
+    y = y0.copy()
+    for row in x:
+        y = y + robot._dlpf_alpha * (row - y)
+    np.testing.assert_allclose(decay * y0 + (weights * x).sum(axis=0), y, atol=1e-12)
+    assert buf.shape == (10, 6)
+
+
+def test_policy_spec_round_trips_and_refuses_a_newer_one():
+    from hexpipe.control.policy_spec import SPEC_KEY, PolicySpec
+    from hexpipe.errors import HexpipeError
+
+    spec, notes = PolicySpec.from_env({"sensors": {"lin_vel_source": "estimated"}})
+    assert "env.control missing" in " ".join(notes)
+    assert PolicySpec.from_metadata(spec.to_metadata()) == spec
+    newer = {**spec.to_dict(), "version": 99}
+    with pytest.raises(HexpipeError, match="newer"):
+        PolicySpec.from_metadata({SPEC_KEY: newer})
+    with pytest.raises(HexpipeError, match="lin_vel_source"):
+        PolicySpec.from_env({"sensors": {"lin_vel_source": "estimate"}})
