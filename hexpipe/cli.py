@@ -280,10 +280,17 @@ def run_cmd(
                                        help="Safety: stop and hold beyond this body tilt."),
     rt_priority: int | None = typer.Option(
         None, "--rt-priority", help="Run the loop under SCHED_FIFO at this priority (root)."),
+    sensors: str = typer.Option("robot", "--sensors",
+                                help="sim: sensor preset, robot or train."),
+    bus: str = typer.Option("lx115200", "--bus",
+                            help="sim: servo bus model, lx115200 (round-robin reads, as the "
+                                 "robot) or ideal (every joint every tick)."),
 ) -> None:
     """Run the fixed-rate control loop (sensors -> estimator -> policy -> CPG -> safety)."""
     import dataclasses
 
+    from hexpipe.config import from_dict
+    from hexpipe.control.sensor_model import SensorConfig
     from hexpipe.runtime.config import HiwonderConfig, RunConfig
     from hexpipe.runtime.safety import SafetyConfig
     from hexpipe.stages.run import format_summary, run
@@ -294,6 +301,7 @@ def run_cmd(
         rate_hz=rate, params=str(params) if params else None, realtime=realtime, seed=seed,
         rt_priority=rt_priority,
         safety=dataclasses.replace(SafetyConfig(), max_tilt_deg=max_tilt_deg),
+        sensors=from_dict(SensorConfig, {"preset": sensors, "bus": bus}, "run options"),
         hiwonder=HiwonderConfig(serial_port=serial_port, i2c_bus=i2c_bus,
                                 calibration=str(calibration) if calibration else None))
     summary = run(cfg, progress=sys.stderr.isatty())
