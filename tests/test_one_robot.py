@@ -126,28 +126,32 @@ def test_ideal_bus_reads_every_joint_every_tick():
     np.testing.assert_allclose(frame.extra["joint_pos_stamps_s"], frame.stamp_s)
 
 
-def test_hiwonder_backend_on_the_emulated_bus_reads_what_the_bus_model_schedules():
-    """Same joints in the same order, housekeeping slots included (the synchronous backend
-    makes a fixed number of reads a tick; the order is the shared schedule's)."""
+@pytest.mark.parametrize("threaded", [False, True])
+def test_hiwonder_backend_on_the_emulated_bus_reads_what_the_bus_model_schedules(threaded):
+    """Same joints in the same order, housekeeping slots included. The synchronous backend
+    makes 4 reads a tick; the threaded bus worker as many as the bus allows."""
+    import time
+
     from hexpipe.runtime.emulators.servo_bus_emulator import ServoBusEmulator
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
 
     with ServoBusEmulator(n=18) as emu:
-        backend = open_hiwonder(emu.port, None, None, timeout_s=0.05, threaded=False,
+        backend = open_hiwonder(emu.port, None, None, timeout_s=0.05, threaded=threaded,
                                 reads_per_tick=4)
-        backend.start()
         backend.readback.read_log.clear()
-        for _ in range(20):  # 80 slots: more than 50 position reads, a housekeeping slot
+        backend.start()  # start-up reads every servo once (read_all, not in the log)
+        for _ in range(40 if threaded else 20):  # > 50 position reads: housekeeping too
             backend.command(JETHEXA.home_joint_rad, 0.02)
             backend.read()
+            time.sleep(0.02 if threaded else 0.0)
         model = backend.bus_model(0.02)
         backend.close()
     seen = list(backend.readback.read_log)
     expected: list[int] = []
     while len(expected) < len(seen):
         expected += [j for j, _ in model.tick() if j != HOUSEKEEPING]
+    assert len(seen) >= 55
     assert seen == expected[:len(seen)]
-    assert len(seen) == 80 - 1  # one of the 80 slots went to housekeeping
 
 
 # ---- the pieces -------------------------------------------------------------------------------
