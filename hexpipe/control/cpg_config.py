@@ -1,6 +1,6 @@
 """Build a CPGController from config: the env's `cpg` section, or exported-policy metadata.
 
-Both the env (training) and the robot runtime (from the ONNX metadata key `hexpipe.cpg`) call
+Both the env (training) and the robot runtime (from the policy contract's `cpg`) call
 `controller_from_config`, so the gait the policy trained with is exactly the gait the robot
 runs (numpy only). It accepts both forms:
 - the env's section: `gait` a preset name, `rate_cpm`, `params`, `mapping` overrides;

@@ -1,7 +1,8 @@
 """Configuration of `hexpipe run`: one dataclass tree, written into every recording's metadata.
 
-Control periods are NOT here: they come from the policy's metadata (`hexpipe.control`) so the
-loop runs at the rate the policy was trained for. `rate_hz` only overrides that on purpose.
+Control periods are NOT here: they come from the policy's contract (`PolicySpec` in its ONNX
+metadata) so the loop runs at the rate the policy was trained for. `rate_hz` only overrides
+that on purpose. `sensors` is the sim backend's robot (preset `robot`, bus `lx115200`).
 """
 
 from __future__ import annotations
