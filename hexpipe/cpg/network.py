@@ -145,6 +145,7 @@ class HopfCPG:
 
     # ---- gait parameters -------------------------------------------------------------------
     def _set_gait_now(self, gait: Gait) -> None:
+        self._uv_cache = None
         self._gait = gait
         self._psi = np.array(gait.leg_phases_rad())
         self._duty = gait.duty
@@ -178,6 +179,7 @@ class HopfCPG:
 
     def set_target_gait(self, gait: Gait, immediate: bool = False) -> None:
         """Move smoothly to ``gait`` (eqs. 6-7, rate kappa), or switch at once if immediate."""
+        self._uv_cache = None
         if immediate:
             self._set_gait_now(gait)
             return
@@ -189,6 +191,7 @@ class HopfCPG:
 
     def _update_transition(self, t_s: float) -> None:
         """Set psi, eps and N to their eq. 6-7 values at time ``t_s``."""
+        self._uv_cache = None
         t0, psi_a, psi_b, duty_a, duty_b, rate_a, rate_b = self._transition
         e = math.exp(-self.params.kappa * (t_s - t0))
         if e < _TRANSITION_DONE:
@@ -208,6 +211,7 @@ class HopfCPG:
         u and v uniformly in [-1.5 R, 1.5 R]; else the network starts on its limit cycle with
         the target phase pattern (LF at swing onset).
         """
+        self._uv_cache = None
         self._t_s = 0.0
         self._set_gait_now(self._gait)
         if state is not None:
@@ -221,11 +225,13 @@ class HopfCPG:
     def reset_on_cycle(self, phase_rad: float = 0.0) -> None:
         """Put every oscillator on the limit cycle at the target pattern, LF at gait phase
         ``phase_rad`` (0 = swing onset); knee and ankle in phase with their hip."""
+        self._uv_cache = None
         s = np.repeat(self._psi, 3) + phase_rad
         self._y[:] = self._sqrt_sigma * self.params.amplitude_R * np.exp(1j * s)
 
     def set_state(self, state: np.ndarray) -> None:
         """Set the oscillators from a paper-frame state (18, 2) [u, v]."""
+        self._uv_cache = None
         st = np.asarray(state, dtype=float)
         if st.shape != (N_OSC, 2):
             raise HexpipeError(f"CPG state must have shape (18, 2) [u, v], got {st.shape}")
@@ -245,6 +251,7 @@ class HopfCPG:
     def step(self, n_steps: int = 1, rate_cpm: float | None = None) -> None:
         """Advance ``n_steps`` substeps of cpg_dt_s at rate N = ``rate_cpm`` if given (else
         the gait's nominal rate, which moves during a transition)."""
+        self._uv_cache = None
         if n_steps < 1:
             return
         k1 = self._k[0]
@@ -339,11 +346,16 @@ class HopfCPG:
         return (s - np.roll(s, -1)) % TWO_PI
 
     def uv(self) -> tuple[np.ndarray, np.ndarray]:
-        """Paper-frame oscillator outputs (u, v), each (18,)."""
+        """Paper-frame oscillator outputs (u, v), each (18,). Cached until the state changes
+        (the joint targets and the stance query read it in the same period): do not modify."""
+        cached = self.__dict__.get("_uv_cache")
+        if cached is not None:
+            return cached
         r = np.abs(self._y)
         r *= 1.0 / self._sqrt_sigma
         theta = theta_from_s(np.angle(self._y) % TWO_PI, self._table())
-        return r * np.cos(theta), r * np.sin(theta)
+        self._uv_cache = (r * np.cos(theta), r * np.sin(theta))
+        return self._uv_cache
 
     @property
     def state(self) -> np.ndarray:
