@@ -40,7 +40,9 @@ limit cycle. Terminated on a fall: body tilt (angle of the body z axis from vert
 `episode_s` (20 s).
 
 ## Arguments
-`terrain` (name or scene.xml path), `config` (EnvConfig or dict, see env_config.py), and
+`terrain` (name or scene.xml path), `config` (EnvConfig or dict, see env_config.py; its
+`sensors` section picks the sensor preset `robot | train`, the servo bus `lx115200 | ideal`
+and `lin_vel_source: true | estimated`), and
 shortcuts `v_tar`, `episode_s`, `randomization` (bool or dict), `reward` (dict of weights),
 `control` (dict of periods), `render_mode` ("rgb_array").
 """
