@@ -1,7 +1,9 @@
 """Env steps/s against raw physics of the same scene and substeps, in one run, per terrain.
 
 The env's cost ratio = (time per env step) / (time of its `n_substeps` physics steps done in C
-by `mujoco.rollout` with the very controls the env applied, from the same state). Goal: <= 1.25.
+by `mujoco.rollout` with the very controls the env applied, from the same state). The env runs
+with its defaults: the simulated servo bus (`sensors.bus: lx115200`), sensor preset `train`.
+Goal: <= 1.15.
 Run: .venv/bin/python benchmarks/bench_env.py [--steps 3000] [--out runs/bench/env.json]
 """
 
@@ -16,7 +18,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-import hexpipe  # noqa: F401
+import hexpipe.sim  # noqa: F401  (registers the env ids)
 
 TERRAINS = ("flat", "low-grass", "rocky", "tall-grass")
 
@@ -28,7 +30,7 @@ def bench(terrain: str, steps: int, repeats: int) -> dict:
     from mujoco import rollout
 
     env = gym.make("hexpipe/HexapodCPG-v0", terrain=terrain, randomization=False,
-                   episode_s=1e6)
+                   episode_s=3600.0, max_episode_steps=-1)
     u = env.unwrapped
     action = np.zeros(2)
     nsub = u.n_substeps

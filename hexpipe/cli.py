@@ -365,6 +365,11 @@ def run_cmd(
     rt_priority: int | None = typer.Option(
         None, "--rt-priority", help="Run the loop under SCHED_FIFO at this priority (root)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --record file."),
+    sensors: str = typer.Option("robot", "--sensors",
+                                help="sim: sensor preset, robot or train."),
+    bus: str = typer.Option("lx115200", "--bus",
+                            help="sim: servo bus model, lx115200 (round-robin reads, as the "
+                                 "robot) or ideal (every joint every tick)."),
 ) -> None:
     """Run the fixed-rate control loop (sensors -> estimator -> policy -> CPG -> safety)."""
     import dataclasses
@@ -379,6 +384,8 @@ def run_cmd(
 
         check_output(record, force, "--record")
 
+    from hexpipe.config import from_dict
+    from hexpipe.control.sensor_model import SensorConfig
     from hexpipe.runtime.config import HiwonderConfig, RunConfig
     from hexpipe.runtime.safety import SafetyConfig
     from hexpipe.stages.run import format_summary, run
@@ -389,6 +396,7 @@ def run_cmd(
         rate_hz=rate, params=str(params) if params else None, realtime=realtime, seed=seed,
         rt_priority=rt_priority,
         safety=dataclasses.replace(SafetyConfig(), max_tilt_deg=max_tilt_deg),
+        sensors=from_dict(SensorConfig, {"preset": sensors, "bus": bus}, "run options"),
         hiwonder=HiwonderConfig(serial_port=serial_port, i2c_bus=i2c_bus,
                                 calibration=str(calibration) if calibration else None))
     summary = run(cfg, progress=sys.stderr.isatty())

@@ -218,13 +218,13 @@ CASES = [
     ("demo seconds -1", ["demo", "--seconds", "-1", "--out", "d"], 2),
     ("deploy port 0", ["deploy", "--host", "nowhere", "--port", "0", "--dry-run", "--policy",
                        POLICY], 2),
-    # hangs -> bounded, safety stop (exit 3)
+    # once hangs: now refused by the typed parameter set (exit 2)
     ("run obs latency 1e6", ["run", "--open-loop", "--duration", "1", "--fast", "--params",
-                             F % "p_lat", "--record", "lat.mcap"], 3),
+                             F % "p_lat", "--record", "lat.mcap"], 2),
     ("run friction nan", ["run", "--open-loop", "--duration", "1", "--fast", "--params",
-                          F % "p_nan"], 3),
+                          F % "p_nan"], 2),
     ("compare friction negative", ["compare", F % "good", "--params", F % "p_neg", "--out",
-                                   "c"], 3),
+                                   "c"], 2),
     # data loss -> refused
     ("randomize into existing dir", ["randomize", "--n", "2", "--out", K + "/dir"], 2),
     ("run record existing", ["run", "--open-loop", "--duration", "1", "--fast", "--record",
@@ -441,10 +441,10 @@ def test_ctrl_c_twice_exits_130_at_once(tmp_path):
 
 
 def test_sigterm_ends_a_hung_run_within_its_stand_down(fx, tmp_path):
-    """obs_latency_steps 1e6 froze the sensor clock: --duration and SIGTERM were ignored."""
+    """A long run (obs_latency_steps 1e6 once froze its sensor clock and ignored SIGTERM; the
+    typed parameter set now refuses that value) ends within its stand-down after SIGTERM."""
     rec = tmp_path / "hang.mcap"
-    proc = _spawn("run", "--open-loop", "--duration", "600", "--params", str(fx["p_lat"]),
-                  "--record", str(rec), cwd=tmp_path)
+    proc = _spawn("run", "--open-loop", "--duration", "600", "--record", str(rec), cwd=tmp_path)
     try:
         _wait_for(rec, proc)
         t0 = time.monotonic()
@@ -454,7 +454,9 @@ def test_sigterm_ends_a_hung_run_within_its_stand_down(fx, tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode != 0 and "Traceback" not in err, err
+    # The first signal stands the robot down (a clean end of the run, exit 0); a second would
+    # abort with 143 / 130 (test_guards).
+    assert "Traceback" not in err, err
     assert elapsed < 1.5 + 1.0 + 1.5, f"took {elapsed:.2f} s after SIGTERM"  # stand-down + 1 s
 
 

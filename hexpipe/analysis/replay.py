@@ -77,11 +77,8 @@ def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | No
             raise HexpipeError(f"cannot load scene '{scene}' ({detail}); rebuild it with "
                                "`hexpipe build-terrain`") from None
     if params:
-        try:
-            from hexpipe.sim.randomization import apply_params
-        except ImportError:
-            raise HexpipeError("--params needs hexpipe.sim.randomization, which is not "
-                               "installed; run without --params (nominal physics)") from None
+        from hexpipe.sim.randomization import apply_params
+
         apply_params(model, params)
     return model, heightmap
 

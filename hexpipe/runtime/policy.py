@@ -3,7 +3,7 @@
 `OnnxPolicy(path)` loads the `.onnx` that `hexpipe export` wrote, decodes its metadata (the
 observation layout, action mapping, CPG config and control periods travel inside it) and runs
 it with onnxruntime on one intra-op thread (the control loop owns the other cores) with
-io-binding to preallocated buffers: FACTS.md measured ~10 us a call plain, ~7 us bound.
+io-binding to preallocated buffers: docs/hardware.md lists the measured ~10 us a call plain, ~7 us bound.
 Given an `engine=` path and an importable `tensorrt`, it runs the TensorRT engine instead.
 
 Imports only numpy and onnxruntime (tensorrt lazily): the robot extra has no torch.
@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from hexpipe.config import to_dict
 from hexpipe.errors import HexpipeError
 
 METADATA_PREFIX = "hexpipe."
@@ -39,34 +40,30 @@ def decode_metadata(props: dict[str, str]) -> dict[str, Any]:
     return out
 
 
-REQUIRED_METADATA = ("hexpipe.cpg", "hexpipe.control")
-
-
 def check_policy_contract(path: str | Path, input_shape: list, output_shape: list,
-                          metadata: dict) -> None:
-    """Refuse (one line) a policy that does not fit the runtime: 46 observations in, 2 actions
-    out (control.observation.OBS_SIZE, control.action_mapping.ACTION_SIZE), the hexpipe
-    metadata the loop needs, and metadata sizes that agree with the graph."""
-    from hexpipe.control.action_mapping import ACTION_SIZE
+                          metadata: dict):
+    """The policy's contract (`PolicySpec`), or one line saying why it does not fit the runtime:
+    hexpipe metadata (the spec, or the legacy hexpipe.cpg / hexpipe.control it converts from),
+    46 observations in (control.observation.OBS_SIZE), the spec's action count out, and metadata
+    sizes that agree with the graph."""
     from hexpipe.control.observation import OBS_SIZE
+    from hexpipe.control.policy_spec import PolicySpec
 
     def last(shape) -> object:
         return shape[-1] if shape else None
 
-    missing = [k for k in REQUIRED_METADATA if not isinstance(metadata.get(k), dict)]
-    if missing:
-        raise HexpipeError(f"policy {path} lacks the hexpipe metadata {', '.join(missing)}; "
-                           "export it with `hexpipe export`")
+    spec = PolicySpec.from_metadata(metadata, f"policy {path}")
     n_in, n_out = last(list(input_shape)), last(list(output_shape))
-    if n_in != OBS_SIZE or n_out != ACTION_SIZE:
+    if n_in != OBS_SIZE or spec.obs_size != OBS_SIZE or n_out != spec.action_size:
         raise HexpipeError(f"policy {path} takes input {list(input_shape)} and gives "
                            f"{list(output_shape)}; the hexpipe contract is {OBS_SIZE} "
-                           f"observations in, {ACTION_SIZE} actions out: re-export it with "
+                           f"observations in, {spec.action_size} actions out: re-export it with "
                            "`hexpipe export`")
-    for key, want in (("hexpipe.obs_size", OBS_SIZE), ("hexpipe.action_size", ACTION_SIZE)):
+    for key, want in (("hexpipe.obs_size", OBS_SIZE), ("hexpipe.action_size", spec.action_size)):
         if key in metadata and metadata[key] != want:
             raise HexpipeError(f"policy {path} metadata {key} = {metadata[key]!r}, but the "
                                f"contract is {want}; re-export it with `hexpipe export`")
+    return spec
 
 
 class OnnxPolicy:
@@ -109,11 +106,12 @@ class OnnxPolicy:
                                f"{[i.name for i in inputs]}, outputs {[o.name for o in outputs]});"
                                " export it with `hexpipe export`")
         out_shape = next(o.shape for o in outputs if o.name == OUTPUT_NAME)
-        check_policy_contract(self.path, inputs[0].shape, out_shape, self.metadata)
-        self.obs_size = int(self.metadata.get("hexpipe.obs_size", inputs[0].shape[-1]))
-        out_shape = next(o.shape for o in outputs if o.name == OUTPUT_NAME)
-        self.action_size = int(self.metadata.get("hexpipe.action_size", out_shape[-1]))
-        self.control = self.metadata.get("hexpipe.control") or {}
+        # The contract (new models: hexpipe.policy_spec; older ones converted once); a graph
+        # without it, or of another shape, is refused in one line.
+        self.spec = check_policy_contract(self.path, inputs[0].shape, out_shape, self.metadata)
+        self.obs_size = self.spec.obs_size
+        self.action_size = self.spec.action_size
+        self.control = to_dict(self.spec.control)
         self._in = np.zeros((1, self.obs_size), dtype=np.float32)
         self._out = np.zeros((1, self.action_size), dtype=np.float32)
         self._in_row, self._out_row = self._in[0], self._out[0]  # views, made once
@@ -173,6 +171,6 @@ def _load_tensorrt_runner(engine: Path):
     except ImportError:
         raise HexpipeError("tensorrt is not importable here; run the .onnx with onnxruntime "
                            "(omit the engine) or install TensorRT's python bindings") from None
-    from hexpipe.export.trt_verify import TensorRTEngineRunner
+    from hexpipe.runtime.trt_verify import TensorRTEngineRunner
 
     return TensorRTEngineRunner(str(engine))

@@ -36,7 +36,7 @@ def run(config: Path | None, n: int, out: Path, seed: int = 0, force: bool = Fal
     for k in range(n):
         name = f"set_{k:03d}"
         files[f"{name}.yaml"] = yaml.safe_dump(to_dict(
-            {"name": name, "seed": seed, "index": k, "params": sample_params(cfg, rng)}),
+            {"name": name, "seed": seed, "index": k, "params": sample_params(cfg, rng).to_dict()}),
             sort_keys=False)
         index["sets"].append(f"{name}.yaml")
     files["index.json"] = jsonio.dumps(index, indent=2)
