@@ -1,0 +1,144 @@
+"""Ray Tune plumbing: connect to Ray, build the Tuner (grid / Optuna / ASHA), show progress.
+
+Layout of a sweep directory DIR:
+    DIR/sweep.yaml        the validated sweep file that made it (checked again on --resume)
+    DIR/runs/<trial id>/  one ordinary `hexpipe train` run directory per trial
+    DIR/tune/             Tune's experiment state (what `--resume` restores)
+    DIR/results.csv, DIR/summary.md, DIR/curves.png   (hexpipe.sweep.report)
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+from pathlib import Path
+
+from hexpipe.errors import HexpipeError
+from hexpipe.sweep.spec import SweepConfig, trial_train_config
+
+EXPERIMENT = "tune"
+
+
+# ---- connecting ------------------------------------------------------------------------------
+def parse_address(address: str) -> tuple[str, int]:
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise HexpipeError(f"--address {address!r} is not valid; use auto or HOST:PORT "
+                           "(e.g. 10.0.0.5:6379)")
+    return host, int(port)
+
+
+def check_reachable(address: str | None, timeout_s: float = 3.0) -> None:
+    """Fail fast (one line) when --address HOST:PORT has nobody listening."""
+    if address is None or address == "auto":
+        return
+    host, port = parse_address(address)
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or exc.__class__.__name__
+        raise HexpipeError(f"cannot reach a Ray cluster at {address} ({reason}); start one with "
+                           "`ray start --head --port PORT` or leave --address out to run "
+                           "locally") from None
+
+
+def connect(address: str | None) -> None:
+    """Start a private local Ray (address None) or join a running cluster (auto / HOST:PORT)."""
+    import ray
+
+    kwargs = {"log_to_driver": False, "logging_level": logging.WARNING,
+              "configure_logging": True}
+    if ray.is_initialized():  # an embedding program (or a test) already started Ray
+        return
+    if address is None:
+        ray.init(address="local", include_dashboard=False, **kwargs)
+        return
+    check_reachable(address)
+    try:
+        ray.init(address=address, **kwargs)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise HexpipeError(f"cannot join the Ray cluster at {address}: {first}") from None
+
+
+def _grid_cross_searcher(spec: SweepConfig):
+    import optuna
+    from ray.tune.search.optuna import OptunaSearch
+
+    from hexpipe.sweep.ray_parts import GridCrossSearch
+
+    space = {key: dist.to_tune() for key, dist in spec.search.items()}
+    inner = OptunaSearch(space=space, metric=spec.metric, mode=spec.mode,
+                         sampler=optuna.samplers.TPESampler(seed=spec.search_seed))
+    return GridCrossSearch(inner, spec.grid_points(), spec.num_samples, spec.metric, spec.mode)
+
+
+def _progress_callback(spec: SweepConfig):
+    from hexpipe.sweep.ray_parts import RichProgress
+
+    return RichProgress(spec)
+
+
+# ---- the run ---------------------------------------------------------------------------------
+def fit(spec: SweepConfig, out: Path, resume: bool, progress: bool) -> list[dict]:
+    """Run (or resume) the sweep in Ray (already connected); return one dict per trial."""
+    from ray import tune
+
+    from hexpipe.sweep.trial import train_trial
+
+    out = Path(out).resolve()
+    res = spec.resources_per_trial
+    trainable = tune.with_resources(
+        tune.with_parameters(train_trial, base=spec.base, runs_root=str(out / "runs")),
+        {"cpu": res.cpu, "gpu": res.gpu})
+    exp_dir = out / EXPERIMENT
+    if resume and tune.Tuner.can_restore(str(exp_dir)):
+        tuner = tune.Tuner.restore(str(exp_dir), trainable=trainable, resume_unfinished=True,
+                                   resume_errored=True)
+    else:
+        scheduler = None
+        if spec.scheduler == "asha":
+            from ray.tune.schedulers import ASHAScheduler
+
+            cfgs = [trial_train_config(spec, p) for p in spec.grid_points()]
+            scheduler = ASHAScheduler(time_attr="env_steps", max_t=max(c.steps for c in cfgs),
+                                      grace_period=min(c.eval_every for c in cfgs),
+                                      reduction_factor=2)
+        if spec.search:
+            param_space = {}
+            tune_config = tune.TuneConfig(search_alg=_grid_cross_searcher(spec),
+                                          num_samples=spec.n_trials, metric=spec.metric,
+                                          mode=spec.mode, scheduler=scheduler,
+                                          max_concurrent_trials=spec.max_concurrent)
+        else:
+            param_space = {key: tune.grid_search(list(values))
+                           for key, values in spec.grid.items()}
+            tune_config = tune.TuneConfig(num_samples=1, metric=spec.metric, mode=spec.mode,
+                                          scheduler=scheduler,
+                                          max_concurrent_trials=spec.max_concurrent)
+        run_config = tune.RunConfig(
+            name=EXPERIMENT, storage_path=str(out), verbose=0,
+            callbacks=[_progress_callback(spec)] if progress else [],
+            failure_config=tune.FailureConfig(max_failures=0))
+        tuner = tune.Tuner(trainable, param_space=param_space, tune_config=tune_config,
+                           run_config=run_config)
+    grid = tuner.fit()
+    trials = []
+    for trial in grid._experiment_analysis.trials:  # every trial, also those with no result
+        params = {key: trial.config.get(key) for key in spec.swept_keys}
+        trials.append({"trial_id": trial.trial_id, "params": params, "status": trial.status,
+                       "run_dir": str(out / "runs" / trial.trial_id),
+                       "error": _error_line(trial)})
+    return sorted(trials, key=lambda t: t["trial_id"])
+
+
+def _error_line(trial) -> str | None:
+    if trial.status != "ERROR":
+        return None
+    path = getattr(trial, "error_file", None) or ""
+    try:
+        lines = [ln for ln in Path(path).read_text().splitlines() if ln.strip()]
+        return lines[-1][:300] if lines else "failed"
+    except OSError:
+        return "failed (see the trial's error.txt under the tune/ folder)"
