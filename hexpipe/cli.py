@@ -514,6 +514,36 @@ def compare_cmd(
     typer.echo(f"report: {out / 'report.html'}  (metrics: {out / 'metrics.json'})")
 # ---- end section: compare --------------------------------------------------------------------
 
+# ---- section: sweep (issue 13) ---------------------------------------------------------------
+@app.command("sweep")
+@user_errors
+def sweep_cmd(
+    config: Path = typer.Option(..., "--config", help="sweep.yaml (base, grid, search, ...)."),
+    out: Path = typer.Option(..., "--out", help="Sweep directory (runs/, results.csv, ...)."),
+    address: str | None = typer.Option(None, "--address",
+                                       help="auto or HOST:PORT of a running Ray cluster "
+                                            "(default: a private local Ray)."),
+    resume: bool = typer.Option(False, "--resume", help="Finish a stopped sweep in --out."),
+    progress: bool = typer.Option(True, "--progress/--no-progress"),
+) -> None:
+    """Many `hexpipe train` runs (grid x Optuna search) on Ray Tune, locally or on a cluster."""
+    from hexpipe.stages import sweep as stage
+
+    result = stage.run(config, out, address, resume, progress)
+    for row in result["rows"]:
+        reward = row["best_eval_reward"]
+        typer.echo(f"{row['trial_id']}: {row['status'].lower()}, best eval reward "
+                   f"{'-' if reward is None else f'{reward:.2f}'}")
+    typer.echo(f"{result['n_trials']} trials in {result['wall_s']:.0f} s -> {out}/results.csv, "
+               f"summary.md, curves.png")
+    if result["failed"]:
+        first = result["failed"][0]
+        fail(f"{len(result['failed'])} of {result['n_trials']} trials did not finish (first: "
+             f"{first['trial_id']}: {first['error'] or first['status']}); fix and rerun with "
+             "--resume", code=1)
+
+# ---- end section: sweep ----------------------------------------------------------------------
+
 
 @app.command("demo")
 @user_errors

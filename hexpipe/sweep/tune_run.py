@@ -45,6 +45,10 @@ def check_reachable(address: str | None, timeout_s: float = 3.0) -> None:
 
 def connect(address: str | None) -> None:
     """Start a private local Ray (address None) or join a running cluster (auto / HOST:PORT)."""
+    import os
+
+    # Tune's own console tables would fight the rich progress; the sweep shows its own.
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     import ray
 
     kwargs = {"log_to_driver": False, "logging_level": logging.WARNING,
