@@ -74,9 +74,10 @@ class RichProgress(Callback):
         self.spec = spec
         self.progress = None
         self.tasks: dict[str, int] = {}
+        self.labels: dict[str, str] = {}
 
     def __getstate__(self) -> dict:  # Tune pickles its callbacks with the experiment
-        return {"spec": self.spec, "progress": None, "tasks": {}}
+        return {"spec": self.spec, "progress": None, "tasks": {}, "labels": {}}
 
     def _start(self) -> None:
         if self.progress is None:
@@ -88,7 +89,7 @@ class RichProgress(Callback):
                 TimeElapsedColumn,
             )
 
-            self.progress = Progress(TextColumn("{task.description}"), BarColumn(),
+            self.progress = Progress(TextColumn("{task.description}"), BarColumn(bar_width=16),
                                      MofNCompleteColumn(), TimeElapsedColumn(),
                                      TextColumn("{task.fields[status]}"))
             self.progress.start()
@@ -104,8 +105,9 @@ class RichProgress(Callback):
             except HexpipeError:
                 steps = None
             label = describe(params, self.spec.swept_keys)
+            self.labels[trial.trial_id] = label
             self.tasks[trial.trial_id] = self.progress.add_task(
-                f"  {trial.trial_id} {label}", total=steps, status="")
+                f"  {trial.trial_id}", total=steps, status=label)
         return self.tasks[trial.trial_id]
 
     def on_trial_start(self, iteration, trials, trial, **info) -> None:
@@ -114,12 +116,14 @@ class RichProgress(Callback):
     def on_trial_result(self, iteration, trials, trial, result, **info) -> None:
         task = self._task(trial)
         reward = result.get("eval/mean_reward")
-        self.progress.update(task, completed=result.get("env_steps", 0),
-                             status="" if reward is None else f"eval {reward:.2f}")
+        status = self.labels[trial.trial_id]
+        if reward is not None:
+            status += f"  eval {reward:.2f}"
+        self.progress.update(task, completed=result.get("env_steps", 0), status=status)
 
     def _finish(self, trial, status: str) -> None:
         task = self._task(trial)
-        self.progress.update(task, status=status)
+        self.progress.update(task, status=f"{self.labels[trial.trial_id]}  {status}")
         self.progress.advance(self.tasks["__all__"])
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import shutil
 import threading
 import time
@@ -64,7 +65,7 @@ def train_trial(config: dict, base: dict, runs_root: str) -> None:
     from ray import tune
 
     from hexpipe.config import merge
-    from hexpipe.learn.trainer import Trainer, resolve_train_config
+    from hexpipe.learn.trainer import Trainer, append_csv, resolve_train_config
     from hexpipe.sweep.spec import dotted_to_nested
 
     trial_id = tune.get_context().get_trial_id()
@@ -80,6 +81,12 @@ def train_trial(config: dict, base: dict, runs_root: str) -> None:
         run_dir.mkdir(parents=True)
         trainer = Trainer(cfg, run_dir)
 
+    import ray
+
+    # Which node ran the trial (and each time it was resumed): provenance for cluster sweeps.
+    append_csv(run_dir / "sweep_trial.csv", ("trial_id", "node_id", "pid", "started_unix"),
+               {"trial_id": trial_id, "node_id": ray.get_runtime_context().get_node_id(),
+                "pid": os.getpid(), "started_unix": round(time.time(), 3)})
     failure: list[BaseException] = []
 
     def work() -> None:

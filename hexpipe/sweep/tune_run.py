@@ -72,7 +72,8 @@ def _grid_cross_searcher(spec: SweepConfig):
 
     from hexpipe.sweep.ray_parts import GridCrossSearch
 
-    space = {key: dist.to_tune() for key, dist in spec.search.items()}
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space = OptunaSearch.convert_search_space({k: d.to_tune() for k, d in spec.search.items()})
     inner = OptunaSearch(space=space, metric=spec.metric, mode=spec.mode,
                          sampler=optuna.samplers.TPESampler(seed=spec.search_seed))
     return GridCrossSearch(inner, spec.grid_points(), spec.num_samples, spec.metric, spec.mode)
