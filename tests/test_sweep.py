@@ -317,6 +317,7 @@ def test_killed_sweep_resumes_only_missing_trials(tmp_path):
     assert 1 <= len(finished) < 3
     stamps = {name: (d / "model.zip").stat().st_mtime_ns for name, d in finished.items()}
     partial = [d for d in (out / "runs").iterdir() if d.name not in finished]
+    assert partial, "the kill should have caught a trial between checkpoint and finish"
 
     r = hexpipe("sweep", "--config", str(config), "--out", str(out), "--resume",
                 "--no-progress", timeout=300)

@@ -69,6 +69,10 @@ def train_trial(config: dict, base: dict, runs_root: str) -> None:
     from hexpipe.sweep.spec import dotted_to_nested
 
     trial_id = tune.get_context().get_trial_id()
+    if not Path(runs_root).parent.is_dir():  # DIR is made by the driver before any trial
+        raise RuntimeError(f"the sweep directory {Path(runs_root).parent} is not visible on this "
+                           "node; on a cluster, mount it at the same path on every node "
+                           "(docs/scale.md)")
     run_dir = Path(runs_root) / trial_id
     cfg = resolve_train_config({}, merge(base, dotted_to_nested(config)))
     if (run_dir / "summary.json").is_file():
