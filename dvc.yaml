@@ -74,6 +74,19 @@ stages:
     metrics:
       - runs/dvc/compare/metrics.json:
           cache: false
+  # Many trainings at once (hexpipe sweep on Ray Tune; docs/scale.md): the shipped setup on every
+  # terrain x 3 seeds. Heavy (9 x 40k steps); `dvc repro compare` skips it.
+  sweep:
+    cmd: hexpipe sweep --config configs/sweep_seeds.yaml --out runs/dvc/sweep --no-progress
+    deps:
+      - configs/sweep_seeds.yaml
+      - hexpipe/sweep
+      - hexpipe/learn
+      - hexpipe/sim
+    outs:
+      - runs/dvc/sweep
+    plots:
+      - runs/dvc/sweep/curves.png
 plots:
   - runs/dvc/train/evaluations.csv:
       x: env_steps

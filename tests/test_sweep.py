@@ -335,3 +335,11 @@ def test_killed_sweep_resumes_only_missing_trials(tmp_path):
         assert len(starts) == 2
         steps = [int(r["env_steps"]) for r in read_rows(d / "evaluations.csv")]
         assert sorted(set(steps)) == [100, 200, 300, 400] and steps[-1] == 400
+
+
+@pytest.mark.parametrize("path", sorted(Path(__file__).parents[1].glob("configs/sweep_*.yaml")))
+def test_shipped_sweep_files_are_valid(path):
+    from hexpipe.config import load_yaml
+    from hexpipe.sweep.spec import load_sweep
+
+    assert load_sweep(load_yaml(path), str(path)).n_trials >= 2

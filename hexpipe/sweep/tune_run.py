@@ -110,18 +110,24 @@ def fit(spec: SweepConfig, out: Path, resume: bool, progress: bool) -> list[dict
             scheduler = ASHAScheduler(time_attr="env_steps", max_t=max(c.steps for c in cfgs),
                                       grace_period=min(c.eval_every for c in cfgs),
                                       reduction_factor=2)
+        # Reusing a worker process saves each trial the torch/SB3/MuJoCo import (the whole of
+        # Ray's overhead in bench_sweep.py). Not with ASHA: a trial it stops could leave its
+        # training thread running inside a reused worker; a fresh process per trial ends it.
+        reuse = scheduler is None
         if spec.search:
             param_space = {}
             tune_config = tune.TuneConfig(search_alg=_grid_cross_searcher(spec),
                                           num_samples=spec.n_trials, metric=spec.metric,
                                           mode=spec.mode, scheduler=scheduler,
-                                          max_concurrent_trials=spec.max_concurrent)
+                                          max_concurrent_trials=spec.max_concurrent,
+                                          reuse_actors=reuse)
         else:
             param_space = {key: tune.grid_search(list(values))
                            for key, values in spec.grid.items()}
             tune_config = tune.TuneConfig(num_samples=1, metric=spec.metric, mode=spec.mode,
                                           scheduler=scheduler,
-                                          max_concurrent_trials=spec.max_concurrent)
+                                          max_concurrent_trials=spec.max_concurrent,
+                                          reuse_actors=reuse)
         run_config = tune.RunConfig(
             name=EXPERIMENT, storage_path=str(out), verbose=0,
             callbacks=[_progress_callback(spec)] if progress else [],
