@@ -85,9 +85,8 @@ stages:
       - hexpipe/sim
     outs:
       - runs/dvc/sweep
-    plots:
-      - runs/dvc/sweep/curves.png
 plots:
+  - runs/dvc/sweep/curves.png
   - runs/dvc/train/evaluations.csv:
       x: env_steps
       y: eval_reward

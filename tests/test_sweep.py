@@ -343,3 +343,24 @@ def test_shipped_sweep_files_are_valid(path):
     from hexpipe.sweep.spec import load_sweep
 
     assert load_sweep(load_yaml(path), str(path)).n_trials >= 2
+
+
+@pytest.mark.slow
+def test_grid_x_optuna_with_asha_end_to_end(tmp_path):
+    base = {**TINY, "terrain": "flat"}
+    config = write_sweep(tmp_path / "sweep.yaml", base=base, grid={"seed": [0, 1]},
+                         num_samples=2, scheduler="asha",
+                         search={"sac.learning_rate": {"loguniform": [1e-4, 1e-3]}})
+    out = tmp_path / "sweep"
+    r = hexpipe("sweep", "--config", str(config), "--out", str(out), "--no-progress",
+                timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = read_rows(out / "results.csv")
+    assert len(rows) == 4
+    by_lr: dict[str, list[str]] = {}
+    for row in rows:
+        by_lr.setdefault(row["sac.learning_rate"], []).append(row["seed"])
+        assert row["status"] in ("TERMINATED", "STOPPED")
+        done = int(row["env_steps"])
+        assert (row["status"] == "TERMINATED") == (done == 300) and done >= 100
+    assert sorted(sorted(s) for s in by_lr.values()) == [["0", "1"], ["0", "1"]]

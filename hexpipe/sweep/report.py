@@ -1,6 +1,7 @@
 """A sweep's outputs, read back from its trials' run directories (not from Tune's state).
 
-    results.csv   one row per trial: trial id, every swept key, status, best and final eval
+    results.csv   one row per trial: trial id, every swept key, status (TERMINATED = ran all its
+                  steps, STOPPED = ended early by ASHA, ERROR), best and final eval
                   reward, final eval speed and falls, env steps, wall time, score, run dir
     summary.md    the table, the best config, mean +- std over seeds per setting
     curves.png    eval reward against env steps: mean and min-max band over seeds per setting
@@ -50,12 +51,17 @@ def trial_row(spec: SweepConfig, trial: dict) -> dict:
             state = json.loads((run_dir / name).read_text())
             break
     last = evals[-1] if evals else {}
-    row = {"trial_id": trial["trial_id"], **trial["params"], "status": trial["status"],
+    status = trial["status"]
+    steps_done = max([state.get("num_timesteps") or 0,
+                      *(int(float(r["env_steps"])) for r in evals)]) or None
+    if status == "TERMINATED" and not (run_dir / "summary.json").is_file():
+        status = "STOPPED"  # ended by the scheduler (ASHA) before its last step
+    row = {"trial_id": trial["trial_id"], **trial["params"], "status": status,
            "best_eval_reward": max(rewards) if rewards else None,
            "final_eval_reward": rewards[-1] if rewards else None,
            "final_forward_speed": _num(last.get("eval_forward_speed")),
            "final_falls": _num(last.get("eval_falls")),
-           "env_steps": state.get("num_timesteps"),
+           "env_steps": steps_done,
            "wall_s": round(state["wall_s"], 1) if state.get("wall_s") is not None else None,
            "score": (max(scores) if spec.mode == "max" else min(scores)) if scores else None,
            "run_dir": str(run_dir)}
