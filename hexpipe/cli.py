@@ -538,9 +538,13 @@ def sweep_cmd(
                f"summary.md, curves.png")
     if result["failed"]:
         first = result["failed"][0]
-        fail(f"{len(result['failed'])} of {result['n_trials']} trials did not finish (first: "
-             f"{first['trial_id']}: {first['error'] or first['status']}); fix and rerun with "
-             "--resume", code=1)
+        fail(f"{len(result['failed'])} of {result['expected_trials']} trials failed (first: "
+             f"{first['trial_id']}: {first['error']}); fix the cause and continue with "
+             f"hexpipe sweep --config {config} --out {out} --resume", code=1)
+    if not result["complete"]:
+        fail(f"sweep stopped with {result['finished']} of {result['expected_trials']} trials "
+             f"finished; continue with hexpipe sweep --config {config} --out {out} --resume",
+             code=1)
 
 # ---- end section: sweep ----------------------------------------------------------------------
 

@@ -79,7 +79,7 @@ def test_local_grid_sweep_2_terrains_x_2_seeds(local_ray, tmp_path):
                          grid={"terrain": ["flat", "low-grass"], "seed": [0, 1]})
     out = tmp_path / "sweep"
     result = stage.run(config, out, progress=False)
-    assert result["n_trials"] == 4 and not result["failed"]
+    assert result["n_trials"] == 4 and not result["failed"] and result["complete"]
 
     rows = read_rows(out / "results.csv")
     assert list(rows[0])[:3] == ["trial_id", "terrain", "seed"]
@@ -123,7 +123,7 @@ def test_optuna_search_two_samples(local_ray, tmp_path):
         "env.reward.lambda_theta": {"uniform": [1.0, 5.0]}})
     out = tmp_path / "sweep"
     result = stage.run(config, out, progress=False)
-    assert result["n_trials"] == 2 and not result["failed"]
+    assert result["n_trials"] == 2 and not result["failed"] and result["complete"]
     rows = read_rows(out / "results.csv")
     assert len(rows) == 2
     for row in rows:

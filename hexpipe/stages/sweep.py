@@ -58,6 +58,9 @@ def run(config_path: Path, out: Path, address: str | None = None, resume: bool =
     trials = tune_run.fit(spec, out, resume=resume, progress=progress)
     wall_s = time.perf_counter() - start
     rows = write_reports(spec, out, trials, wall_s)
-    failed = [t for t in trials if t["status"] != "TERMINATED"]
+    done = {"TERMINATED", "STOPPED"} if spec.scheduler == "asha" else {"TERMINATED"}
+    failed = [t for t in trials if t["status"] == "ERROR"]
+    finished = sum(r["status"] in done for r in rows)
     return {"out": str(out), "n_trials": len(trials), "failed": failed, "rows": rows,
-            "wall_s": wall_s, "expected_trials": spec.n_trials}
+            "wall_s": wall_s, "expected_trials": spec.n_trials, "finished": finished,
+            "complete": finished == spec.n_trials}

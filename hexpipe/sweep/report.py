@@ -1,7 +1,7 @@
 """A sweep's outputs, read back from its trials' run directories (not from Tune's state).
 
     results.csv   one row per trial: trial id, every swept key, status (TERMINATED = ran all its
-                  steps, STOPPED = ended early by ASHA, ERROR), best and final eval
+                  steps, STOPPED = ended early by ASHA, INTERRUPTED, ERROR), best and final eval
                   reward, final eval speed and falls, env steps, wall time, score, run dir
     summary.md    the table, the best config, mean +- std over seeds per setting
     curves.png    eval reward against env steps: mean and min-max band over seeds per setting
@@ -54,8 +54,10 @@ def trial_row(spec: SweepConfig, trial: dict) -> dict:
     status = trial["status"]
     steps_done = max([state.get("num_timesteps") or 0,
                       *(int(float(r["env_steps"])) for r in evals)]) or None
-    if status == "TERMINATED" and not (run_dir / "summary.json").is_file():
-        status = "STOPPED"  # ended by the scheduler (ASHA) before its last step
+    if status in ("TERMINATED", "RUNNING", "PENDING", "PAUSED") \
+            and not (run_dir / "summary.json").is_file():
+        # ended before its last step: by the scheduler (ASHA), or by Ctrl-C / a kill
+        status = "STOPPED" if spec.scheduler == "asha" else "INTERRUPTED"
     row = {"trial_id": trial["trial_id"], **trial["params"], "status": status,
            "best_eval_reward": max(rewards) if rewards else None,
            "final_eval_reward": rewards[-1] if rewards else None,
