@@ -212,6 +212,25 @@ def test_bad_address_one_line_nothing_written(tmp_path, address, needle):
     assert not out.exists()
 
 
+def test_address_auto_without_a_live_cluster_one_line(tmp_path):
+    config = write_sweep(tmp_path / "sweep.yaml", base=TINY, grid={"seed": [0]})
+    out = tmp_path / "sweep"
+    args = ("sweep", "--config", str(config), "--out", str(out), "--address", "auto")
+    from typer.testing import CliRunner
+
+    from hexpipe.cli import app
+
+    empty = tmp_path / "raytmp"
+    empty.mkdir()
+    result = CliRunner().invoke(app, list(args), env={"RAY_ADDRESS": "", "RAY_TMPDIR": str(empty)})
+    assert_one_line_error(result, "--address auto found no Ray cluster")
+    (empty / "ray").mkdir()  # a stale record of a cluster that is gone
+    (empty / "ray" / "ray_current_cluster").write_text(f"127.0.0.1:{free_port()}")
+    result = CliRunner().invoke(app, list(args), env={"RAY_ADDRESS": "", "RAY_TMPDIR": str(empty)})
+    assert_one_line_error(result, "cannot reach a Ray cluster at 127.0.0.1:")
+    assert not out.exists()
+
+
 def test_out_dir_states(tmp_path):
     config = write_sweep(tmp_path / "sweep.yaml", base=TINY, grid={"seed": [0]})
     out = tmp_path / "sweep"

@@ -10,7 +10,9 @@ Layout of a sweep directory DIR:
 from __future__ import annotations
 
 import logging
+import os
 import socket
+import tempfile
 from pathlib import Path
 
 from hexpipe.errors import HexpipeError
@@ -28,9 +30,25 @@ def parse_address(address: str) -> tuple[str, int]:
     return host, int(port)
 
 
+def resolve_auto() -> str:
+    """What `ray.init(address="auto")` would join: $RAY_ADDRESS, else the cluster that the last
+    `ray start` on this machine recorded. Resolved here so a stale record fails in one line
+    instead of Ray retrying it for minutes."""
+    env = os.environ.get("RAY_ADDRESS", "").strip()
+    if env and env != "auto":
+        return env
+    tmp = os.environ.get("RAY_TMPDIR") or tempfile.gettempdir()  # where Ray keeps its sessions
+    record = Path(tmp) / "ray" / "ray_current_cluster"
+    address = record.read_text().strip() if record.is_file() else ""
+    if not address:
+        raise HexpipeError("--address auto found no Ray cluster on this machine (no RAY_ADDRESS, "
+                           "no `ray start`); start one with `ray start --head` or give HOST:PORT")
+    return address
+
+
 def check_reachable(address: str | None, timeout_s: float = 3.0) -> None:
-    """Fail fast (one line) when --address HOST:PORT has nobody listening."""
-    if address is None or address == "auto":
+    """Fail fast (one line) when the cluster address has nobody listening."""
+    if address is None:
         return
     host, port = parse_address(address)
     try:
@@ -45,8 +63,6 @@ def check_reachable(address: str | None, timeout_s: float = 3.0) -> None:
 
 def connect(address: str | None) -> None:
     """Start a private local Ray (address None) or join a running cluster (auto / HOST:PORT)."""
-    import os
-
     # Tune's own console tables would fight the rich progress; the sweep shows its own.
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     import ray
@@ -58,6 +74,8 @@ def connect(address: str | None) -> None:
     if address is None:
         ray.init(address="local", include_dashboard=False, **kwargs)
         return
+    if address == "auto":
+        address = resolve_auto()
     check_reachable(address)
     try:
         ray.init(address=address, **kwargs)
