@@ -70,8 +70,17 @@ def trial_row(spec: SweepConfig, trial: dict) -> dict:
     return row
 
 
+def _hashable(value):
+    if isinstance(value, (list, tuple)):
+        return tuple(_hashable(v) for v in value)
+    if isinstance(value, dict):
+        return tuple(sorted((k, _hashable(v)) for k, v in value.items()))
+    return value
+
+
 def setting_of(spec: SweepConfig, params: dict) -> tuple:
-    return tuple((k, params.get(k)) for k in spec.swept_keys if k != "seed")
+    """The swept values of a trial except its seed: trials that differ only in seed share it."""
+    return tuple((k, _hashable(params.get(k))) for k in spec.swept_keys if k != "seed")
 
 
 def _fmt(value) -> str:
