@@ -7,8 +7,11 @@ twice in this run:
 Both are timed end to end from the shell's point of view (process start to exit). Reported: the
 two wall times, Ray's overhead = (ray - plain) / ray, and the mean per-trial training time
 (summary.json wall_s) in each mode, which shows how much of the difference is the machine's
-load moving rather than Ray. Goal: overhead <= 5 % of the sweep's wall time.
-Run: .venv/bin/python benchmarks/bench_sweep.py [--steps 6000] [--out /tmp/bench_sweep]
+load moving rather than Ray. Because a shared machine's load moves between the two halves, it
+also reports the load-normalized figure: each mode's time outside training = wall - (sum of its
+trials' training time) / 2 slots (process start, imports, Ray start, scheduling, idle slots),
+and Ray's extra = (ray's - plain's) / ray wall. Goal: overhead <= 5 % of the sweep's wall time.
+Run: .venv/bin/python benchmarks/bench_sweep.py [--steps 3000] [--out /tmp/bench_sweep]
 """
 
 from __future__ import annotations
@@ -77,7 +80,7 @@ def run_ray(root: Path, base: dict) -> tuple[float, list[float]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--steps", type=int, default=6000)
+    parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench_sweep"))
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
@@ -87,17 +90,22 @@ def main() -> None:
     plain_wall, plain_trials = run_plain(args.out / "plain", base)
     ray_wall, ray_trials = run_ray(args.out / "ray", base)
     overhead = (ray_wall - plain_wall) / ray_wall
+    plain_outside = plain_wall - sum(plain_trials) / 2
+    ray_outside = ray_wall - sum(ray_trials) / 2
+    normalized = (ray_outside - plain_outside) / ray_wall
     result = {"steps": args.steps, "plain_wall_s": plain_wall, "ray_wall_s": ray_wall,
-              "overhead_fraction": overhead,
+              "overhead_fraction": overhead, "plain_outside_training_s": plain_outside,
+              "ray_outside_training_s": ray_outside, "normalized_overhead_fraction": normalized,
               "plain_trial_wall_s": plain_trials, "ray_trial_wall_s": ray_trials,
               "cpus": os.cpu_count(), "load_avg_1m_end": os.getloadavg()[0]}
     mean = lambda xs: sum(xs) / len(xs)  # noqa: E731
     print(f"4 runs x {args.steps} steps (2 terrains x 2 seeds), {os.cpu_count()} CPUs")
-    print(f"{'mode':<8}{'wall [s]':>10}{'mean trial train [s]':>22}")
-    print(f"{'plain':<8}{plain_wall:>10.1f}{mean(plain_trials):>22.1f}")
-    print(f"{'ray':<8}{ray_wall:>10.1f}{mean(ray_trials):>22.1f}")
-    print(f"Ray overhead: {100 * overhead:.1f} % of the sweep's wall time (goal <= 5 %); "
-          f"load avg at end {result['load_avg_1m_end']:.2f}")
+    print(f"{'mode':<8}{'wall [s]':>10}{'mean trial train [s]':>22}{'outside training [s]':>22}")
+    print(f"{'plain':<8}{plain_wall:>10.1f}{mean(plain_trials):>22.1f}{plain_outside:>22.1f}")
+    print(f"{'ray':<8}{ray_wall:>10.1f}{mean(ray_trials):>22.1f}{ray_outside:>22.1f}")
+    print(f"Ray overhead: {100 * overhead:.1f} % of the sweep's wall time; load-normalized "
+          f"{100 * normalized:.1f} % (goal <= 5 %); load avg at end "
+          f"{result['load_avg_1m_end']:.2f}")
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))
 
