@@ -62,6 +62,7 @@ def metrics_of(row: dict) -> dict:
 
 def train_trial(config: dict, base: dict, runs_root: str) -> None:
     """Tune function trainable. `config` holds the swept values (dotted keys)."""
+    import ray
     from ray import tune
 
     from hexpipe.config import merge
@@ -84,9 +85,6 @@ def train_trial(config: dict, base: dict, runs_root: str) -> None:
             shutil.rmtree(run_dir)
         run_dir.mkdir(parents=True)
         trainer = Trainer(cfg, run_dir)
-
-    import ray
-
     # Which node ran the trial (and each time it was resumed): provenance for cluster sweeps.
     append_csv(run_dir / "sweep_trial.csv", ("trial_id", "node_id", "pid", "started_unix"),
                {"trial_id": trial_id, "node_id": ray.get_runtime_context().get_node_id(),
