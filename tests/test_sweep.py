@@ -105,6 +105,11 @@ def test_local_grid_sweep_2_terrains_x_2_seeds(local_ray, tmp_path):
     summary = (out / "summary.md").read_text()
     best = max(rows, key=lambda r: float(r["best_eval_reward"]))
     assert f"Trial `{best['trial_id']}`" in summary
+    from hexpipe.learn.trainer import resolve_train_config
+
+    best_cfg = resolve_train_config({}, yaml.safe_load((out / "best_config.yaml").read_text()))
+    assert (best_cfg.terrain, best_cfg.seed, best_cfg.steps) == (best["terrain"],
+                                                                 int(best["seed"]), 300)
     for terrain in ("flat", "low-grass"):
         group = [float(r["best_eval_reward"]) for r in rows if r["terrain"] == terrain]
         mean = sum(group) / 2

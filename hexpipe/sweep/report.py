@@ -4,6 +4,7 @@
                   steps, STOPPED = ended early by ASHA, INTERRUPTED, ERROR), best and final eval
                   reward, final eval speed and falls, env steps, wall time, score, run dir
     summary.md    the table, the best config, mean +- std over seeds per setting
+    best_config.yaml  base + the best trial's swept values: a `hexpipe train --config` file
     curves.png    eval reward against env steps: mean and min-max band over seeds per setting
                   (hexpipe.learn.curves, as `hexpipe plot-training`)
 """
@@ -127,7 +128,8 @@ def summary_markdown(spec: SweepConfig, rows: list[dict], wall_s: float | None) 
         import yaml
 
         lines += yaml.safe_dump({k: best.get(k) for k in keys}, sort_keys=False).splitlines()
-        lines += ["```"]
+        lines += ["```", "", "As a `hexpipe train` config (base + these values): `best_config.yaml`, e.g.",
+                  "`hexpipe train --config best_config.yaml --out runs/best`."]
     else:
         lines.append("No trial reported an evaluation.")
     lines += ["", "## Mean +- std over seeds per setting", "",
@@ -191,6 +193,15 @@ def write_reports(spec: SweepConfig, out: Path, trials: list[dict],
     out = Path(out)
     rows = [trial_row(spec, t) for t in trials]
     write_csv_atomic(out / "results.csv", ["trial_id", *spec.swept_keys, *RESULT_FIELDS], rows)
+    scored = [r for r in rows if r["score"] is not None]
+    if scored:
+        from hexpipe.config import dump_yaml, merge
+        from hexpipe.sweep.spec import dotted_to_nested
+
+        best = (max if spec.mode == "max" else min)(scored, key=lambda r: r["score"])
+        params = {k: best.get(k) for k in spec.swept_keys}
+        dump_yaml(merge(spec.base, dotted_to_nested(params)), out / "best_config.yaml.tmp")
+        (out / "best_config.yaml.tmp").replace(out / "best_config.yaml")
     tmp = out / "summary.md.tmp"
     tmp.write_text(summary_markdown(spec, rows, wall_s))
     tmp.replace(out / "summary.md")
