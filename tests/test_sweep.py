@@ -388,3 +388,38 @@ def test_grid_x_optuna_with_asha_end_to_end(tmp_path):
         done = int(row["env_steps"])
         assert (row["status"] == "TERMINATED") == (done == 300) and done >= 100
     assert sorted(sorted(s) for s in by_lr.values()) == [["0", "1"], ["0", "1"]]
+
+
+@pytest.mark.slow
+def test_ctrl_c_then_resume_keeps_the_optuna_search(tmp_path):
+    base = {**TINY, "terrain": "flat"}
+    config = write_sweep(tmp_path / "sweep.yaml", base=base, grid={"seed": [0, 1]},
+                         num_samples=2, max_concurrent=1,
+                         search={"sac.learning_rate": {"loguniform": [1e-4, 1e-3]}})
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "hexpipe.cli", "sweep", "--config",
+                             str(config), "--out", str(out), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None \
+            and not list((out / "runs").glob("*/summary.json")):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and "--resume" in err.strip().splitlines()[-1]
+    first = read_rows(out / "results.csv")
+    assert 1 <= sum(r["status"] == "TERMINATED" for r in first) < 4
+
+    r = hexpipe("sweep", "--config", str(config), "--out", str(out), "--resume",
+                "--no-progress", timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = read_rows(out / "results.csv")
+    assert len(rows) == 4 and all(r["status"] == "TERMINATED" for r in rows)
+    seeds_per_lr: dict[str, list[str]] = {}
+    for row in rows:
+        seeds_per_lr.setdefault(row["sac.learning_rate"], []).append(row["seed"])
+    assert sorted(sorted(s) for s in seeds_per_lr.values()) == [["0", "1"], ["0", "1"]]
+    for row in first:  # trials finished before Ctrl-C kept their values and results
+        [again] = [r for r in rows if r["trial_id"] == row["trial_id"]]
+        if row["status"] == "TERMINATED":
+            assert again["best_eval_reward"] == row["best_eval_reward"]
