@@ -217,6 +217,21 @@ def test_bad_address_one_line_nothing_written(tmp_path, address, needle):
     assert not out.exists()
 
 
+@pytest.mark.slow
+def test_address_that_is_not_ray_one_line_nothing_written(tmp_path):
+    config = write_sweep(tmp_path / "sweep.yaml", base=TINY, grid={"seed": [0]})
+    out = tmp_path / "sweep"
+    with socket.socket() as server:  # listens, accepts, but speaks no Ray
+        server.bind(("127.0.0.1", 0))
+        server.listen(8)
+        address = f"127.0.0.1:{server.getsockname()[1]}"
+        start = time.time()
+        result = run_cli("sweep", "--config", str(config), "--out", str(out), "--address",
+                         address)
+    assert_one_line_error(result, "answers but not as a healthy Ray cluster")
+    assert time.time() - start < 60 and not out.exists()
+
+
 def test_address_auto_without_a_live_cluster_one_line(tmp_path):
     config = write_sweep(tmp_path / "sweep.yaml", base=TINY, grid={"seed": [0]})
     out = tmp_path / "sweep"

@@ -44,9 +44,7 @@ def run(config_path: Path, out: Path, address: str | None = None, resume: bool =
     elif out.exists() and any(out.iterdir()):
         raise HexpipeError(f"'{out}' is not empty; use --resume to continue the sweep in it "
                            "or choose another --out")
-    if address is not None:  # refuse a bad or dead address before anything is written
-        tune_run.check_reachable(tune_run.resolve_auto() if address == "auto" else address)
-    tune_run.connect(address)
+    tune_run.connect(address)  # a bad, dead or non-Ray address is refused here, before any write
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import logging
 import os
 import socket
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -46,7 +48,8 @@ def resolve_auto() -> str:
     return address
 
 
-def check_reachable(address: str | None, timeout_s: float = 3.0) -> None:
+def check_reachable(address: str | None, timeout_s: float = 3.0,
+                    health_timeout_s: float = 20.0) -> None:
     """Fail fast (one line) when the cluster address has nobody listening."""
     if address is None:
         return
@@ -59,6 +62,21 @@ def check_reachable(address: str | None, timeout_s: float = 3.0) -> None:
         raise HexpipeError(f"cannot reach a Ray cluster at {address} ({reason}); start one with "
                            "`ray start --head --port PORT` or leave --address out to run "
                            "locally") from None
+    # Something listens; is it Ray? `ray.init` would retry a non-Ray port for minutes, so ask
+    # `ray health-check` in a child process with a deadline first.
+    ray_bin = Path(sys.executable).with_name("ray")
+    try:
+        probe = subprocess.run([str(ray_bin), "health-check", "--address", address],
+                               capture_output=True, timeout=health_timeout_s)
+        healthy = probe.returncode == 0
+    except subprocess.TimeoutExpired:
+        healthy = False
+    except OSError:
+        return  # no `ray` script beside this Python: let ray.init decide
+    if not healthy:
+        raise HexpipeError(f"{address} answers but not as a healthy Ray cluster (ray "
+                           f"health-check failed or took over {health_timeout_s:.0f} s); give "
+                           "the head's GCS port (`ray start --head --port PORT`)")
 
 
 def connect(address: str | None) -> None:
