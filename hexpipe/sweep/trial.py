@@ -103,12 +103,19 @@ def train_trial(config: dict, base: dict, runs_root: str) -> None:
         thread.start()
     tail = EvalTail(run_dir / "evaluations.csv")
     reported = 0
+    held: list[dict] = []
     while True:
         alive = thread is not None and thread.is_alive()
-        for row in tail.new_rows():
+        rows, held = [*held, *tail.new_rows()], []
+        for i, row in enumerate(rows):
+            # The last evaluation waits until the run is saved: a scheduler may stop the trial
+            # on that report (ASHA at max_t), which must not cut off model.zip / summary.json.
+            if alive and float(row["env_steps"]) >= cfg.steps:
+                held = rows[i:]
+                break
             tune.report({**metrics_of(row), "run_dir": str(run_dir)})
             reported += 1
-        if not alive:
+        if not alive and not held:
             break
         time.sleep(POLL_S)
     if failure:

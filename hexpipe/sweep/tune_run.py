@@ -87,14 +87,15 @@ def connect(address: str | None) -> None:
 
     kwargs = {"log_to_driver": False, "logging_level": logging.WARNING,
               "configure_logging": True}
+    if address == "auto":
+        address = resolve_auto()
+    if address is not None:
+        check_reachable(address)
     if ray.is_initialized():  # an embedding program (or a test) already started Ray
         return
     if address is None:
         ray.init(address="local", include_dashboard=False, **kwargs)
         return
-    if address == "auto":
-        address = resolve_auto()
-    check_reachable(address)
     try:
         ray.init(address=address, **kwargs)
     except (ConnectionError, RuntimeError, ValueError) as exc:
