@@ -673,6 +673,50 @@ def compare_cmd(
     typer.echo(f"report: {out / 'report.html'}  (metrics: {out / 'metrics.json'})")
 # ---- end section: compare --------------------------------------------------------------------
 
+# ---- section: calibrate (issue 12) -----------------------------------------------------------
+@app.command("calibrate")
+def calibrate_cmd(
+    logs: list[Path] = typer.Argument(..., help="Robot logs (.mcap, ROS 1 .bag, ROS 2 bag dir)."),
+    terrain: str = typer.Option("flat", "--terrain", help="Terrain the logs were recorded on."),
+    joint_map: str | None = typer.Option(None, "--joint-map",
+                                         help="hexpipe, jethexa or a YAML map [default: detect]."),
+    out: Path = typer.Option(..., "--out", help="Output directory (refused if it exists)."),
+    holdout: Path | None = typer.Option(None, "--holdout", help="Log for before/after metrics."),
+    fit: str | None = typer.Option(None, "--fit", help="Comma list of parameters or groups "
+                                   "(kp, damping, armature, frictionloss, torso_mass, friction, "
+                                   "delay) [default: all]."),
+    seed: int = typer.Option(0, "--seed", help="Terrain seed."),
+    window_s: float = typer.Option(1.0, "--window-s", help="Fit window length [s]."),
+    max_windows: int = typer.Option(8, "--max-windows", help="Windows per log."),
+    max_nfev: int = typer.Option(20, "--max-nfev", help="Residual evaluations per fit."),
+    move_time: float = typer.Option(0.0, "--move-time-s", help="Servo move time per command [s]."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --out."),
+) -> None:
+    """Fit the sim's physical parameters to robot logs; writes DIR/calibration.yaml (+ json,
+    report.html) for --params of run / compare / eval."""
+    from hexpipe.stages.calibrate import CalibrateConfig, run
+
+    if not 1 <= max_windows <= 200:
+        raise HexpipeError(f"--max-windows = {max_windows} is out of range; allowed: 1 .. 200")
+    if not 1 <= max_nfev <= 1000:
+        raise HexpipeError(f"--max-nfev = {max_nfev} is out of range; allowed: 1 .. 1000")
+    if not 0 <= seed < 2**32:
+        raise HexpipeError(f"--seed = {seed} is out of range; allowed: 0 .. 2^32-1")
+    if not 0 <= move_time <= 1:
+        raise HexpipeError(f"--move-time-s = {move_time:g} is out of range; allowed: 0 .. 1")
+    s = run(CalibrateConfig(tuple(str(p) for p in logs), str(out), terrain, joint_map,
+                            str(holdout) if holdout else None, fit, seed, window_s, max_windows,
+                            max_nfev, move_time, force), progress=True)
+    for n in s["notes"]:
+        typer.echo(f"note: {n}")
+    for name, p in s["parameters"].items():
+        state = f"frozen ({p['reason']})" if p["frozen"] else "fitted"
+        typer.echo(f"{name:>20s} {p['value']:10.4g}  {state}")
+    typer.echo(f"wrote {out}/calibration.yaml, calibration.json, report.html")
+
+
+# ---- end section: calibrate ------------------------------------------------------------------
+
 # ---- section: sweep (issue 13) ---------------------------------------------------------------
 @app.command("sweep")
 @user_errors

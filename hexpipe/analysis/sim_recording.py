@@ -31,11 +31,16 @@ def tripod_gait(t_s: np.ndarray, home_rad: np.ndarray, freq_hz: float = 1.0,
 
 def record_sim_gait(path: str | Path, duration_s: float = 10.0, model=None,
                     control_hz: float = 50.0, imu_every: int = 1, joints_every: int = 1,
-                    freq_hz: float = 1.0, ramp_s: float = 1.0) -> Path:
+                    freq_hz: float = 1.0, ramp_s: float = 1.0, latency_steps: int = 0,
+                    positions_only: bool = False, imu: bool = True,
+                    ground_truth: bool = True) -> Path:
     """Drive `model` (default: the flat scene, nominal physics) and write an MCAP to `path`.
 
     Commands go out at `control_hz`; the IMU and joint states are written every `imu_every`
     / `joints_every` control periods. The gait's amplitude ramps up over `ramp_s`.
+    `latency_steps`: each command takes effect that many control periods after its stamp
+    (action latency, for hexpipe calibrate's tests); `positions_only` leaves velocities out of
+    /joint_states, `imu` / `ground_truth` False leave those topics out (a stripped robot log).
     """
     import mujoco
 
@@ -74,15 +79,17 @@ def record_sim_gait(path: str | Path, duration_s: float = 10.0, model=None,
             stamp_ns = round(data.time * 1e9)
             if i % joints_every == 0:
                 rec.write_joint_state(topics.JOINT_STATES, stamp_ns, JOINT_NAMES,
-                                      data.qpos[qadr], data.qvel[vadr])
-            if i % imu_every == 0:
+                                      data.qpos[qadr],
+                                      None if positions_only else data.qvel[vadr])
+            if imu and i % imu_every == 0:
                 rec.write_imu(stamp_ns, data.sensordata[s_quat], data.sensordata[s_gyro],
                               data.sensordata[s_acc])
-            rec.write_json(topics.GROUND_TRUTH, stamp_ns, {
-                "pos_world_m": data.qpos[0:3], "quat_wxyz": data.qpos[3:7],
-                "lin_vel_world_mps": data.qvel[0:3], "ang_vel_body_radps": data.qvel[3:6]})
+            if ground_truth:
+                rec.write_json(topics.GROUND_TRUTH, stamp_ns, {
+                    "pos_world_m": data.qpos[0:3], "quat_wxyz": data.qpos[3:7],
+                    "lin_vel_world_mps": data.qvel[0:3], "ang_vel_body_radps": data.qvel[3:6]})
             rec.write_joint_state(topics.JOINT_COMMANDS, stamp_ns, JOINT_NAMES, targets[i])
-            data.ctrl[act] = targets[i]
+            data.ctrl[act] = targets[max(i - latency_steps, 0)]
             for _ in range(steps):
                 mujoco.mj_step(model, data)
     return path

@@ -29,6 +29,10 @@ class PhysicalParams:
     damping_scale: float = bounded(1.0, ge=0, le=100)  # joint damping x
     frictionloss_scale: float = bounded(1.0, ge=0, le=100)  # joint dry friction x
     kp_scale: Floats18 = bounded((1.0,) * 18, gt=0, le=10)  # servo kp x, per joint
+    # Per joint kind (hip, knee, ankle), on top of the scalars above (hexpipe calibrate fits these)
+    kind_damping_scale: tuple[float, float, float] = bounded((1.0, 1.0, 1.0), ge=0, le=100)
+    kind_armature_scale: tuple[float, float, float] = bounded((1.0, 1.0, 1.0), ge=0, le=100)
+    kind_frictionloss_scale: tuple[float, float, float] = bounded((1.0, 1.0, 1.0), ge=0, le=100)
     torque_scale: float = bounded(1.0, gt=0, le=10)  # servo force range x
     obs_latency_steps: int = bounded(0, ge=0, le=10)  # sensor frames delayed [policy periods]
     action_latency_steps: int = bounded(0, ge=0, le=10)  # commands delayed [policy periods]

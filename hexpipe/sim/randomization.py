@@ -94,7 +94,7 @@ class NominalModel:
     """A copy of the model fields that randomization touches, to restore before each apply."""
 
     FIELDS = ("geom_friction", "body_mass", "body_inertia", "body_ipos", "dof_damping",
-              "dof_frictionloss", "actuator_gainprm", "actuator_biasprm", "actuator_forcerange")
+              "dof_armature", "dof_frictionloss", "actuator_gainprm", "actuator_biasprm", "actuator_forcerange")
 
     def __init__(self, model) -> None:
         self.values = {name: getattr(model, name).copy() for name in self.FIELDS}
@@ -126,8 +126,10 @@ def apply_params(model, params: PhysicalParams | dict | None,
         model.body_mass[body] *= p.link_mass_scale[j]
         model.body_inertia[body] *= p.link_mass_scale[j]
         dof = model.jnt_dofadr[jid]
-        model.dof_damping[dof] *= p.damping_scale
-        model.dof_frictionloss[dof] *= p.frictionloss_scale
+        kind = j % 3  # JOINT_NAMES: hip, knee, ankle per leg
+        model.dof_damping[dof] *= p.damping_scale * p.kind_damping_scale[kind]
+        model.dof_frictionloss[dof] *= p.frictionloss_scale * p.kind_frictionloss_scale[kind]
+        model.dof_armature[dof] *= p.kind_armature_scale[kind]
         act = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
         kp = model.actuator_gainprm[act, 0] * p.kp_scale[j]
         model.actuator_gainprm[act, 0] = kp

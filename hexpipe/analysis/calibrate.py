@@ -1,0 +1,536 @@
+"""System identification from robot logs: fit the simulator's physical parameters.
+
+What is fitted (names for `--fit`; a group name picks all its members):
+
+| name                      | PhysicalParams field                 | fitted as            |
+|---------------------------|--------------------------------------|----------------------|
+| kp_hip/kp_knee/kp_ankle   | kp_scale (per joint, by kind)        | log scale, 0.3 - 3   |
+| damping_<kind>            | kind_damping_scale                   | log scale, 0.1 - 10  |
+| armature_<kind>           | kind_armature_scale                  | log scale, 0.1 - 10  |
+| frictionloss_<kind>       | kind_frictionloss_scale              | log scale, 0.05 - 20 |
+| torso_mass                | torso_mass_scale                     | log scale, 0.5 - 2   |
+| friction                  | friction (foot/ground sliding)       | log value, 0.1 - 2.5 |
+| delay                     | action_latency_steps (+ delay_ms)    | discrete search      |
+
+Method: a box-constrained nonlinear least squares (scipy `least_squares`, trust-region
+reflective, i.e. a bounded Gauss-Newton / Levenberg-Marquardt) over short windows. Each residual
+evaluation is one batched `mujoco.rollout` call over every window of every log; the Jacobian is
+forward finite differences, all n+1 parameter vectors in one batched call. The delay is
+searched over a grid of `delay_step_ms` before the fit and again at the fitted values.
+
+Windows: a floating base diverges in long open-loop replays, so each window (default 1 s) is
+re-initialised from the logged state at its start: joint angles and (derived) joint velocities,
+torso attitude from the IMU (upright without one), torso set down so its lowest foot touches
+z = 0, torso velocity zero. Candidate windows start every `window_s` from `skip_s` into a log,
+must hold no gap and enough command motion (std of the commanded joints >= 0.01 rad); at most
+`max_windows` per log are kept, spread evenly. The first `transient_s` of each window (where the
+zero torso velocity is wrong) is left out of the residuals.
+
+Residuals: joint positions (sigma 0.01 rad) and, with an IMU, the gyro (0.1 rad/s) and the
+gravity direction in the torso frame (0.02, i.e. tilt; yaw drifts so it is not used).
+
+Intervals: from the Jacobian at the solution, cov = s^2 (J^T J)^-1 with s^2 the residual
+variance; 95 % = +- 1.96 sigma in the fitted coordinate, mapped back to the value. A parameter
+is frozen at nominal when it ends at a bound, its interval covers the nominal, or its
+half-width exceeds 50 % of its value.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hexpipe.errors import HexpipeError
+from hexpipe.robot.names import JOINT_KINDS, JOINT_NAMES
+
+SIGMA_Q_RAD = 0.01
+SIGMA_GYRO_RADPS = 0.1
+SIGMA_TILT = 0.02
+
+
+@dataclass(frozen=True)
+class ParamDef:
+    name: str
+    lo: float
+    hi: float
+    needs_imu: bool = False
+
+
+PARAM_DEFS: tuple[ParamDef, ...] = (
+    *(ParamDef(f"kp_{k}", 0.3, 3.0) for k in JOINT_KINDS),
+    *(ParamDef(f"damping_{k}", 0.1, 10.0) for k in JOINT_KINDS),
+    *(ParamDef(f"armature_{k}", 0.1, 10.0) for k in JOINT_KINDS),
+    *(ParamDef(f"frictionloss_{k}", 0.05, 20.0) for k in JOINT_KINDS),
+    ParamDef("torso_mass", 0.5, 2.0, needs_imu=True),
+    ParamDef("friction", 0.1, 2.5, needs_imu=True),
+)
+DEFS = {d.name: d for d in PARAM_DEFS}
+GROUPS = {"kp": [f"kp_{k}" for k in JOINT_KINDS],
+          "damping": [f"damping_{k}" for k in JOINT_KINDS],
+          "armature": [f"armature_{k}" for k in JOINT_KINDS],
+          "frictionloss": [f"frictionloss_{k}" for k in JOINT_KINDS]}
+ALL_NAMES = [d.name for d in PARAM_DEFS] + ["delay"]
+
+
+def parse_fit(text: str | None) -> list[str]:
+    """`--fit kp,torso_mass,delay` -> parameter names (default: everything)."""
+    if text is None or text.strip() in ("", "all"):
+        return list(ALL_NAMES)
+    out: list[str] = []
+    for item in (s.strip() for s in text.split(",")):
+        if not item:
+            continue
+        names = GROUPS.get(item, [item])
+        for n in names:
+            if n not in ALL_NAMES:
+                allowed = ", ".join(list(GROUPS) + ALL_NAMES)
+                raise HexpipeError(f"--fit: unknown parameter '{item}'; allowed: {allowed}")
+            if n not in out:
+                out.append(n)
+    if not out:
+        raise HexpipeError("--fit is empty; name at least one parameter (or 'all')")
+    return out
+
+
+def to_params(values: dict[str, float], delay_steps: int = 0, nominal_friction=None):
+    """PhysicalParams from fitted values {name: scale or value} (missing: nominal)."""
+    from hexpipe.sim.params import PhysicalParams
+
+    def kind3(prefix):
+        return tuple(float(values.get(f"{prefix}_{k}", 1.0)) for k in JOINT_KINDS)
+
+    kp = kind3("kp")
+    friction = values.get("friction", nominal_friction)
+    return PhysicalParams(
+        friction=None if friction is None else float(friction),
+        torso_mass_scale=float(values.get("torso_mass", 1.0)),
+        kp_scale=tuple(kp[j % 3] for j in range(len(JOINT_NAMES))),
+        kind_damping_scale=kind3("damping"), kind_armature_scale=kind3("armature"),
+        kind_frictionloss_scale=kind3("frictionloss"),
+        action_latency_steps=int(delay_steps))
+
+
+# ---- data -------------------------------------------------------------------------------------
+@dataclass
+class LogData:
+    """One cleaned log on its uniform grid."""
+
+    path: str
+    t_s: np.ndarray
+    valid: np.ndarray
+    joint_pos: np.ndarray  # (N, 18)
+    joint_vel: np.ndarray  # (N, 18) derived from positions where the log has none
+    quat: np.ndarray | None  # (N, 4) IMU attitude (None: no IMU)
+    gyro: np.ndarray | None  # (N, 3)
+    commands: object  # hexpipe.analysis.prepare.CommandSchedule
+    tick_s: float  # command period
+    move_time_s: float
+    issues: list = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def has_imu(self) -> bool:
+        return self.quat is not None
+
+
+def prepare_for_calibration(log, model_dt_s: float, move_time_s: float) -> LogData:
+    """A RobotLog -> LogData with compare's cleaning; a log without IMU keeps joints only."""
+    from hexpipe.analysis import prepare as P
+
+    if log.commands is None or len(log.commands.t_s) < 2:
+        raise HexpipeError(f"{log.path} has no joint command topic; calibration needs the "
+                           "commands that drove the robot (record /joint_commands)")
+    if log.imu is not None:
+        pl = P.prepare_log(log, model_dt_s=model_dt_s)
+        tr = pl.traj
+        quat, gyro = tr.quat_wxyz, tr.ang_vel_body_radps
+        t, valid, jp, jv, sched, issues = (pl.t_s, pl.valid, tr.joint_pos_rad,
+                                           tr.joint_vel_radps, pl.commands, pl.issues)
+    else:
+        issues: list = []
+        origin = P._origin_ns(log)
+        joints = P._joint_stream(log.joints, issues, origin)
+        cmd = P.clean_stream(log.commands.topic, P._rel_s(log.commands, origin),
+                             {"position": log.commands.position}, issues)
+        P.fill_missing_joints(cmd, "position", issues)
+        t = P.choose_grid([joints.t_s[0], cmd.t_s[0]], [joints.t_s[-1], cmd.t_s[-1]],
+                          [joints.rate_hz], model_dt_s, None)
+        valid = P.gap_mask(t, joints.gaps)
+        jp = P.resample(joints.t_s, joints.values["position"], t)
+        jv = P.resample(joints.t_s, joints.values["velocity"], t)
+        sched = P.CommandSchedule(cmd.t_s, cmd.values["position"], "commands", cmd.topic)
+        quat = gyro = None
+    dts = np.diff(sched.t_s)
+    tick = float(np.median(dts[dts > 0])) if np.any(dts > 0) else 0.02
+    return LogData(str(log.path), t, valid, jp, jv, quat, gyro, sched, tick, move_time_s, issues,
+                   {"duration_s": float(t[-1] - t[0]), "has_imu": quat is not None,
+                    "grid_hz": 1.0 / float(t[1] - t[0]), "command_period_s": tick})
+
+
+@dataclass
+class Window:
+    log: int
+    i0: int  # grid index of the start
+    n: int  # grid samples (including the start)
+
+
+def choose_windows(logs: list[LogData], window_s: float, max_windows: int, skip_s: float = 1.0,
+                   min_cmd_std_rad: float = 0.01) -> list[Window]:
+    out: list[Window] = []
+    for li, lg in enumerate(logs):
+        dt = float(lg.t_s[1] - lg.t_s[0])
+        n = int(round(window_s / dt)) + 1
+        start = int(round(skip_s / dt))
+        cands = []
+        from hexpipe.analysis.replay import control_schedule  # noqa: F401 (same convention)
+
+        for i0 in range(start, len(lg.t_s) - n, n - 1):
+            if not lg.valid[i0:i0 + n].all():
+                continue
+            t0, t1 = lg.t_s[i0], lg.t_s[i0 + n - 1]
+            sel = (lg.commands.t_s >= t0) & (lg.commands.t_s <= t1)
+            if sel.sum() < 2 or float(np.std(lg.commands.q_rad[sel], axis=0).max()) < min_cmd_std_rad:
+                continue
+            cands.append(i0)
+        if not cands:
+            dur = float(lg.t_s[-1] - lg.t_s[0])
+            raise HexpipeError(f"{lg.path}: no usable {window_s:g} s window (log {dur:.1f} s, "
+                               f"first {skip_s:g} s skipped; windows need no gaps and commanded "
+                               "motion); record a longer log or pass a shorter --window-s")
+        if len(cands) > max_windows:
+            pick = np.linspace(0, len(cands) - 1, max_windows).round().astype(int)
+            cands = [cands[k] for k in sorted(set(pick.tolist()))]
+        out += [Window(li, i0, n) for i0 in cands]
+    return out
+
+
+# ---- the simulator over windows ---------------------------------------------------------------
+class WindowSim:
+    """Batched rollouts of every window for many parameter sets."""
+
+    def __init__(self, model, logs: list[LogData], windows: list[Window], threads: int = 2,
+                 transient_s: float = 0.1) -> None:
+        import mujoco
+
+        from hexpipe.analysis.replay import _ModelIndex
+        from hexpipe.sim.randomization import NominalModel
+
+        self.model, self.logs, self.windows = model, logs, windows
+        self.ix = _ModelIndex(model)
+        self.nominal = NominalModel(model)
+        self.dt = float(model.opt.timestep)
+        self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.datas = [mujoco.MjData(model) for _ in range(max(1, threads))]
+        self.transient_s = transient_s
+        self.k = []  # physics steps per grid sample, per log
+        for lg in logs:
+            k = round(float(lg.t_s[1] - lg.t_s[0]) / self.dt)
+            if k < 1 or abs(k * self.dt - float(lg.t_s[1] - lg.t_s[0])) > 1e-6:
+                raise HexpipeError(f"{lg.path}: grid step is not a whole number of sim steps")
+            self.k.append(k)
+        self.nstep = max((w.n - 1) * self.k[w.log] for w in windows)
+        self._foot_geoms = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{n.rsplit('_', 1)[0]}_foot_geom")
+                            for n in JOINT_NAMES[::3]]
+        # the feet win contacts (priority 1): their friction is the model's ground friction
+        self.nominal_friction = float(model.geom_friction[self._foot_geoms[0], 0])
+        self.init_states = np.stack([self._init_state(w) for w in windows])
+        self.stats = {"rollouts": 0, "rollout_s": 0.0, "steps": 0}
+        self._models: dict = {}
+
+    def _init_state(self, w: Window) -> np.ndarray:
+        import mujoco
+
+        from hexpipe.analysis.signals import quat_normalize
+
+        m, d, lg, ix = self.model, self.datas[0], self.logs[w.log], self.ix
+        self.nominal.restore(m)
+        if ix.key >= 0:
+            mujoco.mj_resetDataKeyframe(m, d, ix.key)
+        else:
+            mujoco.mj_resetData(m, d)
+        d.qpos[0:3] = 0.0
+        d.qpos[3:7] = quat_normalize(lg.quat[w.i0])[0] if lg.has_imu else (1.0, 0, 0, 0)
+        d.qpos[ix.qadr] = lg.joint_pos[w.i0]
+        d.qvel[:] = 0.0
+        d.qvel[ix.vadr] = lg.joint_vel[w.i0]
+        if lg.has_imu:
+            d.qvel[3:6] = lg.gyro[w.i0]
+        mujoco.mj_kinematics(m, d)
+        r = m.geom_size[self._foot_geoms, 0]
+        low = float(np.min(d.geom_xpos[self._foot_geoms, 2] - r))
+        d.qpos[2] = -low + 1e-4
+        d.ctrl[:] = 0.0
+        d.time = 0.0
+        mujoco.mj_forward(m, d)
+        st = np.empty(mujoco.mj_stateSize(m, self.spec))
+        mujoco.mj_getState(m, d, st, self.spec)
+        return st
+
+    def controls(self, delay_s: float) -> np.ndarray:
+        """(W, nstep, nu) controls of every window with the commands delayed by `delay_s`."""
+        from hexpipe.analysis.prepare import CommandSchedule
+        from hexpipe.analysis.replay import control_schedule
+
+        m, ix = self.model, self.ix
+        lo, hi = m.actuator_ctrlrange[ix.act, 0], m.actuator_ctrlrange[ix.act, 1]
+        out = np.zeros((len(self.windows), self.nstep, m.nu))
+        for wi, w in enumerate(self.windows):
+            lg = self.logs[w.log]
+            t0 = float(lg.t_s[w.i0])
+            n = (w.n - 1) * self.k[w.log]
+            sched = CommandSchedule(lg.commands.t_s + delay_s - t0, lg.commands.q_rad, "commands",
+                                    lg.commands.topic)
+            c = control_schedule(np.arange(self.nstep) * self.dt, self.dt, sched,
+                                 lg.joint_pos[w.i0], lg.move_time_s)
+            out[wi][:, ix.act] = np.clip(c, lo, hi)
+            out[wi, n:] = out[wi, n - 1]
+        return out
+
+    def model_for(self, params):
+        """A model copy with `params` applied (cached by value)."""
+        from hexpipe.sim.randomization import apply_params
+
+        key = repr(params)
+        mm = self._models.get(key)
+        if mm is None:
+            import copy
+
+            mm = copy.copy(self.model)
+            apply_params(mm, params, self.nominal)
+            if len(self._models) > 256:
+                self._models.clear()
+            self._models[key] = mm
+        return mm
+
+    def simulate(self, param_sets: list, controls: list[np.ndarray]):
+        """Roll every window for each (params, controls); returns per set (qj, gyro, grav) at
+        the grid samples: lists of arrays (W, nstep_k, ...)."""
+        from mujoco import rollout
+
+        models, init, ctrl = [], [], []
+        for p, c in zip(param_sets, controls):
+            mm = self.model_for(p)
+            models += [mm] * len(self.windows)
+            init.append(self.init_states)
+            ctrl.append(c)
+        init = np.concatenate(init)
+        ctrl = np.concatenate(ctrl)
+        t = time.perf_counter()
+        datas = self.datas if len(models) >= len(self.datas) else self.datas[:1]
+        states, sens = rollout.rollout(models, datas, init, ctrl)
+        self.stats["rollout_s"] += time.perf_counter() - t
+        self.stats["rollouts"] += len(models)
+        self.stats["steps"] += len(models) * self.nstep
+        m, ix = self.model, self.ix
+        qj = states[:, :, 1 + ix.qadr]
+        gyro = sens[:, :, ix.gyro]
+        quat = sens[:, :, ix.quat]
+        grav = _gravity_body(quat)
+        W = len(self.windows)
+        return [(qj[s * W:(s + 1) * W], gyro[s * W:(s + 1) * W], grav[s * W:(s + 1) * W])
+                for s in range(len(param_sets))]
+
+    def residuals(self, sim, joints_only: bool) -> np.ndarray:
+        """One residual vector from `simulate`'s output for one parameter set."""
+        qj, gyro, grav = sim
+        parts = []
+        for wi, w in enumerate(self.windows):
+            lg, k = self.logs[w.log], self.k[w.log]
+            skip = max(1, int(round(self.transient_s / float(lg.t_s[1] - lg.t_s[0]))))
+            idx = np.arange(skip, w.n)
+            steps = idx * k - 1  # state after step idx*k
+            ref = lg.joint_pos[w.i0 + idx]
+            parts.append(((qj[wi, steps] - ref) / SIGMA_Q_RAD).ravel())
+            if lg.has_imu and not joints_only:
+                parts.append(((gyro[wi, steps] - lg.gyro[w.i0 + idx]) / SIGMA_GYRO_RADPS).ravel())
+                g_ref = _gravity_body(lg.quat[w.i0 + idx])
+                parts.append(((grav[wi, steps, :2] - g_ref[:, :2]) / SIGMA_TILT).ravel())
+        r = np.concatenate(parts)
+        return np.where(np.isfinite(r), r, 1e3)
+
+    def joint_rmse(self, sim) -> np.ndarray:
+        """Per joint RMSE [rad] over the windows (after the transient)."""
+        qj = sim[0]
+        se, cnt = np.zeros(18), 0
+        for wi, w in enumerate(self.windows):
+            lg, k = self.logs[w.log], self.k[w.log]
+            skip = max(1, int(round(self.transient_s / float(lg.t_s[1] - lg.t_s[0]))))
+            idx = np.arange(skip, w.n)
+            e = qj[wi, idx * k - 1] - lg.joint_pos[w.i0 + idx]
+            se += np.nansum(e ** 2, axis=0)
+            cnt += len(idx)
+        return np.sqrt(se / max(cnt, 1))
+
+
+def _gravity_body(quat: np.ndarray) -> np.ndarray:
+    """World up (0, 0, 1) in the body frame for quaternions (..., 4) wxyz."""
+    q = np.asarray(quat, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    # third row of R (body->world) = R^T e_z
+    return np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)
+
+
+# ---- the fit ----------------------------------------------------------------------------------
+@dataclass
+class FitResult:
+    values: dict  # name -> fitted value (scale or friction)
+    delay_s: float
+    delay_steps: int
+    params: object  # PhysicalParams (frozen ones at nominal)
+    table: dict  # name -> {value, nominal, ci95, frozen, reason, fitted}
+    cost_before: float
+    cost_after: float
+    rmse_before: np.ndarray
+    rmse_after: np.ndarray
+    timing: dict
+    nfev: int
+    notes: list
+
+
+def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_step_s: float = 0.004,
+        max_nfev: int = 20, progress=None) -> FitResult:
+    """Fit `names` (see module docstring) over the windows of `ws`."""
+    from scipy.optimize import least_squares
+
+    has_imu = all(lg.has_imu for lg in ws.logs)
+    notes: list[str] = []
+    cont = [n for n in names if n != "delay"]
+    frozen_why: dict[str, str] = {}
+    if not has_imu:
+        for n in [n for n in cont if DEFS[n].needs_imu]:
+            frozen_why[n] = "no IMU in the logs: fits joint parameters only"
+            cont.remove(n)
+        notes.append("a log has no IMU: joint parameters only (torso_mass and friction kept at "
+                     "nominal)")
+    joints_only = not has_imu
+    nominal_fric = ws.nominal_friction
+    nominal_val = {n: (nominal_fric if n == "friction" else 1.0) for n in DEFS}
+    tick = float(np.median([lg.tick_s for lg in ws.logs]))
+    timing = {"rollouts_s": 0.0, "jacobian_s": 0.0}
+    n_ctrl_cache: dict[float, np.ndarray] = {}
+
+    def ctrl(delay_s):
+        key = round(delay_s, 6)
+        if key not in n_ctrl_cache:
+            n_ctrl_cache[key] = ws.controls(delay_s)
+        return n_ctrl_cache[key]
+
+    def values_of(x):
+        v = dict(nominal_val)
+        v.update({n: float(np.exp(xi)) for n, xi in zip(cont, x)})
+        return v
+
+    def params_of(x, delay_s):
+        return to_params(values_of(x), int(round(delay_s / tick)), nominal_fric)
+
+    def search_delay(x):
+        cands = np.arange(0.0, delay_max_s + 1e-9, delay_step_s)
+        t = time.perf_counter()
+        sims = ws.simulate([params_of(x, 0.0)] * len(cands), [ctrl(c) for c in cands])
+        timing["rollouts_s"] += time.perf_counter() - t
+        costs = [float(np.sum(ws.residuals(s, joints_only) ** 2)) for s in sims]
+        return float(cands[int(np.argmin(costs))]), costs
+
+    x0 = np.zeros(len(cont))
+    lo = np.array([np.log(DEFS[n].lo) for n in cont])
+    hi = np.array([np.log(DEFS[n].hi) for n in cont])
+    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9) if len(cont) else x0
+    delay_s = 0.0
+    t = time.perf_counter()
+    sim0 = ws.simulate([params_of(x0, 0.0)], [ctrl(0.0)])[0]
+    timing["rollouts_s"] += time.perf_counter() - t
+    r0 = ws.residuals(sim0, joints_only)
+    cost_before = float(np.sum(r0 ** 2))
+    rmse_before = ws.joint_rmse(sim0)
+    h = 0.1  # [log] forward difference step: contacts make smaller steps noisy (a secant)
+    nfev = [0]
+
+    def fun(x):
+        t = time.perf_counter()
+        s = ws.simulate([params_of(x, delay_s)], [ctrl(delay_s)])[0]
+        timing["rollouts_s"] += time.perf_counter() - t
+        nfev[0] += 1
+        if progress:
+            progress(nfev[0])
+        return ws.residuals(s, joints_only)
+
+    def jac(x):
+        t = time.perf_counter()
+        xs = [x] + [x + h * np.eye(len(x))[i] for i in range(len(x))]
+        sims = ws.simulate([params_of(xi, delay_s) for xi in xs], [ctrl(delay_s)] * len(xs))
+        rs = [ws.residuals(s, joints_only) for s in sims]
+        timing["jacobian_s"] += time.perf_counter() - t
+        return np.stack([(r - rs[0]) / h for r in rs[1:]], axis=1)
+
+    def solve(x, d):
+        nonlocal delay_s
+        delay_s = d
+        if not cont:
+            return x, None, float(np.sum(fun(x) ** 2))
+        sol = least_squares(fun, x, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
+                            max_nfev=max_nfev, xtol=1e-3, ftol=1e-3)
+        return sol.x, sol.jac, 2.0 * float(sol.cost)
+
+    if "delay" in names:
+        # Delay and gains trade off (a softer servo lags like a delay): fit the continuous
+        # parameters at each whole command tick, keep the best, then refine the delay on the
+        # fine grid at the fitted values and fit once more.
+        best = None
+        for d in np.arange(0.0, delay_max_s + 1e-9, tick):
+            xd, Jd, cd = solve(x0, float(d))
+            if best is None or cd < best[2]:
+                best = (xd, Jd, cd, float(d))
+        x, J, _, delay_s = best
+        fine, _ = search_delay(x)
+        if abs(fine - delay_s) > 1e-9:
+            x, J, _ = solve(x, fine)
+    else:
+        x, J, _ = solve(x0, 0.0)
+    if cont and J is None:
+        J = jac(x)
+    r = fun(x)
+    cost_after = float(np.sum(r ** 2))
+
+    table: dict = {}
+    final = dict(nominal_val)
+    if cont:
+        dof = max(len(r) - len(cont), 1)
+        s2 = cost_after / dof
+        try:
+            cov = s2 * np.linalg.pinv(J.T @ J)
+            sig = np.sqrt(np.clip(np.diag(cov), 0, None))
+        except np.linalg.LinAlgError:
+            sig = np.full(len(cont), np.inf)
+        for i, n in enumerate(cont):
+            v = float(np.exp(x[i]))
+            lo_v, hi_v = float(np.exp(x[i] - 1.96 * sig[i])), float(np.exp(x[i] + 1.96 * sig[i]))
+            nom = nominal_val[n]
+            reason = None
+            if x[i] - lo[i] < 1e-3 or hi[i] - x[i] < 1e-3:
+                reason = "at a bound of its range"
+            elif lo_v <= nom <= hi_v:
+                reason = "95 % interval covers the nominal"
+            elif (hi_v - lo_v) / 2 > 0.5 * v:
+                reason = "interval half-width above 50 % of the value"
+            table[n] = {"value": v, "nominal": nom, "ci95": [lo_v, hi_v], "frozen": reason is not None,
+                        "reason": reason, "fitted": True}
+            final[n] = nom if reason else v
+    for n, why in frozen_why.items():
+        table[n] = {"value": nominal_val[n], "nominal": nominal_val[n], "ci95": None,
+                    "frozen": True, "reason": why, "fitted": False}
+    steps = int(round(delay_s / tick))
+    if "delay" in names:
+        table["delay"] = {"value": delay_s * 1e3, "unit": "ms", "nominal": 0.0,
+                          "ci95": [max(delay_s - delay_step_s, 0) * 1e3, (delay_s + delay_step_s) * 1e3],
+                          "frozen": False, "reason": None, "fitted": True,
+                          "action_latency_steps": steps, "command_period_ms": tick * 1e3}
+    if final.get("friction") == nominal_fric:
+        final.pop("friction")  # nominal: leave the model's own friction (None)
+    params = to_params(final, steps, None)
+    simf = ws.simulate([params], [ctrl(delay_s)])[0]
+    return FitResult(final, delay_s, steps, params, table, cost_before,
+                     float(np.sum(ws.residuals(simf, joints_only) ** 2)), rmse_before,
+                     ws.joint_rmse(simf), timing, nfev[0], notes)

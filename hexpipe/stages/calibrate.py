@@ -1,0 +1,227 @@
+"""Stage `hexpipe calibrate`: fit the simulator's physical parameters to robot logs.
+
+    hexpipe calibrate a.mcap b.mcap --terrain flat --out runs/calib --holdout c.mcap
+
+read (hexpipe.logs.read_log, as compare) -> clean (hexpipe.analysis.prepare) -> windows ->
+fit (hexpipe.analysis.calibrate) -> DIR/calibration.yaml (a PhysicalParams set: `hexpipe run /
+compare / eval --params` load it), DIR/calibration.json, DIR/report.html (+ PNGs). Nothing is
+written until everything is computed; an existing --out is refused unless --force.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hexpipe.errors import HexpipeError
+
+
+@dataclass
+class CalibrateConfig:
+    logs: tuple[str, ...]
+    out: str
+    terrain: str = "flat"
+    joint_map: str | None = None
+    holdout: str | None = None
+    fit: str | None = None
+    seed: int = 0
+    window_s: float = 1.0
+    max_windows: int = 8  # per log
+    max_nfev: int = 20
+    move_time_s: float = 0.0
+    force: bool = False
+
+
+def _load(path: str, cfg: CalibrateConfig, dt: float):
+    from hexpipe.analysis.calibrate import prepare_for_calibration
+    from hexpipe.logs import read_log
+
+    if not Path(path).exists():
+        raise HexpipeError(f"log '{path}' does not exist; pass a recorded .mcap, .bag or bag dir")
+    return prepare_for_calibration(read_log(path, joint_map=cfg.joint_map), dt, cfg.move_time_s)
+
+
+def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
+    from hexpipe.analysis import calibrate as C
+    from hexpipe.analysis.replay import load_replay_model
+    from hexpipe.atomic import check_output
+
+    names = C.parse_fit(cfg.fit)
+    if not cfg.logs:
+        raise HexpipeError("give at least one LOG to calibrate from")
+    if not 0.2 <= cfg.window_s <= 5.0:
+        raise HexpipeError(f"--window-s = {cfg.window_s:g} is out of range; allowed: 0.2 .. 5")
+    out = Path(cfg.out)
+    check_output(out, cfg.force, "--out", kind="dir")
+    timing: dict = {}
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="hexpipe-calib-") as tmp:
+        model, _ = load_replay_model(cfg.terrain, cfg.seed, Path(tmp), None)
+    dt = float(model.opt.timestep)
+    logs = [_load(p, cfg, dt) for p in cfg.logs]
+    hold = _load(cfg.holdout, cfg, dt) if cfg.holdout else None
+    timing["read_s"] = time.perf_counter() - t
+    windows = C.choose_windows(logs, cfg.window_s, cfg.max_windows)
+    ws = C.WindowSim(model, logs, windows)
+    bar = _Progress(progress, cfg.max_nfev)
+    with bar:
+        res = C.fit(ws, names, max_nfev=cfg.max_nfev, progress=bar.update)
+    timing["rollouts_s"] = res.timing["rollouts_s"]
+    timing["jacobians_s"] = res.timing["jacobian_s"]
+    t = time.perf_counter()
+    holdout = None
+    if hold is not None:
+        hw = C.WindowSim(model, [hold], C.choose_windows([hold], cfg.window_s, cfg.max_windows))
+        c_nom, c_fit = hw.controls(0.0), hw.controls(res.delay_s)
+        from hexpipe.sim.params import PhysicalParams
+
+        s_nom, s_fit = hw.simulate([PhysicalParams(), res.params], [c_nom, c_fit])
+        holdout = {"log": cfg.holdout, "windows": len(hw.windows),
+                   "joint_rmse_rad_before": hw.joint_rmse(s_nom).tolist(),
+                   "joint_rmse_rad_after": hw.joint_rmse(s_fit).tolist(),
+                   "mean_joint_rmse_rad_before": float(hw.joint_rmse(s_nom).mean()),
+                   "mean_joint_rmse_rad_after": float(hw.joint_rmse(s_fit).mean())}
+    summary = {
+        "logs": [lg.info | {"path": lg.path} for lg in logs], "fit": names,
+        "windows": [{"log": logs[w.log].path, "t0_s": float(logs[w.log].t_s[w.i0]),
+                     "length_s": cfg.window_s} for w in windows],
+        "parameters": res.table, "delay_ms": res.delay_s * 1e3,
+        "action_latency_steps": res.delay_steps,
+        "cost_before": res.cost_before, "cost_after": res.cost_after,
+        "joint_rmse_rad_before": res.rmse_before.tolist(),
+        "joint_rmse_rad_after": res.rmse_after.tolist(),
+        "holdout": holdout, "notes": res.notes, "function_evaluations": res.nfev,
+        "method": "scipy least_squares (trf, box bounds) over batched mujoco.rollout, "
+                  "forward-difference Jacobians",
+    }
+    figs = _figures(ws, res)
+    report = _report_html(summary, figs)
+    timing["report_s"] = time.perf_counter() - t
+    summary["timing_s"] = timing
+    _write(out, res.params, summary, report, figs)
+    return summary
+
+
+class _Progress:
+    def __init__(self, enabled: bool, total: int) -> None:
+        self.enabled, self.total, self._p = enabled, total, None
+
+    def __enter__(self):
+        if self.enabled:
+            from rich.progress import Progress
+
+            self._p = Progress(transient=True)
+            self._p.start()
+            self._task = self._p.add_task("calibrate: residual evaluations", total=None)
+        return self
+
+    def update(self, n: int) -> None:
+        if self._p is not None:
+            self._p.update(self._task, completed=n)
+
+    def __exit__(self, *exc) -> None:
+        if self._p is not None:
+            self._p.stop()
+
+
+def _figures(ws, res) -> dict[str, bytes]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hexpipe.robot.names import JOINT_NAMES
+    from hexpipe.sim.params import PhysicalParams
+
+    figs: dict[str, bytes] = {}
+    w0 = ws.windows[0]
+    lg = ws.logs[w0.log]
+    s_nom, s_fit = ws.simulate([PhysicalParams(), res.params],
+                               [ws.controls(0.0), ws.controls(res.delay_s)])
+    k = ws.k[w0.log]
+    idx = np.arange(1, w0.n)
+    t = lg.t_s[w0.i0 + idx]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for ax, j in zip(axes, (0, 1, 2)):
+        ax.plot(t, lg.joint_pos[w0.i0 + idx, j], "k", label="log")
+        ax.plot(t, s_nom[0][0, idx * k - 1, j], "C1--", label="before (nominal)")
+        ax.plot(t, s_fit[0][0, idx * k - 1, j], "C0", label="after (calibrated)")
+        ax.set_ylabel(f"{JOINT_NAMES[j]} [rad]")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("log time [s]")
+    fig.tight_layout()
+    figs["overlay.png"] = _png(fig)
+    fig, ax = plt.subplots(figsize=(10, 3.5))
+    x = np.arange(18)
+    ax.bar(x - 0.2, np.degrees(res.rmse_before), 0.4, label="before")
+    ax.bar(x + 0.2, np.degrees(res.rmse_after), 0.4, label="after")
+    ax.set_xticks(x, JOINT_NAMES, rotation=60, fontsize=7)
+    ax.set_ylabel("joint RMSE [deg]")
+    ax.legend()
+    fig.tight_layout()
+    figs["residuals.png"] = _png(fig)
+    plt.close("all")
+    return figs
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    return buf.getvalue()
+
+
+def _report_html(summary: dict, figs: dict[str, bytes]) -> str:
+    rows = []
+    for name, p in summary["parameters"].items():
+        ci = p.get("ci95")
+        ci_s = f"{ci[0]:.4g} .. {ci[1]:.4g}" if ci else "-"
+        rows.append(f"<tr><td>{html.escape(name)}</td><td>{p['value']:.4g}</td><td>{ci_s}</td>"
+                    f"<td>{p['nominal']:.4g}</td><td>{'frozen: ' + html.escape(p['reason']) if p['frozen'] else 'fitted'}</td></tr>")
+    ho = summary.get("holdout")
+    ho_s = ("<p>Held-out log " + html.escape(str(ho["log"])) +
+            f": mean joint RMSE {np.degrees(ho['mean_joint_rmse_rad_before']):.3f} deg before, "
+            f"{np.degrees(ho['mean_joint_rmse_rad_after']):.3f} deg after ({ho['windows']} windows)</p>"
+            if ho else "<p>No --holdout log given.</p>")
+    imgs = "".join(f"<h2>{html.escape(n)}</h2><img src='data:image/png;base64,"
+                   f"{base64.b64encode(b).decode()}'>" for n, b in figs.items())
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in summary["notes"])
+    return ("<!doctype html><html><head><meta charset='utf-8'><title>hexpipe calibrate</title>"
+            "</head><body><h1>hexpipe calibrate</h1>"
+            f"<p>{len(summary['logs'])} log(s), {len(summary['windows'])} windows, delay "
+            f"{summary['delay_ms']:.1f} ms; cost {summary['cost_before']:.4g} -> "
+            f"{summary['cost_after']:.4g}</p><ul>{notes}</ul>"
+            "<table border=1><tr><th>parameter</th><th>value</th><th>95 %</th><th>nominal</th>"
+            f"<th>status</th></tr>{''.join(rows)}</table>{ho_s}{imgs}</body></html>")
+
+
+def _write(out: Path, params, summary: dict, report: str, figs: dict[str, bytes]) -> None:
+    import yaml
+
+    from hexpipe import jsonio
+    from hexpipe.atomic import write_bytes_atomic, write_text_atomic
+    from hexpipe.config import to_dict
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out / "calibration.yaml", yaml.safe_dump(to_dict(
+            {"name": "calibration", "source": "hexpipe calibrate", "params": params.to_dict()}),
+            sort_keys=False))
+        write_text_atomic(out / "calibration.json", jsonio.dumps(_jsonable(summary), indent=2))
+        write_text_atomic(out / "report.html", report)
+        for name, data in figs.items():
+            write_bytes_atomic(out / name, data)
+    except OSError as exc:
+        raise HexpipeError(f"cannot write to '{out}': {exc.strerror}; choose a writable --out") from None
+
+
+def _jsonable(obj):
+    from hexpipe.stages.compare import _jsonable as j
+
+    return j(obj)
