@@ -675,6 +675,7 @@ def compare_cmd(
 
 # ---- section: calibrate (issue 12) -----------------------------------------------------------
 @app.command("calibrate")
+@user_errors
 def calibrate_cmd(
     logs: list[Path] = typer.Argument(..., help="Robot logs (.mcap, ROS 1 .bag, ROS 2 bag dir)."),
     terrain: str = typer.Option("flat", "--terrain", help="Terrain the logs were recorded on."),
