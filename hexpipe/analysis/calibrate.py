@@ -304,9 +304,10 @@ class WindowSim:
             self._models[key] = mm
         return mm
 
-    def simulate(self, param_sets: list, controls: list[np.ndarray]):
-        """Roll every window for each (params, controls); returns per set (qj, gyro, grav) at
-        the grid samples: lists of arrays (W, nstep_k, ...)."""
+    def simulate(self, param_sets: list, controls: list[np.ndarray], chunk: int = 192):
+        """Roll every window for each (params, controls); returns per set (qj, gyro, grav):
+        arrays (W, nstep, ...) of joint angles, gyro and body-frame up vector after each step.
+        Rollouts go `chunk` at a time (memory: chunk x nstep x state)."""
         from mujoco import rollout
 
         models, init, ctrl = [], [], []
@@ -317,16 +318,22 @@ class WindowSim:
             ctrl.append(c)
         init = np.concatenate(init)
         ctrl = np.concatenate(ctrl)
+        ix = self.ix
+        qj = np.empty((len(models), self.nstep, 18))
+        gyro = np.empty((len(models), self.nstep, 3))
+        quat = np.empty((len(models), self.nstep, 4))
         t = time.perf_counter()
-        datas = self.datas if len(models) >= len(self.datas) else self.datas[:1]
-        states, sens = rollout.rollout(models, datas, init, ctrl)
+        for a in range(0, len(models), chunk):
+            b = min(a + chunk, len(models))
+            datas = self.datas if b - a >= len(self.datas) else self.datas[:1]
+            states, sens = rollout.rollout(models[a:b], datas, init[a:b], ctrl[a:b])
+            qj[a:b] = states[:, :, 1 + ix.qadr]
+            gyro[a:b] = sens[:, :, ix.gyro]
+            quat[a:b] = sens[:, :, ix.quat]
+            del states, sens
         self.stats["rollout_s"] += time.perf_counter() - t
         self.stats["rollouts"] += len(models)
         self.stats["steps"] += len(models) * self.nstep
-        m, ix = self.model, self.ix
-        qj = states[:, :, 1 + ix.qadr]
-        gyro = sens[:, :, ix.gyro]
-        quat = sens[:, :, ix.quat]
         grav = _gravity_body(quat)
         W = len(self.windows)
         return [(qj[s * W:(s + 1) * W], gyro[s * W:(s + 1) * W], grav[s * W:(s + 1) * W])
@@ -391,7 +398,8 @@ class FitResult:
 
 
 def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_step_s: float = 0.004,
-        max_nfev: int = 20, progress=None) -> FitResult:
+        max_nfev: int = 20, progress=None, seed: int = 0,
+        n_search_max: int = 128) -> FitResult:
     """Fit `names` (see module docstring) over the windows of `ws`."""
     from scipy.optimize import least_squares
 
@@ -409,7 +417,7 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
     nominal_fric = ws.nominal_friction
     nominal_val = {n: (nominal_fric if n == "friction" else 1.0) for n in DEFS}
     tick = float(np.median([lg.tick_s for lg in ws.logs]))
-    timing = {"rollouts_s": 0.0, "jacobian_s": 0.0}
+    timing = {"rollouts_s": 0.0, "jacobian_s": 0.0, "search_s": 0.0}
     n_ctrl_cache: dict[float, np.ndarray] = {}
 
     def ctrl(delay_s):
@@ -430,6 +438,7 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
         cands = np.arange(0.0, delay_max_s + 1e-9, delay_step_s)
         t = time.perf_counter()
         sims = ws.simulate([params_of(x, 0.0)] * len(cands), [ctrl(c) for c in cands])
+        # (params_of(x, 0.0): the latency in the set is only what is written out)
         timing["rollouts_s"] += time.perf_counter() - t
         costs = [float(np.sum(ws.residuals(s, joints_only) ** 2)) for s in sims]
         return float(cands[int(np.argmin(costs))]), costs
@@ -474,21 +483,56 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
                             max_nfev=max_nfev, xtol=1e-3, ftol=1e-3)
         return sol.x, sol.jac, 2.0 * float(sol.cost)
 
+    def cost_many(X, d):
+        t = time.perf_counter()
+        sims = ws.simulate([params_of(xi, d) for xi in X], [ctrl(d)] * len(X))
+        timing["search_s"] = timing.get("search_s", 0.0) + time.perf_counter() - t
+        return np.array([float(np.sum(ws.residuals(si, joints_only) ** 2)) for si in sims])
+
+    def coordinate(x, d, spans=(0.2, 0.05), points=7):
+        """One cycle of 1-D grid searches per parameter (the residual is rough at small
+        scales: contacts; this walks out of the shallow local minima LM stops in)."""
+        x = x.copy()
+        for span in spans:
+            for i in range(len(x)):
+                X = np.tile(x, (points, 1))
+                X[:, i] = np.clip(x[i] + np.linspace(-span, span, points), lo[i], hi[i])
+                c = cost_many(X, d)
+                x = X[int(np.argmin(c))]
+        return x
+
+    # 1. Global start: a Sobol sample of the box (narrowed to the plausible part) jointly with
+    # the delay in whole command ticks (a softer servo lags like a delay: they trade off).
+    ticks = np.arange(0.0, delay_max_s + 1e-9, tick) if "delay" in names else np.array([0.0])
+    x, delay_s = x0, 0.0
+    if cont or len(ticks) > 1:
+        from scipy.stats import qmc
+
+        n_search = int(min(max(16 * (len(cont) + 1), 32), n_search_max))
+        S = qmc.Sobol(len(cont) + 1, seed=seed).random(n_search)
+        slo = np.maximum(lo, np.log(0.5))
+        shi = np.minimum(hi, np.log(1.6))
+        X = np.vstack([x0, slo + S[:, :-1] * (shi - slo)])
+        D = np.concatenate([[0], np.minimum((S[:, -1] * len(ticks)).astype(int), len(ticks) - 1)])
+        costs = np.full(len(X), np.inf)
+        for di, d in enumerate(ticks):
+            sel = np.flatnonzero(D == di)
+            if len(sel):
+                costs[sel] = cost_many(X[sel], float(d))
+        k = int(np.argmin(costs))
+        x, delay_s = X[k], float(ticks[D[k]])
+    # 2. LM from there, 3. coordinate polish, 4. fine delay search, LM again (intervals).
+    J = None
+    if cont:
+        x, J, _ = solve(x, delay_s)
+        x = coordinate(x, delay_s)
     if "delay" in names:
-        # Delay and gains trade off (a softer servo lags like a delay): fit the continuous
-        # parameters at each whole command tick, keep the best, then refine the delay on the
-        # fine grid at the fitted values and fit once more.
-        best = None
-        for d in np.arange(0.0, delay_max_s + 1e-9, tick):
-            xd, Jd, cd = solve(x0, float(d))
-            if best is None or cd < best[2]:
-                best = (xd, Jd, cd, float(d))
-        x, J, _, delay_s = best
         fine, _ = search_delay(x)
-        if abs(fine - delay_s) > 1e-9:
-            x, J, _ = solve(x, fine)
-    else:
-        x, J, _ = solve(x0, 0.0)
+        if abs(fine - delay_s) > 1e-9 and cont:
+            x = coordinate(x, fine, spans=(0.05,))
+        delay_s = fine
+    if cont:
+        x, J, _ = solve(x, delay_s)
     if cont and J is None:
         J = jac(x)
     r = fun(x)

@@ -72,9 +72,10 @@ def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
     ws = C.WindowSim(model, logs, windows)
     bar = _Progress(progress, cfg.max_nfev)
     with bar:
-        res = C.fit(ws, names, max_nfev=cfg.max_nfev, progress=bar.update)
+        res = C.fit(ws, names, max_nfev=cfg.max_nfev, progress=bar.update, seed=cfg.seed)
     timing["rollouts_s"] = res.timing["rollouts_s"]
     timing["jacobians_s"] = res.timing["jacobian_s"]
+    timing["search_s"] = res.timing["search_s"]
     t = time.perf_counter()
     holdout = None
     if hold is not None:
