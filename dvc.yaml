@@ -1,4 +1,4 @@
-# hexpipe as a DVC pipeline: build-terrain -> randomize -> train -> export -> eval -> run -> compare.
+# hexpipe as a DVC pipeline: build-terrain -> randomize -> train -> export -> eval -> run -> compare -> calibrate.
 # `dvc repro` runs it; `dvc exp run -S terrain.name=tall-grass` varies it. Every stage is a plain
 # hexpipe command, so everything also works without DVC. Outputs live under runs/dvc/ (git-ignored).
 stages:
@@ -73,6 +73,19 @@ stages:
       - runs/dvc/compare/report.html
     metrics:
       - runs/dvc/compare/metrics.json:
+          cache: false
+  # Fit the sim's physical parameters to the recorded log (hexpipe calibrate; docs/calibrate.md).
+  # The result, runs/dvc/calibrate/calibration.yaml, loads with --params in run / compare.
+  calibrate:
+    cmd: hexpipe calibrate runs/dvc/run.mcap --terrain runs/dvc/terrain/scene.xml --out runs/dvc/calibrate --force
+    deps:
+      - runs/dvc/run.mcap
+      - hexpipe/analysis
+    outs:
+      - runs/dvc/calibrate/calibration.yaml
+      - runs/dvc/calibrate/report.html
+    metrics:
+      - runs/dvc/calibrate/calibration.json:
           cache: false
   # Many trainings at once (hexpipe sweep on Ray Tune; docs/scale.md): the shipped setup on every
   # terrain x 3 seeds. Heavy (9 x 40k steps); `dvc repro compare` skips it.

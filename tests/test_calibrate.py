@@ -17,14 +17,15 @@ from hexpipe.sim.params import PhysicalParams, load_params
 TRUE = PhysicalParams(friction=0.45, torso_mass_scale=1.2, kp_scale=(0.72,) * 18)
 
 
-def _record(path: Path, seconds: float, params=TRUE, latency=1, imu=True, freq=1.0) -> Path:
+def _record(path: Path, seconds: float, params=TRUE, latency=1, imu=True, freq=1.0,
+            ankle=0.3) -> Path:
     from hexpipe.analysis.replay import load_replay_model
     from hexpipe.analysis.sim_recording import record_sim_gait
 
     model, _ = load_replay_model("flat", 0, path.parent, params)
     return record_sim_gait(path, duration_s=seconds, model=model, freq_hz=freq,
                            latency_steps=latency, positions_only=True, imu=imu,
-                           ground_truth=False)
+                           ground_truth=False, ankle_rad=ankle)
 
 
 def _cli(*args) -> subprocess.CompletedProcess:
@@ -109,9 +110,10 @@ def test_bad_input_one_line(tmp_path, case):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="known (issue 12 notes): the fit can end in a local minimum that "
-                   "trades torso mass against ankle kp; recovery bounds not met yet", strict=False)
 def test_recovers_true_parameters(tmp_path):
+    """Acceptance (issue 12): values outside the default randomization ranges (friction 0.45,
+    kp x0.72, torso mass x1.2, one tick of action latency), positions-only joint states,
+    commands and IMU; ~2 min on a shared 2-core machine."""
     from hexpipe.analysis.replay import load_replay_model
 
     logs = [_record(tmp_path / f"l{i}.mcap", 8.0, freq=f) for i, f in enumerate((0.9, 1.1))]

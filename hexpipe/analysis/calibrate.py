@@ -26,7 +26,7 @@ must hold no gap and enough command motion (std of the commanded joints >= 0.01 
 `max_windows` per log are kept, spread evenly. The first `transient_s` of each window (where the
 zero torso velocity is wrong) is left out of the residuals.
 
-Residuals: joint positions (sigma 0.01 rad) and, with an IMU, the gyro (0.1 rad/s) and the
+Residuals: joint positions (sigma 0.01 rad) and, with an IMU, the gyro (0.5 rad/s) and the
 gravity direction in the torso frame (0.02, i.e. tilt; yaw drifts so it is not used).
 
 Intervals: from the Jacobian at the solution, cov = s^2 (J^T J)^-1 with s^2 the residual
@@ -46,8 +46,8 @@ from hexpipe.errors import HexpipeError
 from hexpipe.robot.names import JOINT_KINDS, JOINT_NAMES
 
 SIGMA_Q_RAD = 0.01
-SIGMA_GYRO_RADPS = 0.1
-SIGMA_TILT = 0.02
+SIGMA_GYRO_RADPS = 0.5  # low weight: the unknown torso velocity at a window start dominates it
+SIGMA_TILT = 0.1
 
 
 @dataclass(frozen=True)
@@ -399,7 +399,7 @@ class FitResult:
 
 def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_step_s: float = 0.004,
         max_nfev: int = 20, progress=None, seed: int = 0,
-        n_search_max: int = 128) -> FitResult:
+        n_search_max: int = 128, restarts: int = 3) -> FitResult:
     """Fit `names` (see module docstring) over the windows of `ws`."""
     from scipy.optimize import least_squares
 
@@ -508,7 +508,7 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
     if cont or len(ticks) > 1:
         from scipy.stats import qmc
 
-        n_search = int(min(max(16 * (len(cont) + 1), 32), n_search_max))
+        n_search = 2 ** int(np.ceil(np.log2(min(max(16 * (len(cont) + 1), 32), n_search_max))))
         S = qmc.Sobol(len(cont) + 1, seed=seed).random(n_search)
         slo = np.maximum(lo, np.log(0.5))
         shi = np.minimum(hi, np.log(1.6))
@@ -519,13 +519,23 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
             sel = np.flatnonzero(D == di)
             if len(sel):
                 costs[sel] = cost_many(X[sel], float(d))
-        k = int(np.argmin(costs))
-        x, delay_s = X[k], float(ticks[D[k]])
-    # 2. LM from there, 3. coordinate polish, 4. fine delay search, LM again (intervals).
+        starts = [(X[k], float(ticks[D[k]])) for k in np.argsort(costs)[:max(1, restarts)]]
+    else:
+        starts = [(x0, 0.0)]
+    # 2. LM from each of the best starts, 3. coordinate polish; keep the best.
+    # 4. fine delay search, LM again (intervals).
     J = None
     if cont:
-        x, J, _ = solve(x, delay_s)
-        x = coordinate(x, delay_s)
+        best = None
+        for xs, ds in starts:
+            xs, _, _ = solve(xs, ds)
+            xs = coordinate(xs, ds)
+            c = float(cost_many(xs[None], ds)[0])
+            if best is None or c < best[0]:
+                best = (c, xs, ds)
+        _, x, delay_s = best
+    else:
+        x, delay_s = starts[0]
     if "delay" in names:
         fine, _ = search_delay(x)
         if abs(fine - delay_s) > 1e-9 and cont:

@@ -17,8 +17,10 @@ from hexpipe.robot.names import JOINT_NAMES, SENSOR_ACC, SENSOR_GYRO, SENSOR_QUA
 
 
 def tripod_gait(t_s: np.ndarray, home_rad: np.ndarray, freq_hz: float = 1.0,
-                hip_amp_rad: float = 0.25, lift_rad: float = 0.35) -> np.ndarray:
-    """Joint targets (N, 18): hips swing forward while the knee lifts, tripods in antiphase."""
+                hip_amp_rad: float = 0.25, lift_rad: float = 0.35,
+                ankle_rad: float = 0.0) -> np.ndarray:
+    """Joint targets (N, 18): hips swing forward while the knee lifts (and the ankle folds by
+    `ankle_rad`), tripods in antiphase."""
     t = np.asarray(t_s, dtype=np.float64)
     q = np.tile(home_rad, (len(t), 1))
     for group, phase in zip(TRIPOD_GROUPS, (0.0, np.pi)):
@@ -26,6 +28,8 @@ def tripod_gait(t_s: np.ndarray, home_rad: np.ndarray, freq_hz: float = 1.0,
         for leg in group:
             q[:, 3 * leg + 0] += -hip_amp_rad * np.cos(phi)  # back -> front during the swing
             q[:, 3 * leg + 1] += lift_rad * np.maximum(0.0, np.sin(phi))  # knee up in swing
+            if ankle_rad:
+                q[:, 3 * leg + 2] += ankle_rad * np.sin(phi)  # ankle: excites its servo too
     return q
 
 
@@ -33,7 +37,7 @@ def record_sim_gait(path: str | Path, duration_s: float = 10.0, model=None,
                     control_hz: float = 50.0, imu_every: int = 1, joints_every: int = 1,
                     freq_hz: float = 1.0, ramp_s: float = 1.0, latency_steps: int = 0,
                     positions_only: bool = False, imu: bool = True,
-                    ground_truth: bool = True) -> Path:
+                    ground_truth: bool = True, ankle_rad: float = 0.0) -> Path:
     """Drive `model` (default: the flat scene, nominal physics) and write an MCAP to `path`.
 
     Commands go out at `control_hz`; the IMU and joint states are written every `imu_every`
@@ -68,7 +72,7 @@ def record_sim_gait(path: str | Path, duration_s: float = 10.0, model=None,
     steps = max(1, round(1.0 / (control_hz * model.opt.timestep)))
     n_ctrl = int(duration_s * control_hz)
     t_cmd = np.arange(n_ctrl) * steps * model.opt.timestep
-    gait = tripod_gait(t_cmd, home, freq_hz=freq_hz)
+    gait = tripod_gait(t_cmd, home, freq_hz=freq_hz, ankle_rad=ankle_rad)
     ramp = np.clip(t_cmd / ramp_s, 0.0, 1.0)[:, None] if ramp_s > 0 else 1.0
     targets = home + ramp * (gait - home)
     path = Path(path)
