@@ -522,18 +522,17 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
         starts = [(X[k], float(ticks[D[k]])) for k in np.argsort(costs)[:max(1, restarts)]]
     else:
         starts = [(x0, 0.0)]
-    # 2. LM from each of the best starts, 3. coordinate polish; keep the best.
+    # 2. LM from each of the best starts; the best one gets 3. a coordinate polish.
     # 4. fine delay search, LM again (intervals).
     J = None
     if cont:
         best = None
         for xs, ds in starts:
-            xs, _, _ = solve(xs, ds)
-            xs = coordinate(xs, ds)
-            c = float(cost_many(xs[None], ds)[0])
+            xs, _, c = solve(xs, ds)
             if best is None or c < best[0]:
                 best = (c, xs, ds)
         _, x, delay_s = best
+        x = coordinate(x, delay_s)
     else:
         x, delay_s = starts[0]
     if "delay" in names:
