@@ -86,10 +86,17 @@ def test_cli_outputs_load_as_params(tmp_path):
     # the truth has kp x0.72: fitting kp alone must already beat the nominal model
     assert ho["mean_joint_rmse_rad_after"] < ho["mean_joint_rmse_rad_before"]
     assert min(p.kp_scale) < 1.0
+    assert ho["compare_after"]["mean_joint_rmse_rad"] < ho["compare_before"]["mean_joint_rmse_rad"]
     # compare --params loads it
     c = subprocess.run([sys.executable, "-m", "hexpipe.cli", "compare", str(hold), "--terrain",
                         "flat", "--params", str(out / "calibration.yaml"), "--out",
                         str(tmp_path / "cmp")], capture_output=True, text=True, timeout=300)
+    assert c.returncode == 0, c.stderr
+    # run --backend sim --params loads it
+    c = subprocess.run([sys.executable, "-m", "hexpipe.cli", "run", "--backend", "sim",
+                        "--open-loop", "--duration", "0.5", "--fast", "--params",
+                        str(out / "calibration.yaml")], capture_output=True, text=True,
+                       timeout=300)
     assert c.returncode == 0, c.stderr
     # an existing --out is refused in one line, nothing touched
     before = (out / "calibration.yaml").read_bytes()

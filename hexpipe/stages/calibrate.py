@@ -89,6 +89,8 @@ def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
                    "joint_rmse_rad_after": hw.joint_rmse(s_fit).tolist(),
                    "mean_joint_rmse_rad_before": float(hw.joint_rmse(s_nom).mean()),
                    "mean_joint_rmse_rad_after": float(hw.joint_rmse(s_fit).mean())}
+        if hold.has_imu:
+            holdout["compare_before"], holdout["compare_after"] = _compare_pair(cfg, res.params)
     summary = {
         "logs": [lg.info | {"path": lg.path} for lg in logs], "fit": names,
         "windows": [{"log": logs[w.log].path, "t0_s": float(logs[w.log].t_s[w.i0]),
@@ -108,6 +110,29 @@ def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
     summary["timing_s"] = timing
     _write(out, res.params, summary, report, figs)
     return summary
+
+
+def _compare_pair(cfg: CalibrateConfig, params) -> tuple[dict, dict]:
+    """`hexpipe compare`'s metrics of the whole --holdout log (open-loop replay from its
+    start), nominal vs calibrated physics (compare's replay does not model action latency)."""
+    import yaml
+
+    from hexpipe.stages.compare import CompareConfig, _jsonable, _sim_vs_real
+
+    out = []
+    with tempfile.TemporaryDirectory(prefix="hexpipe-calib-cmp-") as tmp:
+        pfile = Path(tmp) / "calibration.yaml"
+        pfile.write_text(yaml.safe_dump({"params": _jsonable(params.to_dict())}))
+        for p in (None, str(pfile)):
+            c = CompareConfig(log=str(cfg.holdout), out=tmp, terrain=cfg.terrain, seed=cfg.seed,
+                              params=p, joint_map=cfg.joint_map, move_time_s=cfg.move_time_s)
+            m = _sim_vs_real(c, {}, False, after_read=lambda x: x)[0]
+            j = m.get("joints", {})
+            out.append(_jsonable({"mean_joint_rmse_rad": j.get("mean_rmse_rad"),
+                                  "max_joint_rmse_rad": j.get("max_rmse_rad"),
+                                  "worst_joint": j.get("worst_joint"),
+                                  "mean_joint_corr": j.get("mean_corr"), "diff": m.get("diff")}))
+    return out[0], out[1]
 
 
 class _Progress:
@@ -183,13 +208,20 @@ def _report_html(summary: dict, figs: dict[str, bytes]) -> str:
     for name, p in summary["parameters"].items():
         ci = p.get("ci95")
         ci_s = f"{ci[0]:.4g} .. {ci[1]:.4g}" if ci else "-"
+        state = "frozen: " + html.escape(p["reason"]) if p["frozen"] else "fitted"
         rows.append(f"<tr><td>{html.escape(name)}</td><td>{p['value']:.4g}</td><td>{ci_s}</td>"
-                    f"<td>{p['nominal']:.4g}</td><td>{'frozen: ' + html.escape(p['reason']) if p['frozen'] else 'fitted'}</td></tr>")
+                    f"<td>{p['nominal']:.4g}</td><td>{state}</td></tr>")
     ho = summary.get("holdout")
     ho_s = ("<p>Held-out log " + html.escape(str(ho["log"])) +
             f": mean joint RMSE {np.degrees(ho['mean_joint_rmse_rad_before']):.3f} deg before, "
             f"{np.degrees(ho['mean_joint_rmse_rad_after']):.3f} deg after ({ho['windows']} windows)</p>"
             if ho else "<p>No --holdout log given.</p>")
+    if ho and ho.get("compare_before"):
+        b, a = ho["compare_before"], ho["compare_after"]
+        ho_s += ("<p>hexpipe compare on the whole held-out log (open-loop replay): mean joint "
+                 f"RMSE {np.degrees(b['mean_joint_rmse_rad']):.3f} deg before, "
+                 f"{np.degrees(a['mean_joint_rmse_rad']):.3f} deg after; worst joint "
+                 f"{html.escape(str(b['worst_joint']))} -> {html.escape(str(a['worst_joint']))}</p>")
     imgs = "".join(f"<h2>{html.escape(n)}</h2><img src='data:image/png;base64,"
                    f"{base64.b64encode(b).decode()}'>" for n, b in figs.items())
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in summary["notes"])
