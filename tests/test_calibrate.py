@@ -105,11 +105,26 @@ def test_cli_outputs_load_as_params(tmp_path):
     assert (out / "calibration.yaml").read_bytes() == before
 
 
-@pytest.mark.parametrize("case", ["fit", "missing", "short"])
+def _no_commands(path: Path) -> Path:
+    from hexpipe.logs import topics
+    from hexpipe.logs.recorder import McapRecorder
+    from hexpipe.robot.names import JOINT_NAMES
+
+    with McapRecorder(path) as rec:
+        for i in range(100):
+            rec.write_joint_state(topics.JOINT_STATES, i * 20_000_000, JOINT_NAMES,
+                                  np.zeros(18) + 0.01 * np.sin(i / 5))
+    return path
+
+
+@pytest.mark.parametrize("case", ["fit", "missing", "short", "nocmd"])
 def test_bad_input_one_line(tmp_path, case):
-    log = _record(tmp_path / "s.mcap", 1.5 if case == "short" else 3.0, latency=0)
+    if case == "nocmd":
+        log = _no_commands(tmp_path / "s.mcap")
+    else:
+        log = _record(tmp_path / "s.mcap", 1.5 if case == "short" else 3.0, latency=0)
     args = {"fit": [str(log), "--fit", "kp,nope"], "missing": [str(tmp_path / "x.mcap")],
-            "short": [str(log), "--fit", "kp"]}[case]
+            "short": [str(log), "--fit", "kp"], "nocmd": [str(log), "--fit", "kp"]}[case]
     r = _cli(*args, "--out", str(tmp_path / "o"))
     assert r.returncode == 2, r.stderr
     assert r.stderr.startswith("error:") and r.stderr.count("\n") == 1
