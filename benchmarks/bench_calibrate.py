@@ -53,7 +53,8 @@ def main() -> None:
               "windows": len(s["windows"]), "wall_s": total, "split_s": s["timing_s"],
               "function_evaluations": s["function_evaluations"],
               "reference_mj_step_per_s": ref, "goal_s": 300.0,
-              "recovered": {k: v["value"] for k, v in s["parameters"].items()}}
+              "recovered": {k: v["value"] for k, v in s["parameters"].items()},
+              "frozen": {k: v["reason"] for k, v in s["parameters"].items() if v["frozen"]}}
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:
