@@ -690,7 +690,9 @@ def calibrate_cmd(
     window_s: float = typer.Option(1.0, "--window-s", help="Fit window length [s]."),
     max_windows: int = typer.Option(8, "--max-windows", help="Windows per log."),
     max_nfev: int = typer.Option(20, "--max-nfev", help="Residual evaluations per fit."),
-    move_time: float = typer.Option(0.0, "--move-time-s", help="Servo move time per command [s]."),
+    move_time: float | None = typer.Option(
+        None, "--move-time-s", help="Servo move time per command [s] (0: hold) [default: from "
+        "the log, else one command period]."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --out."),
 ) -> None:
     """Fit the sim's physical parameters to robot logs; writes DIR/calibration.yaml (+ json,
@@ -703,7 +705,7 @@ def calibrate_cmd(
         raise HexpipeError(f"--max-nfev = {max_nfev} is out of range; allowed: 1 .. 1000")
     if not 0 <= seed < 2**32:
         raise HexpipeError(f"--seed = {seed} is out of range; allowed: 0 .. 2^32-1")
-    if not 0 <= move_time <= 1:
+    if move_time is not None and not 0 <= move_time <= 1:
         raise HexpipeError(f"--move-time-s = {move_time:g} is out of range; allowed: 0 .. 1")
     s = run(CalibrateConfig(tuple(str(p) for p in logs), str(out), terrain, joint_map,
                             str(holdout) if holdout else None, fit, seed, window_s, max_windows,

@@ -117,14 +117,21 @@ def _no_commands(path: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("case", ["fit", "missing", "short", "nocmd"])
+@pytest.mark.parametrize("case", ["fit", "missing", "short", "nocmd", "terrain"])
 def test_bad_input_one_line(tmp_path, case):
-    if case == "nocmd":
+    if case == "terrain":  # a sim run records its terrain (flat); --terrain rocky must not pass
+        log = tmp_path / "s.mcap"
+        r = subprocess.run([sys.executable, "-m", "hexpipe.cli", "run", "--backend", "sim",
+                            "--open-loop", "--duration", "0.5", "--fast", "--record", str(log)],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+    elif case == "nocmd":
         log = _no_commands(tmp_path / "s.mcap")
     else:
         log = _record(tmp_path / "s.mcap", 1.5 if case == "short" else 3.0, latency=0)
     args = {"fit": [str(log), "--fit", "kp,nope"], "missing": [str(tmp_path / "x.mcap")],
-            "short": [str(log), "--fit", "kp"], "nocmd": [str(log), "--fit", "kp"]}[case]
+            "short": [str(log), "--fit", "kp"], "nocmd": [str(log), "--fit", "kp"],
+            "terrain": [str(log), "--terrain", "rocky"]}[case]
     r = _cli(*args, "--out", str(tmp_path / "o"))
     assert r.returncode == 2, r.stderr
     assert r.stderr.startswith("error:") and r.stderr.count("\n") == 1
@@ -156,5 +163,46 @@ def test_recovers_true_parameters(tmp_path):
     hd = [C.prepare_for_calibration(read_log(str(hold)), dt, 0.0)]
     hw = C.WindowSim(model, hd, C.choose_windows(hd, 1.0, 6))
     true = PhysicalParams(**{**TRUE.to_dict(), "action_latency_steps": 1})
+    s_true, s_fit = hw.simulate([true, res.params], [hw.controls(0.02), hw.controls(res.delay_s)])
+    assert np.mean(hw.joint_rmse(s_fit)) <= 1.3 * np.mean(hw.joint_rmse(s_true))
+
+
+@pytest.mark.slow
+def test_recovers_from_sim_backend_recordings(tmp_path):
+    """The same acceptance on `hexpipe run --backend sim` recordings (CPG gait, sensor noise,
+    quantization, IMU DLPF, servo ramp; `--bus ideal`: the round-robin bus's stale joint reads
+    are not modelled by calibrate yet, see docs/calibrate.md); ~1-2 min."""
+    import yaml
+
+    from hexpipe.analysis.replay import load_replay_model
+    from hexpipe.stages.calibrate import CalibrateConfig, _load
+
+    true = PhysicalParams(**{**TRUE.to_dict(), "action_latency_steps": 1})
+    pfile = tmp_path / "true.yaml"
+    pfile.write_text(yaml.safe_dump({"params": {"friction": 0.45, "torso_mass_scale": 1.2,
+                                                "kp_scale": [0.72] * 18,
+                                                "action_latency_steps": 1}}))
+    logs = []
+    for seed in (0, 1):
+        log = tmp_path / f"run{seed}.mcap"
+        r = subprocess.run([sys.executable, "-m", "hexpipe.cli", "run", "--backend", "sim",
+                            "--open-loop", "--duration", "8", "--fast", "--bus", "ideal",
+                            "--seed", str(seed), "--params", str(pfile), "--record", str(log)],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        logs.append(log)
+    model, _ = load_replay_model("flat", 0, tmp_path, None)
+    cfg = CalibrateConfig((str(logs[0]),), str(tmp_path / "o"))
+    data = [_load(str(logs[0]), cfg, float(model.opt.timestep))]
+    ws = C.WindowSim(model, data, C.choose_windows(data, 1.0, 6))
+    res = C.fit(ws, C.parse_fit("kp,torso_mass,friction,delay"))
+    v = res.table
+    for k in ("kp_hip", "kp_knee", "kp_ankle"):
+        assert v[k]["value"] == pytest.approx(0.72, rel=0.10)
+    assert v["torso_mass"]["value"] == pytest.approx(1.2, rel=0.10)
+    assert v["friction"]["value"] == pytest.approx(0.45, rel=0.15)
+    assert abs(res.delay_s - 0.020) <= 0.005
+    hd = [_load(str(logs[1]), cfg, float(model.opt.timestep))]
+    hw = C.WindowSim(model, hd, C.choose_windows(hd, 1.0, 6))
     s_true, s_fit = hw.simulate([true, res.params], [hw.controls(0.02), hw.controls(res.delay_s)])
     assert np.mean(hw.joint_rmse(s_fit)) <= 1.3 * np.mean(hw.joint_rmse(s_true))

@@ -35,7 +35,7 @@ class CalibrateConfig:
     window_s: float = 1.0
     max_windows: int = 8  # per log
     max_nfev: int = 20
-    move_time_s: float = 0.0
+    move_time_s: float | None = None  # None: as compare (log metadata, else one command period)
     force: bool = False
 
 
@@ -45,7 +45,30 @@ def _load(path: str, cfg: CalibrateConfig, dt: float):
 
     if not Path(path).exists():
         raise HexpipeError(f"log '{path}' does not exist; pass a recorded .mcap, .bag or bag dir")
-    return prepare_for_calibration(read_log(path, joint_map=cfg.joint_map), dt, cfg.move_time_s)
+    log = read_log(path, joint_map=cfg.joint_map)
+    lg = prepare_for_calibration(log, dt, 0.0)
+    from hexpipe.stages.compare import CompareConfig, _move_time_s
+
+    lg.move_time_s = _move_time_s(CompareConfig(log=path, move_time_s=cfg.move_time_s), log, lg)
+    lg.info["move_time_s"] = lg.move_time_s
+    return lg
+
+
+def _check_terrain(cfg: CalibrateConfig) -> None:
+    """A log that records its terrain (hexpipe sim runs) must match --terrain."""
+    from hexpipe.stages.compare import recorded_terrain
+
+    if str(cfg.terrain).endswith(".xml"):
+        return
+    from hexpipe.terrain.names import resolve_name
+
+    want = resolve_name(cfg.terrain)
+    for path in (*cfg.logs, *([cfg.holdout] if cfg.holdout else [])):
+        name, _, _ = recorded_terrain(path)
+        if name is not None and not str(name).endswith(".xml") and resolve_name(name) != want:
+            raise HexpipeError(f"{path} was recorded on terrain '{name}', not --terrain "
+                               f"'{cfg.terrain}'; pass --terrain {name} (or calibrate the logs "
+                               "of one terrain at a time)")
 
 
 def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
@@ -60,6 +83,10 @@ def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
         raise HexpipeError(f"--window-s = {cfg.window_s:g} is out of range; allowed: 0.2 .. 5")
     out = Path(cfg.out)
     check_output(out, cfg.force, "--out", kind="dir")
+    for p in (*cfg.logs, *([cfg.holdout] if cfg.holdout else [])):
+        if not Path(p).exists():
+            raise HexpipeError(f"log '{p}' does not exist; pass a recorded .mcap, .bag or bag dir")
+    _check_terrain(cfg)
     timing: dict = {}
     t = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="hexpipe-calib-") as tmp:
