@@ -252,6 +252,7 @@ def _report_html(summary: dict, figs: dict[str, bytes]) -> str:
     imgs = "".join(f"<h2>{html.escape(n)}</h2><img src='data:image/png;base64,"
                    f"{base64.b64encode(b).decode()}'>" for n, b in figs.items())
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in summary["notes"])
+    notes += _headline(summary)
     return ("<!doctype html><html><head><meta charset='utf-8'><title>hexpipe calibrate</title>"
             "</head><body><h1>hexpipe calibrate</h1>"
             f"<p>{len(summary['logs'])} log(s), {len(summary['windows'])} windows, delay "
@@ -259,6 +260,24 @@ def _report_html(summary: dict, figs: dict[str, bytes]) -> str:
             f"{summary['cost_after']:.4g}</p><ul>{notes}</ul>"
             "<table border=1><tr><th>parameter</th><th>value</th><th>95 %</th><th>nominal</th>"
             f"<th>status</th></tr>{''.join(rows)}</table>{ho_s}{imgs}</body></html>")
+
+
+def _headline(summary: dict) -> str:
+    """The largest gaps in terms a user acts on: which joints, and which parameters moved."""
+    from hexpipe.robot.names import JOINT_NAMES
+
+    before = np.asarray(summary["joint_rmse_rad_before"])
+    after = np.asarray(summary["joint_rmse_rad_after"])
+    worst = np.argsort(before)[::-1][:3]
+    joints = ", ".join(f"{JOINT_NAMES[j]} {np.degrees(before[j]):.2f} -> "
+                       f"{np.degrees(after[j]):.2f} deg" for j in worst)
+    moved = sorted(((abs(np.log(p["value"] / p["nominal"])) if p["nominal"] else p["value"], n, p)
+                    for n, p in summary["parameters"].items()
+                    if not p["frozen"] and n != "delay" and p["value"] > 0), reverse=True)[:3]
+    pars = ", ".join(f"{n} {p['nominal']:.3g} -> {p['value']:.3g}" for _, n, p in moved)
+    return (f"<li><b>Largest joint gaps</b> (RMSE nominal -> calibrated): {html.escape(joints)}"
+            f"</li><li><b>Parameters that explain them</b> (moved most): "
+            f"{html.escape(pars or 'none')}; delay {summary['delay_ms']:.0f} ms</li>")
 
 
 def _write(out: Path, params, summary: dict, report: str, figs: dict[str, bytes]) -> None:
