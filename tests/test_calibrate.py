@@ -98,6 +98,12 @@ def test_cli_outputs_load_as_params(tmp_path):
                         str(out / "calibration.yaml")], capture_output=True, text=True,
                        timeout=300)
     assert c.returncode == 0, c.stderr
+    # eval --params loads it (the one episode runs with it)
+    c = subprocess.run([sys.executable, "-m", "hexpipe.cli", "eval", "--terrain", "flat",
+                        "--open-loop", "--episodes", "1", "--episode-s", "1", "--params",
+                        str(out / "calibration.yaml"), "--out", str(tmp_path / "ev")],
+                       capture_output=True, text=True, timeout=300)
+    assert c.returncode == 0, c.stderr
     # an existing --out is refused in one line, nothing touched
     before = (out / "calibration.yaml").read_bytes()
     r = _cli(str(log), "--out", str(out), "--fit", "kp")

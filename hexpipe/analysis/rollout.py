@@ -91,12 +91,16 @@ def _load_sb3(zip_path: Path):
     return cls.load(str(zip_path), device="cpu")
 
 
-def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None):
-    """One deterministic episode; returns an analysis.Trajectory at the policy rate."""
+def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, params=None):
+    """One deterministic episode; returns an analysis.Trajectory at the policy rate.
+    `params`: a fixed physical parameter set for the episode (None: the env's own)."""
     from hexpipe.analysis.trajectory import Trajectory
     from hexpipe.guards import check_physics
 
-    obs, _ = env.reset(seed=seed, options={"terrain_seed": terrain_seed})
+    options = {"terrain_seed": terrain_seed}
+    if params is not None:
+        options["params"] = params
+    obs, _ = env.reset(seed=seed, options=options)
     u = env.unwrapped
     samples = [u.truth()]
     rewards = [0.0]

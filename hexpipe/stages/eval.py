@@ -16,7 +16,8 @@ from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
-        out: Path | None = None, episode_s: float = 20.0, progress: bool = True) -> dict:
+        out: Path | None = None, episode_s: float = 20.0, progress: bool = True,
+        params: Path | None = None) -> dict:
     import gymnasium as gym
 
     import hexpipe
@@ -40,6 +41,11 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     from hexpipe.guards import route_mujoco_warnings
 
     route_mujoco_warnings()
+    fixed = None
+    if params is not None:  # e.g. hexpipe calibrate's calibration.yaml
+        from hexpipe.sim.params import load_params
+
+        fixed = load_params(params)
     terrain = resolve_name(terrain)
     loaded = load_policy(policy)
     base_env = {k: v for k, v in loaded.env_config.items() if k not in ("terrain",)}
@@ -61,7 +67,7 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
         task = bar.add_task(f"eval {terrain} ({loaded.source})", total=episodes)
         for k in range(episodes):
             traj = run_episode(env, loaded, seed=seed + k,
-                               terrain_seed=EVAL_TERRAIN_SEED_BASE + seed + k)
+                               terrain_seed=EVAL_TERRAIN_SEED_BASE + seed + k, params=fixed)
             trajectories.append(traj)
             per_episode.append({**trajectory_metrics(traj, v_tar_mps=env_cfg.v_tar_mps),
                                 "terrain_seed": EVAL_TERRAIN_SEED_BASE + seed + k})
