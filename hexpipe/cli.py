@@ -257,7 +257,7 @@ def train_cmd(
                                           "tall-grass (or terrain1..3)."),
     steps: int | None = typer.Option(None, "--steps", help="Total env steps."),
     seed: int | None = typer.Option(None, "--seed"),
-    algo: str | None = typer.Option(None, "--algo", help="sac (default) or ppo."),
+    algo: str | None = typer.Option(None, "--algo", help="sac (default), ppo or crossq (sb3-contrib)."),
     controller: str | None = typer.Option(None, "--controller",
                                              help="cpg (default) or joints."),
     config: Path | None = typer.Option(None, "--config", help="train.yaml overrides."),
@@ -265,7 +265,7 @@ def train_cmd(
     resume: Path | None = typer.Option(None, "--resume", help="Continue this run."),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
-    """Train SAC (or PPO) on the CPG env (or the joint env); checkpoints, evals, best model."""
+    """Train SAC (or PPO, CrossQ) on the CPG env (or the joint env); checkpoints, evals, best model."""
     from hexpipe import guards, options
     from hexpipe.stages import train as stage
 

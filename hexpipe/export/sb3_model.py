@@ -26,7 +26,7 @@ POLICY_ZIP = "policy.zip"
 MODEL_ZIPS = (POLICY_ZIP, "best_model.zip", "model.zip")
 CONFIG_YAML = "config.yaml"
 VECNORMALIZE_PKL = "vecnormalize.pkl"
-SUPPORTED_ALGOS = ("SAC", "PPO", "A2C")
+SUPPORTED_ALGOS = ("SAC", "PPO", "A2C", "CrossQ")
 
 
 @dataclass
@@ -102,6 +102,8 @@ def sb3_algorithm_name(policy_zip: Path) -> str:
     module = str(data.get("policy_class", {}).get("__module__", ""))
     if ".sac." in module or module.endswith(".sac"):
         return "SAC"
+    if ".crossq." in module or module.endswith(".crossq"):
+        return "CrossQ"  # sb3-contrib
     if ".td3." in module or ".ddpg." in module or ".dqn." in module:
         raise HexpipeError(f"{policy_zip} holds a {module.split('.')[-2].upper()} policy; "
                            "hexpipe export supports SAC and PPO")
@@ -137,11 +139,18 @@ def load_sb3_model(path: str | Path) -> Any:
     """
     files = resolve_model_files(path)
     algo = sb3_algorithm_name(files.policy_zip)
-    import stable_baselines3 as sb3  # heavy: only here
+    if algo == "CrossQ":
+        try:
+            import sb3_contrib as sb3  # heavy: only here
+        except ImportError:
+            raise HexpipeError(f"{files.policy_zip} is a CrossQ model, which needs sb3-contrib: "
+                               "pip install 'hexpipe[train]'") from None
+    else:
+        import stable_baselines3 as sb3  # heavy: only here
 
     cls = getattr(sb3, algo)
     custom: dict[str, Any] = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0}
-    if algo == "SAC":
+    if algo in ("SAC", "CrossQ"):
         custom["buffer_size"] = 1
     if algo == "PPO":
         custom["clip_range"] = 0.2

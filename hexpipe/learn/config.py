@@ -8,7 +8,7 @@ from hexpipe.config import bounded
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
-ALGOS = ("sac", "ppo")
+ALGOS = ("sac", "ppo", "crossq")
 CONTROLLERS = ("cpg", "joints")
 
 
@@ -28,6 +28,30 @@ class SACConfig:
     learning_starts: int = bounded(1000, ge=0, le=100_000_000)  # random-action warm-up [env steps]
     train_freq: int = bounded(1, ge=1, le=1_000_000)  # env steps between updates
     gradient_steps: int = bounded(1, ge=1, le=1000)  # gradient steps per update
+
+
+@dataclass(frozen=True)
+class CrossQConfig:
+    """CrossQ (Bhatt et al. 2024, sb3-contrib): SAC without target networks, batch-renormalized
+    critics. sb3-contrib's defaults (the paper's) except the critic width.
+
+    Critic width: the paper's 2048-wide critics run at 8.9 env steps/s on this project's CPU
+    (rocky, one torch thread, batch 256) against SB3 SAC's 81; 512-wide 22, 256-wide 52
+    (measured for the issue that added `--algo crossq`). 256 is the default; widen it only if
+    the sample efficiency pays for the wall-clock.
+    """
+
+    learning_rate: float = bounded(1e-3, gt=0, le=1)  # sb3-contrib / paper default
+    batch_size: int = bounded(256, ge=1, le=65536)
+    buffer_size: int = bounded(1_000_000, ge=1, le=100_000_000)
+    gamma: float = bounded(0.99, ge=0, le=1)
+    ent_coef: str = "auto"
+    policy_delay: int = bounded(3, ge=1, le=1000)  # critic updates per actor update (paper: 3)
+    actor_net_arch: tuple[int, ...] = bounded((256, 256), ge=1, le=4096)
+    critic_net_arch: tuple[int, ...] = bounded((256, 256), ge=1, le=4096)
+    learning_starts: int = bounded(1000, ge=0, le=100_000_000)  # as SAC here (random warm-up)
+    train_freq: int = bounded(1, ge=1, le=1_000_000)
+    gradient_steps: int = bounded(1, ge=1, le=1000)
 
 
 @dataclass(frozen=True)
@@ -65,6 +89,7 @@ class TrainConfig:
     env: dict = field(default_factory=lambda: {"randomization": {"enabled": True}})
     sac: SACConfig = field(default_factory=SACConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    crossq: CrossQConfig = field(default_factory=CrossQConfig)
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:

@@ -1,4 +1,4 @@
-"""SAC / PPO training on the hexpipe envs with checkpoints, evaluation, resume and progress.
+"""SAC / PPO / CrossQ training on the hexpipe envs with checkpoints, evaluation, resume and progress.
 
 Run directory layout:
     config.yaml              resolved TrainConfig (+ env config) that produced everything here
@@ -6,7 +6,7 @@ Run directory layout:
                              episode_length, forward_speed, eval_reward = latest eval)
     evaluations.csv          one row per evaluation (held-out terrain seeds, deterministic)
     tb/                      TensorBoard events (SB3 logger + reward terms)
-    checkpoint/model.zip     latest checkpoint; checkpoint/replay_buffer.npz (SAC);
+    checkpoint/model.zip     latest checkpoint; checkpoint/replay_buffer.npz (SAC, CrossQ);
     checkpoint/state.json    num_timesteps, wall time, best eval, first success step
     best_model.zip           best deterministic eval reward so far
     model.zip                the final model
@@ -65,6 +65,18 @@ def _build_model(cfg: TrainConfig, vec_env, tb_dir: Path):
                    train_freq=s.train_freq, gradient_steps=s.gradient_steps,
                    policy_kwargs={"net_arch": list(s.net_arch)}, seed=cfg.seed, verbose=0,
                    tensorboard_log=str(tb_dir), device="cpu")
+    if cfg.algo == "crossq":
+        from sb3_contrib import CrossQ
+
+        c = cfg.crossq
+        return CrossQ("MlpPolicy", vec_env, learning_rate=c.learning_rate,
+                      batch_size=c.batch_size, buffer_size=min(c.buffer_size, max(cfg.steps, 1)),
+                      gamma=c.gamma, ent_coef=c.ent_coef, policy_delay=c.policy_delay,
+                      learning_starts=c.learning_starts, train_freq=c.train_freq,
+                      gradient_steps=c.gradient_steps,
+                      policy_kwargs={"net_arch": {"pi": list(c.actor_net_arch),
+                                                  "qf": list(c.critic_net_arch)}},
+                      seed=cfg.seed, verbose=0, tensorboard_log=str(tb_dir), device="cpu")
     p = cfg.ppo
     return PPO("MlpPolicy", vec_env, learning_rate=p.learning_rate, n_steps=p.n_steps,
                batch_size=p.batch_size, n_epochs=p.n_epochs, gamma=p.gamma,
@@ -76,7 +88,12 @@ def _build_model(cfg: TrainConfig, vec_env, tb_dir: Path):
 def _load_model(cfg: TrainConfig, path: Path, vec_env):
     from stable_baselines3 import PPO, SAC
 
-    cls = SAC if cfg.algo == "sac" else PPO
+    if cfg.algo == "crossq":
+        from sb3_contrib import CrossQ
+
+        cls = CrossQ
+    else:
+        cls = SAC if cfg.algo == "sac" else PPO
     return cls.load(str(path), env=vec_env, device="cpu")
 
 
