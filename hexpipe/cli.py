@@ -229,6 +229,8 @@ def eval_cmd(
     seed: int = typer.Option(0, "--seed", help="First episode seed (held-out terrain seeds)."),
     episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
     out: Path | None = typer.Option(None, "--out", help="Output dir (metrics.json, PNGs)."),
+    sensors: str | None = typer.Option(None, "--sensors", help="Sensor preset: robot (the "
+                                       "JetHexa's numbers) or train; default: the policy's own."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
@@ -242,7 +244,7 @@ def eval_cmd(
     # 60 s to load, then at worst half real time (measured: ~10x real time on one core).
     guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
                           f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
-    m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s)
+    m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, sensors=sensors)
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral "
                f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}")

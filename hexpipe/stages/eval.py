@@ -16,7 +16,8 @@ from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
-        out: Path | None = None, episode_s: float = 20.0, progress: bool = True) -> dict:
+        out: Path | None = None, episode_s: float = 20.0, progress: bool = True,
+        sensors: str | None = None) -> dict:
     import gymnasium as gym
 
     import hexpipe
@@ -43,8 +44,11 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     terrain = resolve_name(terrain)
     loaded = load_policy(policy)
     base_env = {k: v for k, v in loaded.env_config.items() if k not in ("terrain",)}
-    env_cfg = resolve_config(merge(base_env, {"terrain": terrain, "episode_s": episode_s,
-                                              "randomization": {"enabled": False}}))
+    overrides: dict = {"terrain": terrain, "episode_s": episode_s,
+                       "randomization": {"enabled": False}}
+    if sensors is not None:  # the sensor preset to evaluate under (e.g. the robot's own)
+        overrides["sensors"] = {"preset": sensors}
+    env_cfg = resolve_config(merge(base_env, overrides))
     out = Path(out) if out is not None else Path("runs") / f"eval-{terrain}"
     try:
         out.mkdir(parents=True, exist_ok=True)
