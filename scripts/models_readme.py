@@ -20,6 +20,9 @@ ROWS = [("mean_episode_reward", "reward (20 s)", "{:.1f}"),
         ("cost_of_transport", "cost of transport", "{:.2f}")]
 
 
+STABILITY = ("vertical_accel_std", "roll_angular_accel_std", "pitch_angular_accel_std")
+
+
 def fmt(value, pattern):
     if value is None:
         return "-"
@@ -31,15 +34,21 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("runs"))
     args = parser.parse_args()
     out = ["# Shipped policies", "",
-           "One CPG+SAC policy per terrain, trained with `hexpipe train` on this project's 2-core, "
-           "no-GPU machine. Each folder holds `policy.zip` (SB3, the best deterministic eval "
-           "checkpoint), `config.yaml` (the resolved training config: everything needed to "
-           "reproduce it from the seed), `metrics.json` (`hexpipe eval` on 5 held-out terrain "
-           "seeds, 20 s episodes, nominal physics), `open_loop_metrics.json` (the open-loop CPG on "
-           "the same seeds), `learning_curve.png`, `evaluations.csv`, and `policy.onnx` "
-           "(`hexpipe export`, parity checked) for the robot.", "",
+           "One CPG+SAC policy per terrain, trained with `hexpipe train --config "
+           "configs/shipped.yaml` on this project's 2-core, no-GPU machine under the robot's own "
+           "sensing (joints read round-robin on the LX bus, the `train` sensor preset, the "
+           "attitude filter's quaternion, the IMU + leg-odometry body velocity). Each folder "
+           "holds `policy.zip` (SB3, the best deterministic eval checkpoint), `config.yaml` (the "
+           "resolved training config: everything needed to reproduce it from the seed), "
+           "`metrics.json` (`hexpipe eval --episodes 10 --sensors robot`: 10 held-out terrain "
+           "seeds, 20 s episodes, nominal physics, the JetHexa's sensor preset), "
+           "`open_loop_metrics.json` (the open-loop CPG on the same seeds and sensing), "
+           "`learning_curve.png`, `evaluations.csv`, and `policy.onnx` (`hexpipe export`, parity "
+           "checked) for the robot.", "",
            "Ship a run: `bash scripts/ship_model.sh runs/<run> <terrain>`; regenerate this page: "
-           "`.venv/bin/python scripts/models_readme.py`.", ""]
+           "`.venv/bin/python scripts/models_readme.py`. The time to 90 % of v_tar is measured "
+           "from a CPG already on its limit cycle (not from standstill) and the lateral "
+           "deviation over the whole episode (not the first 2 m).", ""]
     for model in sorted(p for p in Path("models").iterdir() if (p / "metrics.json").is_file()):
         cfg = yaml.safe_load((model / "config.yaml").read_text())
         pol = json.loads((model / "metrics.json").read_text())
@@ -54,24 +63,33 @@ def main() -> None:
         vel = env.get("sensors", {}).get("lin_vel_source", "true")
         cmd = (f"hexpipe train --terrain {cfg['terrain']} --seed {cfg['seed']} --steps "
                f"{cfg['steps']}" + (" --config configs/shipped.yaml" if vel == "estimated" else ""))
+        bus = env.get("sensors", {}).get("bus", "ideal")
+        preset = env.get("sensors", {}).get("preset", "train")
+        lam = env.get("reward", {})
         out += [f"## {model.name}", "",
                 f"- trained with: `{cmd}` ({cfg['algo'].upper()} + {cfg['controller']}, seed "
                 f"{cfg['seed']}, {cfg['steps']} env steps, domain randomization "
                 f"{'on' if env.get('randomization', {}).get('enabled') else 'off'}, body velocity "
-                f"from {'the IMU + leg-odometry estimator' if vel == 'estimated' else 'ground truth + noise'})",
+                f"from {'the IMU + leg-odometry estimator' if vel == 'estimated' else 'ground truth + noise'}, "
+                f"bus {bus}, sensor preset {preset}, lambda_v {lam.get('lambda_v')}, lambda_theta "
+                f"{lam.get('lambda_theta')})",
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
                 "- wall time: see the run's summary.json", "",
                 "| metric | policy | open-loop CPG |", "|---|---|---|"]
         for key, label, pattern in ROWS:
             out.append(f"| {label} | {fmt(pol.get(key), pattern)} | {fmt(ol.get(key), pattern)} |")
-        beats = (pol["mean_episode_reward"] > ol["mean_episode_reward"]
-                 and abs(pol["mean_forward_speed"] - 0.1) <= 0.03
-                 and pol["max_lateral_deviation_m"] < ol["max_lateral_deviation_m"]
-                 and pol["falls"] == 0)
-        out += ["", f"Beats the open-loop CPG on all four acceptance criteria (reward, speed "
-                f"within 0.03 m/s of 0.1, lateral deviation, no falls): **{'yes' if beats else 'no'}**.",
-                ""]
+        stable = all(pol[k] <= ol[k] for k in STABILITY)
+        checks = [("speed within 0.005 m/s of 0.1", abs(pol["mean_forward_speed"] - 0.1) <= 0.005),
+                  ("no falls", pol["falls"] == 0),
+                  ("stability no worse than the open-loop CPG (vertical accel, roll and pitch "
+                   "angular accel std)", stable),
+                  ("max lateral deviation below the open-loop CPG's",
+                   pol["max_lateral_deviation_m"] < ol["max_lateral_deviation_m"]),
+                  ("reward above the open-loop CPG's",
+                   pol["mean_episode_reward"] > ol["mean_episode_reward"])]
+        out += ["", "Acceptance (issue 11 targets this page can check): " + "; ".join(
+            f"{name}: **{'yes' if ok else 'no'}**" for name, ok in checks) + ".", ""]
     Path("models/README.md").write_text("\n".join(out) + "\n")
     print("wrote models/README.md")
 

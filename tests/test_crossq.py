@@ -46,6 +46,9 @@ def test_crossq_config_builds_learns_and_round_trips(tmp_path):
     a0, _ = model.predict(obs, deterministic=True)
     a1, _ = loaded.predict(obs, deterministic=True)
     assert a0.shape == (2,) and np.allclose(a0, a1, atol=1e-6)
+    from hexpipe.analysis.rollout import load_policy  # what `hexpipe eval --policy` uses
+
+    assert np.allclose(load_policy(tmp_path / "model.zip").act(obs), a0, atol=1e-6)
 
 
 def test_unknown_algo_is_one_line_error(tmp_path):

@@ -87,6 +87,13 @@ def _load_sb3(zip_path: Path):
         if "data" not in archive.namelist():
             raise HexpipeError(f"'{zip_path}' is a zip but not an SB3 model (no 'data' entry)")
         data = archive.read("data").decode(errors="replace")
+    if '"sb3_contrib.crossq' in data:
+        try:
+            from sb3_contrib import CrossQ
+        except ImportError:
+            raise HexpipeError(f"'{zip_path}' is a CrossQ model, which needs sb3-contrib: "
+                               "pip install 'hexpipe[train]'") from None
+        return CrossQ.load(str(zip_path), device="cpu", custom_objects={"buffer_size": 1})
     cls = PPO if '"stable_baselines3.ppo' in data else SAC
     return cls.load(str(zip_path), device="cpu")
 
