@@ -18,6 +18,6 @@ cp "$tmp/policy/metrics.json" "$OUT/metrics.json"
 cp "$tmp/policy/speed.png" "$OUT/eval_speed.png"
 cp "$tmp/policy/path.png" "$OUT/eval_path.png"
 cp "$tmp/open_loop/metrics.json" "$OUT/open_loop_metrics.json"
-$BIN/hexpipe plot-training "$RUN" --out "$OUT/learning_curve.png"
+$BIN/hexpipe plot-training "$RUN" --out "$OUT/learning_curve.png" --force
 $BIN/hexpipe export "$OUT" --out "$OUT/policy.onnx" --terrain "$TERRAIN"
 rm -rf "$tmp"
