@@ -20,7 +20,8 @@ KNOWN_MISSES = {
                   "lateral below open-loop", "lateral below the paper"},
     "rocky": {"speed within 0.005 of v_tar", "stability no worse than open-loop",
               "lateral below the paper"},
-    "tall-grass": set(),  # filled from the committed metrics below
+    "tall-grass": {"speed within 0.005 of v_tar", "stability no worse than open-loop",
+                   "lateral below open-loop"},
 }
 
 

@@ -1,7 +1,7 @@
 terrain: tall-grass
 algo: sac
 controller: cpg
-steps: 50000
+steps: 45000
 seed: 0
 n_envs: 1
 torch_threads: 1
@@ -15,7 +15,13 @@ env:
   randomization:
     enabled: true
   sensors:
+    preset: train
+    bus: lx115200
     lin_vel_source: estimated
+  reward:
+    lambda_v: 30.0
+    lambda_theta: 3.0
+    fall_penalty: 30.0
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -41,6 +47,22 @@ ppo:
   net_arch:
   - 256
   - 256
+crossq:
+  learning_rate: 0.001
+  batch_size: 256
+  buffer_size: 1000000
+  gamma: 0.99
+  ent_coef: auto
+  policy_delay: 3
+  actor_net_arch:
+  - 256
+  - 256
+  critic_net_arch:
+  - 256
+  - 256
+  learning_starts: 1000
+  train_freq: 1
+  gradient_steps: 1
 resolved_env:
   terrain: tall-grass
   terrain_seed: 0
@@ -62,20 +84,22 @@ resolved_env:
     rate_span: 0.5
     turn_span: 0.4
   reward:
-    lambda_v: 10.0
+    lambda_v: 30.0
     lambda_theta: 3.0
-    fall_penalty: 10.0
+    fall_penalty: 30.0
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
   sensors:
-    joint_quantization_rad: 0.0041887902047863905
-    joint_noise_rad: 0.002
-    gyro_noise_radps: 0.02
-    accel_noise_mps2: 0.1
-    quat_noise_rad: 0.005
+    preset: train
+    bus: lx115200
     lin_vel_source: estimated
-    lin_vel_noise_mps: 0.02
+    attitude_tau_s: 1.0
+  estimator:
+    leg_tau_s: 0.08
+    leak_tau_s: 1.0
+    gravity_mps2: 9.81
+    max_leg_speed_mps: 1.5
   randomization:
     enabled: true
     friction:
