@@ -112,3 +112,15 @@ def test_randomize_bad_input(tmp_path):
     bad.write_text("frictoin: [0.1, 0.2]\n")
     r = hexpipe_cli("randomize", "--config", str(bad), "--out", str(tmp_path / "y"))
     assert r.returncode != 0 and "frictoin" in r.stderr and not (tmp_path / "y").exists()
+
+
+def test_eval_sensors_preset_override(tmp_path):
+    from hexpipe.stages import eval as stage
+
+    m = stage.run("flat", None, True, episodes=1, out=tmp_path, episode_s=0.5, progress=False,
+                  sensors="robot")
+    assert m["config"]["sensors"]["preset"] == "robot"
+    r = hexpipe_cli("eval", "--terrain", "flat", "--open-loop", "--episodes", "1",
+                    "--episode-s", "0.5", "--sensors", "bogus", "--out", str(tmp_path / "b"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "bogus" in r.stderr and "robot" in r.stderr

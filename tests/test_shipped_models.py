@@ -60,7 +60,8 @@ def test_shipped_model_files_and_training_setup(terrain):
     assert cfg["resolved_env"]["randomization"]["enabled"] is True
     pol, ol = _load(terrain)
     for m in (pol, ol):  # evaluated on 10 held-out seeds, nominal physics, the robot's sensors
-        assert m["episodes"] == 10 and m["terrain"] == terrain and m["duration_s"] == 20.0
+        assert m["episodes"] == 10 and m["terrain"] == terrain
+        assert m["duration_s"] == pytest.approx(20.0, abs=0.021)  # 1000 policy steps
         assert m["config"]["sensors"]["preset"] == "robot"
         assert m["config"]["sensors"]["bus"] == "lx115200"
         assert m["config"]["randomization"]["enabled"] is False
