@@ -60,9 +60,13 @@ def make_policy(path: Path, seed: int, hidden: int = 16) -> Path:
     # copy the shipped policy's.
     shipped = onnx.load(str(Path(__file__).resolve().parents[1] / "models" / "rocky"
                             / "policy.onnx"))
-    cpg = next(p.value for p in shipped.metadata_props if p.key == "hexpipe.cpg")
-    helper.set_model_props(model, {"hexpipe.control": json.dumps(
-        {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02}), "hexpipe.cpg": cpg})
+    props = {p.key: p.value for p in shipped.metadata_props}
+    if "hexpipe.policy_spec" in props:  # exports since the one-robot refactor
+        helper.set_model_props(model, {"hexpipe.policy_spec": props["hexpipe.policy_spec"]})
+    else:  # the legacy keys
+        helper.set_model_props(model, {"hexpipe.control": json.dumps(
+            {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02}),
+            "hexpipe.cpg": props["hexpipe.cpg"]})
     onnx.checker.check_model(model)
     path.parent.mkdir(parents=True, exist_ok=True)
     onnx.save(model, str(path))
