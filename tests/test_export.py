@@ -481,15 +481,16 @@ def test_runtime_policy_imports_no_torch(exported_small):
 
 
 @pytest.mark.parametrize("terrain", ["low-grass", "rocky", "tall-grass"])
-def test_shipped_models_load_through_the_one_legacy_conversion(terrain):
-    """models/* were exported before the policy contract: converted once, as they trained."""
+def test_shipped_models_carry_the_policy_contract(terrain):
+    """models/* (retrained under the robot's sensing) carry their PolicySpec: no conversion."""
     from hexpipe.control.policy_spec import SPEC_KEY
     from hexpipe.runtime.policy import OnnxPolicy
 
     policy = OnnxPolicy(REPO / "models" / terrain / "policy.onnx")
-    assert SPEC_KEY not in policy.metadata
+    assert SPEC_KEY in policy.metadata
     spec = policy.spec
     assert spec.control.policy_dt_s == 0.02 and spec.control.cpg_dt_s == 0.005
-    assert spec.sensors.bus == "ideal" and spec.sensors.lin_vel_source == "estimated"
+    assert spec.sensors.bus == "lx115200" and spec.sensors.lin_vel_source == "estimated"
+    assert spec.sensors.preset == "train"
     assert spec.nominal_rate_cpm == 60.0
     assert policy(np.zeros(46, np.float32)).shape == (2,)
