@@ -4,7 +4,7 @@
 # and biases), the attitude filter's quaternion and the IMU + leg-odometry body velocity (not
 # ground truth), so the policy learns to walk on what the robot will actually see.
 # Reward weights: docs/method.md "Reward weights of the shipped policies".
-steps: 40000
+steps: 45000
 env:
   randomization:
     enabled: true

@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 printf '%s\n' low-grass rocky tall-grass | xargs -P 2 -I{} bash -c '
-  name="{}-sac-cpg-est-s0"
+  name="{}-sac-cpg-robot-s0"
   [ -f "runs/$name/model.zip" ] && exit 0
   if [ -f "runs/$name/checkpoint/model.zip" ]; then
     .venv/bin/hexpipe train --resume "runs/$name" --no-progress >> "runs/$name.log" 2>&1
