@@ -231,6 +231,8 @@ def eval_cmd(
     out: Path | None = typer.Option(None, "--out", help="Output dir (metrics.json, PNGs)."),
     params: Path | None = typer.Option(None, "--params", help="Physical parameter set "
                                        "(YAML/JSON, e.g. calibration.yaml); default nominal."),
+    sensors: str | None = typer.Option(None, "--sensors", help="Sensor preset: robot (the "
+                                       "JetHexa's numbers) or train; default: the policy's own."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
@@ -244,7 +246,8 @@ def eval_cmd(
     # 60 s to load, then at worst half real time (measured: ~10x real time on one core).
     guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
                           f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
-    m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params)
+    m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
+                  sensors=sensors)
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral "
                f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}")
@@ -259,7 +262,7 @@ def train_cmd(
                                           "tall-grass (or terrain1..3)."),
     steps: int | None = typer.Option(None, "--steps", help="Total env steps."),
     seed: int | None = typer.Option(None, "--seed"),
-    algo: str | None = typer.Option(None, "--algo", help="sac (default) or ppo."),
+    algo: str | None = typer.Option(None, "--algo", help="sac (default), ppo or crossq (sb3-contrib)."),
     controller: str | None = typer.Option(None, "--controller",
                                              help="cpg (default) or joints."),
     config: Path | None = typer.Option(None, "--config", help="train.yaml overrides."),
@@ -267,7 +270,7 @@ def train_cmd(
     resume: Path | None = typer.Option(None, "--resume", help="Continue this run."),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
 ) -> None:
-    """Train SAC (or PPO) on the CPG env (or the joint env); checkpoints, evals, best model."""
+    """Train SAC (or PPO, CrossQ) on the CPG env (or the joint env); checkpoints, evals, best model."""
     from hexpipe import guards, options
     from hexpipe.stages import train as stage
 

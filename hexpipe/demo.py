@@ -28,7 +28,7 @@ def _stages(out: Path, model: Path, terrain: str, seconds: float) -> list[tuple[
         (f"run it on the sim backend for {seconds:g} s, recording MCAP",
          ["run", "--backend", "sim", "--policy", str(onnx), "--terrain",
           str(out / "terrain" / "scene.xml"), "--duration", str(seconds), "--record",
-          str(out / "run.mcap"), "--fast"]),
+          str(out / "run.mcap"), "--fast", "--force"]),  # the demo's own recording: a re-run replaces it
         ("inspect the recording", ["inspect", str(out / "run.mcap")]),
         ("compare the recording against sim",
          ["compare", str(out / "run.mcap"), "--terrain", str(out / "terrain" / "scene.xml"),
