@@ -254,15 +254,3 @@ def route_mujoco_warnings() -> None:
 
 def last_mujoco_warning() -> str | None:
     return _mujoco_warnings[-1] if _mujoco_warnings else None
-
-
-def params_error(path: str, exc: Exception):
-    """A parameter set (`--params`) whose values do not fit the model (a string where a number
-    goes, a list of the wrong length) ends, until it is validated on load, in a TypeError /
-    IndexError / ValueError deep in the physics code: make that one line naming the file."""
-    from hexpipe.errors import HexpipeError
-
-    detail = " ".join(str(exc).split())[:160]
-    return HexpipeError(f"--params {path}: a value does not fit the model ({type(exc).__name__}: "
-                        f"{detail}); check each parameter's type and length against a set "
-                        "written by `hexpipe randomize`")

@@ -144,6 +144,22 @@ def test_bad_input_one_line(tmp_path, case):
     assert not (tmp_path / "o").exists()
 
 
+def _assert_recovers_true(res) -> None:
+    """The issue's tolerances: kp 10 %, torso mass 10 %, friction 15 %, delay 5 ms."""
+    v = res.table
+    for k in ("kp_hip", "kp_knee", "kp_ankle"):
+        assert v[k]["value"] == pytest.approx(0.72, rel=0.10)
+    assert v["torso_mass"]["value"] == pytest.approx(1.2, rel=0.10)
+    assert v["friction"]["value"] == pytest.approx(0.45, rel=0.15)
+    assert abs(res.delay_s - 0.020) <= 0.005
+
+
+def _assert_holdout_close_to_true(hw, true, res) -> None:
+    """Held-out joint RMSE of the calibrated model within 1.3x that of the true parameters."""
+    s_true, s_fit = hw.simulate([true, res.params], [hw.controls(0.02), hw.controls(res.delay_s)])
+    assert np.mean(hw.joint_rmse(s_fit)) <= 1.3 * np.mean(hw.joint_rmse(s_true))
+
+
 @pytest.mark.slow
 def test_recovers_true_parameters(tmp_path):
     """Acceptance (issue 12): values outside the default randomization ranges (friction 0.45,
@@ -160,17 +176,11 @@ def test_recovers_true_parameters(tmp_path):
     data = [C.prepare_for_calibration(read_log(str(p)), dt, 0.0) for p in logs]
     ws = C.WindowSim(model, data, C.choose_windows(data, 1.0, 6))
     res = C.fit(ws, C.parse_fit("kp,torso_mass,friction,delay"), max_nfev=30)
-    v = res.table
-    for k in ("kp_hip", "kp_knee", "kp_ankle"):
-        assert v[k]["value"] == pytest.approx(0.72, rel=0.10)
-    assert v["torso_mass"]["value"] == pytest.approx(1.2, rel=0.10)
-    assert v["friction"]["value"] == pytest.approx(0.45, rel=0.15)
-    assert abs(res.delay_s - 0.020) <= 0.005
+    _assert_recovers_true(res)
     hd = [C.prepare_for_calibration(read_log(str(hold)), dt, 0.0)]
     hw = C.WindowSim(model, hd, C.choose_windows(hd, 1.0, 6))
     true = PhysicalParams(**{**TRUE.to_dict(), "action_latency_steps": 1})
-    s_true, s_fit = hw.simulate([true, res.params], [hw.controls(0.02), hw.controls(res.delay_s)])
-    assert np.mean(hw.joint_rmse(s_fit)) <= 1.3 * np.mean(hw.joint_rmse(s_true))
+    _assert_holdout_close_to_true(hw, true, res)
 
 
 @pytest.mark.slow
@@ -202,13 +212,7 @@ def test_recovers_from_sim_backend_recordings(tmp_path):
     data = [_load(str(logs[0]), cfg, float(model.opt.timestep))]
     ws = C.WindowSim(model, data, C.choose_windows(data, 1.0, 6))
     res = C.fit(ws, C.parse_fit("kp,torso_mass,friction,delay"))
-    v = res.table
-    for k in ("kp_hip", "kp_knee", "kp_ankle"):
-        assert v[k]["value"] == pytest.approx(0.72, rel=0.10)
-    assert v["torso_mass"]["value"] == pytest.approx(1.2, rel=0.10)
-    assert v["friction"]["value"] == pytest.approx(0.45, rel=0.15)
-    assert abs(res.delay_s - 0.020) <= 0.005
+    _assert_recovers_true(res)
     hd = [_load(str(logs[1]), cfg, float(model.opt.timestep))]
     hw = C.WindowSim(model, hd, C.choose_windows(hd, 1.0, 6))
-    s_true, s_fit = hw.simulate([true, res.params], [hw.controls(0.02), hw.controls(res.delay_s)])
-    assert np.mean(hw.joint_rmse(s_fit)) <= 1.3 * np.mean(hw.joint_rmse(s_true))
+    _assert_holdout_close_to_true(hw, true, res)

@@ -412,48 +412,51 @@ def _spawn(*args: str, cwd: Path) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _signal_and_wait(proc, *signals, gap_s: float = 0.1) -> tuple[str, float]:
+    """Send `signals` (gap_s apart), wait for the exit; (stderr, seconds after the last one).
+    The process is killed if it outlives the wait."""
+    try:
+        for k, sig in enumerate(signals):
+            if k:
+                time.sleep(gap_s)
+            t0 = time.monotonic()
+            proc.send_signal(sig)
+        _, err = proc.communicate(timeout=20)
+        return err, time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 def _wait_for(path: Path, proc: subprocess.Popen, timeout_s: float = 60.0) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and proc.poll() is None:
         if path.exists() and path.stat().st_size > 20_000:
             return
         time.sleep(0.05)
-    raise AssertionError(f"{path} did not grow (rc {proc.poll()})")
+    rc = proc.poll()
+    if rc is None:
+        proc.kill()
+    raise AssertionError(f"{path} did not grow (rc {rc})")
 
 
 def test_ctrl_c_twice_exits_130_at_once(tmp_path):
     rec = tmp_path / "twice.mcap"
     proc = _spawn("run", "--open-loop", "--duration", "60", "--record", str(rec), cwd=tmp_path)
-    try:
-        _wait_for(rec, proc)
-        proc.send_signal(signal.SIGINT)
-        time.sleep(0.1)
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=20)
-        elapsed = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    _wait_for(rec, proc)
+    err, elapsed = _signal_and_wait(proc, signal.SIGINT, signal.SIGINT)
     assert proc.returncode == 130, err
     assert elapsed < 1.5, f"took {elapsed:.2f} s after the second Ctrl-C"
     assert "Traceback" not in err
 
 
-def test_sigterm_ends_a_hung_run_within_its_stand_down(fx, tmp_path):
+def test_sigterm_ends_a_hung_run_within_its_stand_down(tmp_path):
     """A long run (obs_latency_steps 1e6 once froze its sensor clock and ignored SIGTERM; the
     typed parameter set now refuses that value) ends within its stand-down after SIGTERM."""
     rec = tmp_path / "hang.mcap"
     proc = _spawn("run", "--open-loop", "--duration", "600", "--record", str(rec), cwd=tmp_path)
-    try:
-        _wait_for(rec, proc)
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=20)
-        elapsed = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    _wait_for(rec, proc)
+    err, elapsed = _signal_and_wait(proc, signal.SIGTERM)
     # The first signal stands the robot down (a clean end of the run, exit 0); a second would
     # abort with 143 / 130 (test_guards).
     assert "Traceback" not in err, err
@@ -463,16 +466,9 @@ def test_sigterm_ends_a_hung_run_within_its_stand_down(fx, tmp_path):
 def test_sigterm_interrupts_a_long_command_within_a_second(tmp_path):
     proc = _spawn("eval", "--terrain", "flat", "--open-loop", "--episodes", "50",
                   "--episode-s", "600", "--out", str(tmp_path / "e"), cwd=tmp_path)
-    try:
-        time.sleep(4.0)  # imports, then the episodes
-        assert proc.poll() is None
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=20)
-        elapsed = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    time.sleep(4.0)  # imports, then the episodes
+    assert proc.poll() is None
+    err, elapsed = _signal_and_wait(proc, signal.SIGTERM)
     assert proc.returncode == 143, err
     assert elapsed < 1.0 + 0.5, f"took {elapsed:.2f} s"
     assert "Traceback" not in err and not (tmp_path / "e" / "metrics.json").exists()

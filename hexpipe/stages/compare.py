@@ -224,14 +224,7 @@ def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool, after_read=No
 
         params = load_params(cfg.params)
     with tempfile.TemporaryDirectory(prefix="hexpipe-scene-") as tmp:
-        try:
-            model, heightmap = load_replay_model(cfg.terrain, cfg.seed, Path(tmp), params)
-        except (TypeError, ValueError, IndexError, KeyError) as exc:
-            if not cfg.params:
-                raise
-            from hexpipe.guards import params_error
-
-            raise params_error(cfg.params, exc) from None
+        model, heightmap = load_replay_model(cfg.terrain, cfg.seed, Path(tmp), params)
     prepared = prepare_log(log, model_dt_s=float(model.opt.timestep), grid_hz=cfg.grid_hz,
                            imu_offset_s=cfg.imu_offset_s)
     timing["prepare"] = time.perf_counter() - t

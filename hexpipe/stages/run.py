@@ -51,15 +51,8 @@ def _open_backend(cfg: RunConfig, period_s: float):
         from hexpipe.runtime.sim_backend import open_sim
 
         route_mujoco_warnings()
-        try:
-            return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params,
-                            period_s)
-        except (TypeError, ValueError, IndexError, KeyError) as exc:
-            if not cfg.params:
-                raise
-            from hexpipe.guards import params_error
-
-            raise params_error(cfg.params, exc) from None
+        # --params is validated on load (hexpipe.sim.params.load_params): no backstop needed.
+        return open_sim(cfg.terrain, cfg.seed, cfg.sensors, cfg.faults, cfg.params, period_s)
     from hexpipe.runtime.hiwonder import bringup
     from hexpipe.runtime.hiwonder.backend import open_hiwonder
 
