@@ -1,19 +1,25 @@
-# Parameters of the DVC pipeline (dvc.yaml). Vary them with `dvc exp run -S train.steps=20000`.
+# Parameters of the DVC pipeline (dvc.yaml), at TINY scale: `make pipeline` (= `dvc repro`) runs
+# the whole chain in a few minutes on 2 cores, and dvc.lock records exactly these values.
+# Training settings are in params_train.yaml (a `hexpipe train --config` file), the sweep in
+# params_sweep.yaml (a `hexpipe sweep --config` file). Real scale, e.g.:
+#   dvc exp run -S params_train.yaml:steps=40000 -S eval.episodes=5 -S run.duration_s=30
 terrain:
-  name: rocky        # flat | low-grass | rocky | tall-grass
+  name: rocky        # flat | low-grass | rocky | tall-grass (build-terrain, train, eval)
   seed: 0
   difficulty: 1.0
 randomize:
-  n: 8               # physical parameter sets; set_000 plays the "real" robot below
+  n: 2               # physical parameter sets; run.params_set plays the "real" robot below
   seed: 0
-train:
-  steps: 40000
-  seed: 0
-  algo: sac          # sac | ppo
-  controller: cpg    # cpg | joints
+export:
+  n_obs: 1000        # observations per parity source (>= 1000)
 eval:
-  episodes: 5
+  episodes: 1        # held-out terrain seeds (real scale: 5)
+  episode_s: 3.0     # [s] (real scale: 20)
   seed: 0
 run:
-  duration_s: 30
+  duration_s: 4      # [s] of the sim "robot" run that compare and calibrate read (real: 30)
   params_set: set_000
+calibrate:
+  fit: kp,delay      # parameters to fit (default of the command: all)
+  max_windows: 2     # windows per log (command default 8)
+  max_nfev: 4        # residual evaluations per fit (command default 20)
