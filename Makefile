@@ -6,7 +6,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: demo test test-slow install system-deps lint bench clean
+.PHONY: demo test test-slow install system-deps lint bench clean pipeline
 
 # System packages: libosmesa6 (headless rendering), openssh-server + rsync (deploy tests).
 system-deps:
@@ -30,6 +30,11 @@ test: system-deps install
 
 test-slow: system-deps install
 	@MUJOCO_GL=egl $(BIN)/pytest -m slow
+
+# The DVC pipeline (dvc.yaml) on the tiny parameters in params*.yaml: a few minutes on 2 cores.
+# A second run does nothing unless code or parameters changed (`$(BIN)/dvc status` says what).
+pipeline: system-deps install
+	@PATH="$(abspath $(BIN)):$$PATH" MUJOCO_GL=egl $(BIN)/dvc repro
 
 lint: install
 	@$(BIN)/ruff check hexpipe tests benchmarks

@@ -74,7 +74,7 @@ stages:
       - runs/dvc/eval/stability.png
       - runs/dvc/eval/path.png
   run:
-    cmd: hexpipe run --backend sim --policy runs/dvc/policy.onnx --terrain runs/dvc/terrain/scene.xml --params runs/dvc/randomization/${run.params_set}.yaml --duration ${run.duration_s} --record runs/dvc/run.mcap --fast
+    cmd: hexpipe run --backend sim --policy runs/dvc/policy.onnx --terrain runs/dvc/terrain/scene.xml --params runs/dvc/randomization/${run.params_set}.yaml --duration ${run.duration_s} --bus ${run.bus} --record runs/dvc/run.mcap --fast
     deps:
       - hexpipe/stages/run.py
       - hexpipe/runtime
@@ -94,6 +94,7 @@ stages:
       - runs/dvc/run.mcap
     outs:
       - runs/dvc/compare/report.html
+      - runs/dvc/compare/config.json
     metrics:
       - runs/dvc/compare/metrics.json:
           cache: false

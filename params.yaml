@@ -19,6 +19,10 @@ eval:
 run:
   duration_s: 4      # [s] of the sim "robot" run that compare and calibrate read (real: 30)
   params_set: set_000
+  # ideal: every joint read every tick. The robot's round-robin bus (lx115200) leaves joint
+  # readings up to ~180 ms stale and the recordings carry no per-joint read stamps yet, so
+  # calibrate cannot fit such a log (docs/calibrate.md); compare works with both.
+  bus: ideal
 calibrate:
   fit: kp,delay      # parameters to fit (default of the command: all)
   max_windows: 2     # windows per log (command default 8)
