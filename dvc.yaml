@@ -10,6 +10,8 @@
 # each output carries the config that produced it (terrain.yaml, index.json, the run's
 # config.yaml, policy.onnx.json, metrics.json, the MCAP's metadata, calibration.json, sweep.yaml).
 # Code dependencies are whole packages (.dvcignore leaves __pycache__ out of their hashes).
+# Metrics are cached like every other output (runs/ is not in git), so `dvc push` / `dvc pull`
+# carry them too.
 stages:
   build_terrain:
     cmd: hexpipe build-terrain ${terrain.name} --seed ${terrain.seed} --difficulty ${terrain.difficulty} --out runs/dvc/terrain
@@ -67,8 +69,7 @@ stages:
       - terrain.name
       - eval
     metrics:
-      - runs/dvc/eval/metrics.json:
-          cache: false
+      - runs/dvc/eval/metrics.json
     plots:
       - runs/dvc/eval/speed.png
       - runs/dvc/eval/stability.png
@@ -96,8 +97,7 @@ stages:
       - runs/dvc/compare/report.html
       - runs/dvc/compare/config.json
     metrics:
-      - runs/dvc/compare/metrics.json:
-          cache: false
+      - runs/dvc/compare/metrics.json
   # Fit the sim's physical parameters to the recorded log (hexpipe calibrate; docs/calibrate.md).
   # The result, runs/dvc/calibrate/calibration.yaml, loads with --params in run / compare / eval.
   # --force: the folder holds DVC's other outputs of this stage (DVC removes them before a run).
@@ -113,8 +113,7 @@ stages:
       - runs/dvc/calibrate/calibration.yaml
       - runs/dvc/calibrate/report.html
     metrics:
-      - runs/dvc/calibrate/calibration.json:
-          cache: false
+      - runs/dvc/calibrate/calibration.json
   # Many trainings at once (hexpipe sweep on Ray Tune; docs/scale.md), here 2 seeds x 300 steps.
   # The real sweeps are configs/sweep_*.yaml (`hexpipe sweep --config ...`, or point this stage
   # at one); `dvc repro compare` skips this stage.
