@@ -250,6 +250,7 @@ def _changes(status: dict) -> dict[str, set[str]]:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(2400)  # ~2 min alone; 10+ min on a machine loaded by other training jobs
 def test_dvc_repro_tiny_pipeline(tmp_path):
     dvc = _dvc_binary()
     if dvc is None:
@@ -273,7 +274,7 @@ def test_dvc_repro_tiny_pipeline(tmp_path):
                        "and commit dvc.lock")
 
     r = subprocess.run([dvc, "repro"], cwd=repo, env=env, capture_output=True, text=True,
-                       timeout=1200)
+                       timeout=2000)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert sum(line.startswith("Running stage") for line in r.stdout.splitlines()) == len(_stages())
 
