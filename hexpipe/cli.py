@@ -118,22 +118,47 @@ def robot_cmd(
 @app.command("build-terrain")
 @user_errors
 def build_terrain_cmd(
-    name: str = typer.Argument(..., help="flat, low-grass, rocky, tall-grass (or terrain1..3)."),
+    name: str = typer.Argument(..., help="flat, low-grass, rocky, tall-grass (or terrain1..3), "
+                               "or course (segments of them along x)."),
     seed: int = typer.Option(0, "--seed", help="Random seed; same seed -> identical files."),
-    size: str = typer.Option("10x5", "--size", help="LENGTHxWIDTH in metres (+X forward x Y)."),
+    size: str | None = typer.Option(None, "--size", help="LENGTHxWIDTH in metres (+X forward x "
+                                    "Y; default 10x5; not for a course)."),
     difficulty: float = typer.Option(1.0, "--difficulty",
                                      help="Scales roughness and drag (0 = flat, 1 = default)."),
     out: Path | None = typer.Option(None, "--out",
                                        help="Output directory (default: data/terrains/NAME)."),
     preview: bool = typer.Option(True, "--preview/--no-preview",
                                  help="Write preview.png (MuJoCo render, else a heightmap)."),
+    sequence: str | None = typer.Option(None, "--sequence", help="course: terrains in walking "
+                                        "order (default low-grass,rocky,tall-grass)."),
+    segment_m: float | None = typer.Option(None, "--segment-m", help="course: length of each "
+                                           "segment [m] (default 3)."),
+    transition_m: float | None = typer.Option(None, "--transition-m", help="course: blend "
+                                              "width at each boundary [m] (default 0.5)."),
 ) -> None:
     """Generate a terrain: scene.xml (robot included), heightfield, terrain.yaml, preview.png."""
     from hexpipe import options
     from hexpipe.stages import build_terrain as stage
 
-    options.check("build-terrain", {"--seed": seed, "--difficulty": difficulty})
-    result = stage.run(name, seed=seed, size=size, difficulty=difficulty, out=out,
+    options.check("build-terrain", {"--seed": seed, "--difficulty": difficulty,
+                                    "--segment-m": segment_m, "--transition-m": transition_m})
+    if stage.is_course_name(name):
+        if size is not None:
+            fail("--size is not for a course: its length comes from --sequence and --segment-m")
+        result = stage.run_course(sequence=sequence, segment_m=segment_m,
+                                  transition_m=transition_m, seed=seed, difficulty=difficulty,
+                                  out=out, preview=preview)
+        typer.echo(f"wrote {result.out_dir}/ ({', '.join(result.files)}) in "
+                   f"{result.seconds:.2f} s")
+        for seg in result.segments:
+            typer.echo(f"  segment {seg['index']}: {seg['label']:<10} x {seg['begin_m']:6.2f} .. "
+                       f"{seg['end_m']:6.2f} m  drag {seg['drag_pa_s']:g} Pa*s")
+        typer.echo(f"scene: {result.scene}   preview: {result.preview}")
+        typer.echo(f"view it: python -m mujoco.viewer --mjcf={result.scene}")
+        return
+    if sequence is not None or segment_m is not None or transition_m is not None:
+        fail("--sequence, --segment-m and --transition-m are for `build-terrain course`")
+    result = stage.run(name, seed=seed, size=size or "10x5", difficulty=difficulty, out=out,
                        preview=preview)
     typer.echo(f"wrote {result.out_dir}/ ({', '.join(result.files)}) in {result.seconds:.2f} s")
     typer.echo(f"scene: {result.scene}   preview: {result.preview}")

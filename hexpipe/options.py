@@ -18,7 +18,8 @@ SEED_HELP = "0 .. 2^32-1"
 MAX_CPG_STEPS = 2_000_000  # --seconds / --cpg-dt: keeps the CSV and the arrays in memory bounds
 
 RANGES: dict[str, dict[str, dict[str, float]]] = {
-    "build-terrain": {"--seed": SEED, "--difficulty": {"ge": 0, "le": 10}},
+    "build-terrain": {"--seed": SEED, "--difficulty": {"ge": 0, "le": 10},
+                      "--segment-m": {"ge": 0.5, "le": 50}, "--transition-m": {"ge": 0, "le": 5}},
     "cpg": {"--seconds": {"gt": 0, "le": 3600}, "--at": {"ge": 0, "le": 3600},
             "--rate": {"gt": 0, "le": 600}, "--cpg-dt": {"ge": 1e-4, "le": 0.1},
             "--sigma": {"gt": 0, "le": 1000}, "--lambda": {"ge": 0, "le": 1000},

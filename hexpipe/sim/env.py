@@ -174,7 +174,7 @@ class HexapodEnv(gym.Env):
         self.steps = 0
         self.pipeline.reset()
         obs = self.pipeline.update(frame, self._stance_mask())
-        return obs, {"randomization": params.to_dict()}
+        return obs, {"randomization": params.to_dict(), **self._terrain_info()}
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(self.action_size)
@@ -194,8 +194,14 @@ class HexapodEnv(gym.Env):
         obs = self.pipeline.update(robot.read(), self._stance_mask())
         truncated = self.steps >= self.max_steps
         info = {"reward_terms": terms, "forward_speed": float(forward_speed),
-                "x": float(data.qpos[0]), "y": float(data.qpos[1]), "fell": fell}
+                "x": float(data.qpos[0]), "y": float(data.qpos[1]), "fell": fell,
+                **self._terrain_info()}
         return obs, float(reward), fell, bool(truncated and not fell), info
+
+    def _terrain_info(self) -> dict:
+        """Ground truth for terrain classifiers: `terrain_label` (the course segment under the
+        torso, or the single terrain's name) and `segment` (course index; None off a course)."""
+        return {"terrain_label": self.robot.terrain_label(), "segment": self.robot.segment()}
 
     # ---- physics-side details ------------------------------------------------------------
     def _fell(self) -> bool:

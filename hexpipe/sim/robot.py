@@ -43,6 +43,7 @@ from hexpipe.robot.names import (
     SENSOR_VEL,
     TORSO_BODY,
 )
+from hexpipe.sim.drag import DragField
 from hexpipe.sim.params import PhysicalParams, as_params
 from hexpipe.sim.randomization import NominalModel, apply_params
 
@@ -119,6 +120,17 @@ class SimRobot:
         self._dlpf_alpha = self.dt_s / (lag + self.dt_s)
         self._dlpf_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._imu_buffers: dict[int, np.ndarray] = {}
+        self._bind_terrain(m)
+
+    def _bind_terrain(self, m: mujoco.MjModel) -> None:
+        """What the scene says about its ground: a course's segments (labels along x) and the
+        vegetation drag that depends on position (hexpipe.sim.drag; None: none or MuJoCo's
+        global viscosity, as on single terrains)."""
+        from hexpipe.terrain.course import course_from_model, terrain_name_of
+
+        self.course = course_from_model(m)
+        self.terrain_name = terrain_name_of(m)
+        self.drag = DragField.from_model(m)
 
     def _imu_buffer(self, n: int) -> np.ndarray:
         """(n, 6) scratch for one period's raw IMU samples, and the DLPF weights for n."""
@@ -136,6 +148,8 @@ class SimRobot:
         self.rng = rng
         m, d = self.model, self.data
         apply_params(m, p, self.nominal)
+        if self.drag is not None:
+            self.drag.bind(m)  # coefficients from the (randomized) masses and inertias
         if self._key >= 0:
             mujoco.mj_resetDataKeyframe(m, d, self._key)
         else:
@@ -191,6 +205,7 @@ class SimRobot:
         buf = self._imu_buffer(n)
         ctrl = d.ctrl
         torque = self._fault_torque_active()
+        drag = self.drag
         t0 = float(d.time)
         for i in range(n):
             if samples is not None and i in samples:
@@ -205,7 +220,10 @@ class SimRobot:
                     ctrl[self._act] += self._ramp_delta
             if torque:
                 self._apply_fault_torque()
-            mujoco.mj_step(m, d)
+            if drag is None:
+                mujoco.mj_step(m, d)
+            else:
+                drag.step(m, d)
             buf[i] = sd_imu
         # The DLPF over this period's samples in one go: y_n = y_{n-1} + a (x_n - y_{n-1}).
         decay, weights = self._dlpf_weights[n]
@@ -315,7 +333,22 @@ class SimRobot:
               "ang_vel_body_radps": d.qvel[3:6].copy()}
         if self._s_touch is not None:
             gt["foot_contact"] = [bool(d.sensordata[a] > 0) for a in self._s_touch]
+        if self.course is not None:
+            gt["terrain_label"] = self.terrain_label()
         return gt
+
+    def segment(self) -> int | None:
+        """Index of the course segment under the torso (None: not a course)."""
+        if self.course is None:
+            return None
+        return self.course.segment_at(float(self.data.qpos[0]))
+
+    def terrain_label(self) -> str | None:
+        """Ground-truth terrain under the torso: the course segment's label at the torso's x,
+        or the single terrain's name (None for a scene that does not say)."""
+        if self.course is None:
+            return self.terrain_name
+        return self.course.labels[self.course.segment_at(float(self.data.qpos[0]))]
 
     def joint_pos_true(self) -> np.ndarray:
         return self.data.qpos[self._qadr].copy()

@@ -38,6 +38,10 @@ class Scene:
                                    "`hexpipe build-terrain` or pass a terrain name")
             self.path = path
             return load_xml(path)
+        from hexpipe.terrain.course import is_course
+
+        if is_course(terrain):  # 'course' or 'course:SEQUENCE[:SEGMENT_M]' (terrain.course)
+            return self._load_course(terrain, seed)
         from hexpipe.terrain.names import resolve_name
 
         name = resolve_name(terrain)
@@ -55,6 +59,18 @@ class Scene:
         scene = build(name, seed=seed, difficulty=self.difficulty, out_dir=out, preview=False)
         model = mujoco.MjModel.from_xml_path(str(scene))
         shutil.rmtree(out, ignore_errors=True)  # the compiled model holds everything
+        return model
+
+    def _load_course(self, terrain: str, seed: int) -> mujoco.MjModel:
+        from hexpipe.terrain.course import build_course, parse_course_spec
+
+        cfg = parse_course_spec(terrain, seed=seed, difficulty=self.difficulty)
+        if self._tmp is None:
+            self._tmp = Path(tempfile.mkdtemp(prefix="hexpipe-course-"))
+        out = self._tmp / f"seed{seed}"
+        scene = build_course(cfg, out, preview=False)
+        model = load_xml(scene)
+        shutil.rmtree(out, ignore_errors=True)
         return model
 
     def regenerate(self, seed: int) -> bool:

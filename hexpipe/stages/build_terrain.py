@@ -57,3 +57,42 @@ def run(name: str, seed: int = 0, size: str = "10x5", difficulty: float = 1.0,
     files = tuple(sorted(p.name for p in out_dir.iterdir()))
     return BuildResult(scene=scene, out_dir=out_dir, preview=meta["preview"], files=files,
                        seconds=seconds)
+
+
+# ---- course (issue 14) ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class CourseResult:
+    scene: Path
+    out_dir: Path
+    preview: str
+    files: tuple[str, ...]
+    seconds: float
+    segments: list
+
+
+def is_course_name(name: str) -> bool:
+    from hexpipe.terrain.course import COURSE
+
+    return str(name).strip().lower() == COURSE
+
+
+def run_course(sequence: str | None = None, segment_m: float | None = None,
+               transition_m: float | None = None, seed: int = 0, difficulty: float = 1.0,
+               out: Path | None = None, preview: bool = True) -> CourseResult:
+    """Build a course (hexpipe.terrain.course); `out` defaults to data/terrains/course/."""
+    import time
+
+    import yaml
+
+    from hexpipe.terrain.course import COURSE, build_course, make_course_config
+
+    cfg = make_course_config(sequence, segment_m, seed=seed, difficulty=difficulty,
+                             transition_m=transition_m)
+    out_dir = Path(out) if out is not None else DEFAULT_ROOT / COURSE
+    start = time.perf_counter()
+    scene = build_course(cfg, out_dir, preview=preview)
+    seconds = time.perf_counter() - start
+    meta = yaml.safe_load((out_dir / "terrain.yaml").read_text())
+    files = tuple(sorted(p.name for p in out_dir.iterdir()))
+    return CourseResult(scene=scene, out_dir=out_dir, preview=meta["preview"], files=files,
+                        seconds=seconds, segments=meta["segments"])

@@ -123,16 +123,27 @@ def generate_heights(p: TerrainParams) -> np.ndarray:
     reshuffle the noise layers.
     """
     grid = make_grid(p)
+    return apply_pad(raw_heights(p, grid), grid, p.pad_radius_m, p.pad_blend_m)
+
+
+def raw_heights(p: TerrainParams, grid: Grid) -> np.ndarray:
+    """Noise layers + stones of `p` on `grid` [m], before the spawn pad flattens the origin."""
     children = np.random.SeedSequence(p.seed).spawn(len(p.layers) + 1)
     heights = np.zeros((grid.nrow, grid.ncol))
     spacing = (grid.dy_m, grid.dx_m)
     for layer, seq in zip(p.layers, children[:-1]):
         heights += _layer(grid, spacing, layer, p.difficulty, np.random.default_rng(seq))
     heights += stones_field(grid, p.stones, p.difficulty, np.random.default_rng(children[-1]))
+    return heights
+
+
+def apply_pad(heights: np.ndarray, grid: Grid, pad_radius_m: float,
+              pad_blend_m: float) -> np.ndarray:
+    """Flatten the spawn pad around the origin to z = 0 exactly (smooth blend around it)."""
     # Grow the pad by one cell diagonal so every cell that reaches inside pad_radius_m has all
     # four corners at exactly 0 (the surface between grid points is interpolated).
     diagonal = float(np.hypot(grid.dx_m, grid.dy_m))
-    weight = pad_weight(grid, p.pad_radius_m + diagonal, p.pad_blend_m)
+    weight = pad_weight(grid, pad_radius_m + diagonal, pad_blend_m)
     return np.where(weight > 0.0, heights * weight, 0.0)
 
 
