@@ -246,13 +246,16 @@ def randomize_cmd(
 @app.command("eval")
 @user_errors
 def eval_cmd(
-    terrain: str = typer.Option(..., "--terrain", help="flat, low-grass, rocky, tall-grass."),
+    terrain: str = typer.Option(..., "--terrain", help="flat, low-grass, rocky, tall-grass, or "
+                                "a course: course[:SEQUENCE[:SEGMENT_M]] or its scene.xml."),
     policy: Path | None = typer.Option(None, "--policy",
                                           help="Model dir, SB3 zip or policy.onnx."),
     open_loop: bool = typer.Option(False, "--open-loop", help="CPG with zero policy action."),
     episodes: int = typer.Option(5, "--episodes"),
     seed: int = typer.Option(0, "--seed", help="First episode seed (held-out terrain seeds)."),
-    episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
+    episode_s: float | None = typer.Option(None, "--episode-s", help="Episode length [s] "
+                                           "(default 20; a course: long enough to reach its "
+                                           "last segment at the target speed)."),
     out: Path | None = typer.Option(None, "--out", help="Output dir (metrics.json, PNGs)."),
     params: Path | None = typer.Option(None, "--params", help="Physical parameter set "
                                        "(YAML/JSON, e.g. calibration.yaml); default nominal."),
@@ -269,13 +272,22 @@ def eval_cmd(
 
         check_writable_parent(out / "metrics.json", "--out")
     # 60 s to load, then at worst half real time (measured: ~10x real time on one core).
-    guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
-                          f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
+    from hexpipe.stages.eval_course import default_episode_s
+
+    wall_s = episode_s if episode_s is not None else default_episode_s(terrain, 0.1)
+    guards.set_wall_limit(60 + 2.0 * episodes * wall_s,
+                          f"eval of {episodes} x {wall_s:g} s episodes ran past its limit")
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
                   sensors=sensors)
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral "
                f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}")
+    for seg in m.get("per_segment", []):  # a course
+        speed = seg["mean_forward_speed"]
+        typer.echo(f"  segment {seg['index']} {seg['label']:<10} reached {seg['reached']}/"
+                   f"{seg['episodes']}, speed "
+                   + (f"{speed:.3f} m/s" if speed is not None else "-")
+                   + f", falls {seg['falls']}")
 
 # ---- end section: sim env / randomize / eval -------------------------------------------------
 

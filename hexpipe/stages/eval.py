@@ -16,8 +16,15 @@ from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
-        out: Path | None = None, episode_s: float = 20.0, progress: bool = True,
+        out: Path | None = None, episode_s: float | None = 20.0, progress: bool = True,
         params: Path | None = None, sensors: str | None = None) -> dict:
+    from hexpipe.stages import eval_course
+
+    if eval_course.is_course_terrain(terrain):  # a mixed-terrain course (issue 14)
+        return eval_course.run(terrain, policy, open_loop, episodes, seed, out, episode_s,
+                               progress, params, sensors)
+    if episode_s is None:
+        episode_s = 20.0
     import gymnasium as gym
 
     import hexpipe

@@ -350,8 +350,13 @@ def _slice_columns(grid, lay: CourseLayout) -> list[tuple[int, int]]:
 def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -> None:
     from PIL import Image
 
-    from hexpipe.terrain.builder import HEIGHTFIELD_PNG, PREVIEW_PNG, ROBOT_XML, SCENE_XML, \
-        STALKS_STL
+    from hexpipe.terrain.builder import (
+        HEIGHTFIELD_PNG,
+        PREVIEW_PNG,
+        ROBOT_XML,
+        SCENE_XML,
+        STALKS_STL,
+    )
     from hexpipe.terrain.height import TERRAIN_YAML, HeightMap
     from hexpipe.terrain.heightfield import LEVELS, max_rise_m, quantize
     from hexpipe.terrain.scene_xml import TERRAIN_GEOM, stalks_stl

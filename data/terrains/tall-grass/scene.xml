@@ -3,6 +3,7 @@
   <include file="robot.xml"/>
   <!-- vegetation drag [Pa*s]: viscous medium, no buoyancy -->
   <option viscosity="3.0" density="0"/>
+  <custom><text name="hexpipe_terrain" data="tall-grass"/></custom>
   <statistic center="2.5 0 0.1" extent="2"/>
   <visual>
     <headlight diffuse="0.5 0.5 0.5" ambient="0.35 0.35 0.35" specular="0 0 0"/>
