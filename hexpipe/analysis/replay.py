@@ -76,6 +76,13 @@ def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | No
             detail = " ".join(str(exc).split())[:300]
             raise HexpipeError(f"cannot load scene '{scene}' ({detail}); rebuild it with "
                                "`hexpipe build-terrain`") from None
+    from hexpipe.terrain.course import drag_profile_of
+
+    drag = drag_profile_of(model)
+    if drag is not None and drag[1].max() > 0:  # a course (issue 14): drag lives in SimRobot
+        raise HexpipeError(f"'{terrain}' is a course whose vegetation drag is applied by the "
+                           "simulated robot, which this open-loop replay does not run; compare "
+                           "it with --closed-loop --policy policy.onnx")
     if params:
         from hexpipe.sim.randomization import apply_params
 
