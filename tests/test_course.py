@@ -102,7 +102,7 @@ def test_committed_course_is_up_to_date(tmp_path):
     build_course(make_course_config(), tmp_path / "course")
     fresh = {k: v for k, v in _digest(tmp_path / "course").items() if k != "terrain.yaml"}
     stored = {k: v for k, v in _digest(committed).items()
-              if k not in ("terrain.yaml", "preview.png")}
+              if k not in ("terrain.yaml", "preview.png", "render.png")}
     assert fresh == stored, "run `hexpipe build-terrain course`"
 
 

@@ -46,6 +46,7 @@ from hexpipe.terrain.names import LOW_GRASS, ROCKY, TALL_GRASS, resolve_name
 COURSE = "course"
 DEFAULT_SEQUENCE: tuple[str, ...] = (LOW_GRASS, ROCKY, TALL_GRASS)
 MAX_SEGMENTS = 20
+RENDER_PNG = "render.png"  # the course's MuJoCo render (only where offscreen GL works)
 # Names of the <custom> fields a course scene carries (read back by course_from_model).
 CUSTOM_TERRAIN = "hexpipe_terrain"
 CUSTOM_LABELS = "hexpipe_course_labels"
@@ -403,6 +404,12 @@ def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -
         course_preview_png(height_map, lay, cfg, tmp / PREVIEW_PNG)
         files["preview"] = PREVIEW_PNG
         method = "course-map"
+        from hexpipe.terrain.preview import try_render
+
+        # A MuJoCo render of the whole course from behind-left, where offscreen GL works.
+        view = (lay.end_m[-1] * 0.4, max(3.0, 0.75 * lay.end_m[-1]), -35.0, -28.0)
+        if try_render(tmp / SCENE_XML, tmp / RENDER_PNG, camera_view=view):
+            files["render"] = RENDER_PNG
     derived = {
         "heightfield": {
             "file": HEIGHTFIELD_PNG, "nrow": grid.nrow, "ncol": grid.ncol, "dx_m": grid.dx_m,

@@ -25,8 +25,9 @@ RENDER_TIMEOUT_S = 60.0
 
 
 def render_png(scene_xml: str, out_png: str, width: int = PREVIEW_SIZE_PX[0],
-               height: int = PREVIEW_SIZE_PX[1]) -> None:
-    """Render the scene from behind-left of the spawn point, stalks visible (runs in the child)."""
+               height: int = PREVIEW_SIZE_PX[1], camera_view: tuple | None = None) -> None:
+    """Render the scene from behind-left of the spawn point, stalks visible (runs in the child).
+    `camera_view`: (lookat_x, distance, azimuth, elevation) instead of the default view."""
     import mujoco
     from PIL import Image
 
@@ -43,6 +44,8 @@ def render_png(scene_xml: str, out_png: str, width: int = PREVIEW_SIZE_PX[0],
     camera.distance = 2.6
     camera.azimuth = -25.0  # looking forward (+X), from behind and to the left
     camera.elevation = -24.0
+    if camera_view is not None:
+        camera.lookat[0], camera.distance, camera.azimuth, camera.elevation = camera_view
     option = mujoco.MjvOption()
     option.geomgroup[3] = 0  # robot collision geoms
     option.geomgroup[STALKS_GROUP] = 1
@@ -52,12 +55,13 @@ def render_png(scene_xml: str, out_png: str, width: int = PREVIEW_SIZE_PX[0],
     Image.fromarray(pixels).save(out_png, optimize=False)
 
 
-def try_render(scene_path: Path, out_png: Path) -> bool:
+def try_render(scene_path: Path, out_png: Path, camera_view: tuple | None = None) -> bool:
     """Render in a child process; False (and no file) if offscreen GL is unavailable."""
     env = dict(os.environ)
     env.setdefault("MUJOCO_GL", "egl")
+    view = None if camera_view is None else tuple(float(v) for v in camera_view)
     code = ("from hexpipe.terrain.preview import render_png; "
-            f"render_png({str(scene_path)!r}, {str(out_png)!r})")
+            f"render_png({str(scene_path)!r}, {str(out_png)!r}, camera_view={view!r})")
     try:
         done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                               timeout=RENDER_TIMEOUT_S, check=False)

@@ -165,6 +165,7 @@ files:
   segments: [heightfield_0.png, heightfield_1.png, heightfield_2.png]
   stalks: stalks.stl
   preview: preview.png
+  render: render.png
 preview: course-map
 units:
   segments[].params.name: '-'
