@@ -4,7 +4,8 @@
 
 Rows: rocky (reference), tall-grass (MuJoCo viscosity), tall-grass with the per-body drag field
 instead, the default course (low-grass, rocky, tall-grass; the drag field everywhere) with the
-robot on its first segment. Open-loop CPG, the env's default sensors; best of the repeats.
+robot on its first segment. Open-loop CPG, the env's default sensors; process CPU time per step,
+best of the repeats.
 """
 
 from __future__ import annotations
@@ -31,10 +32,10 @@ def _env(terrain: str, field: bool = False):
 def _time(env, steps: int) -> float:
     env.reset(seed=0)
     zero = np.zeros(2, np.float32)
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time of this process: less sensitive to a loaded machine
     for _ in range(steps):
         env.step(zero)
-    return (time.perf_counter() - start) / steps
+    return (time.process_time() - start) / steps
 
 
 def main() -> None:

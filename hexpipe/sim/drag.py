@@ -66,8 +66,13 @@ class DragField:
         self._lin = np.where(keep, 3.0 * np.pi * diam, 0.0)  # N per (Pa*s * m/s)
         self._ang = np.where(keep, np.pi * diam**3, 0.0)  # N*m per (Pa*s * rad/s)
         self._root = model.body_rootid[1:].copy()
-        self._force = np.zeros((model.nbody - 1, 6))
-        self._saved = np.zeros((model.nbody - 1, 6))
+        self._one_root = bool(np.all(self._root == self._root[0]))
+        nb = model.nbody - 1
+        self._force = np.zeros((nb, 6))
+        self._saved = np.zeros((nb, 6))
+        self._off = np.zeros((nb, 3))
+        self._lin_v = np.zeros((nb, 3))
+        self._tmp = np.zeros(nb)
 
     def viscosity_at(self, x_m: np.ndarray) -> np.ndarray:
         if self.uniform:
@@ -82,9 +87,22 @@ class DragField:
         xipos = data.xipos[1:]
         cvel = data.cvel[1:]  # (ang, lin) about the subtree com of each body's root
         ang = cvel[:, 0:3]
-        offset = xipos - data.subtree_com[self._root]
-        lin = cvel[:, 3:6] + np.cross(ang, offset)
-        mu = self.viscosity_at(xipos[:, 0])
+        off = self._off
+        if self._one_root:  # one free-floating robot: a single reference point
+            np.subtract(xipos, data.subtree_com[self._root[0]], out=off)
+        else:
+            np.subtract(xipos, data.subtree_com[self._root], out=off)
+        # v_com = v_ref + w x (x_com - x_ref), the cross product by columns (no temporaries)
+        lin, tmp = self._lin_v, self._tmp
+        a0, a1, a2 = ang[:, 0], ang[:, 1], ang[:, 2]
+        o0, o1, o2 = off[:, 0], off[:, 1], off[:, 2]
+        for i, (p, q, r, s) in enumerate(((a1, o2, a2, o1), (a2, o0, a0, o2),
+                                          (a0, o1, a1, o0))):
+            np.multiply(p, q, out=lin[:, i])
+            np.multiply(r, s, out=tmp)
+            lin[:, i] -= tmp
+        lin += cvel[:, 3:6]
+        mu = self.viscosity_at(xipos[:, 0]) if not self.uniform else self.drag_pa_s[0]
         f = self._force
         np.multiply(lin, (-mu * self._lin)[:, None], out=f[:, 0:3])
         np.multiply(ang, (-mu * self._ang)[:, None], out=f[:, 3:6])
