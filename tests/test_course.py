@@ -381,3 +381,14 @@ def test_eval_course_bad_input_is_one_line(tmp_path):
     r = CliRunner().invoke(app, ["eval", "--terrain", str(tmp_path / "none.xml"), "--open-loop",
                                  "--out", str(tmp_path / "e")])
     assert r.exit_code == 2 and "does not exist" in r.output
+
+
+def test_open_loop_replay_refuses_a_course(small_course, tmp_path):
+    """The open-loop replay (mujoco.rollout) does not run SimRobot, so it would lose the
+    course's drag: it says so in one line instead."""
+    from hexpipe.analysis.replay import load_replay_model
+
+    _, out, _ = small_course
+    for terrain in ("course", str(out / "scene.xml")):
+        with pytest.raises(HexpipeError, match="--closed-loop"):
+            load_replay_model(terrain, 0, tmp_path)

@@ -42,6 +42,12 @@ def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | No
     import mujoco
 
     heightmap = None
+    from hexpipe.terrain.course import is_course
+
+    if is_course(terrain):
+        raise HexpipeError(f"'{terrain}' is a course whose vegetation drag is applied by the "
+                           "simulated robot, which this open-loop replay does not run; compare "
+                           "it with --closed-loop --policy policy.onnx")
     if str(terrain).endswith(".xml"):
         scene = Path(terrain)
         if not scene.is_file():
