@@ -42,6 +42,12 @@ def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | No
     import mujoco
 
     heightmap = None
+    from hexpipe.terrain.course import is_course
+
+    if is_course(terrain):
+        raise HexpipeError(f"'{terrain}' is a course whose vegetation drag is applied by the "
+                           "simulated robot, which this open-loop replay does not run; compare "
+                           "it with --closed-loop --policy policy.onnx")
     if str(terrain).endswith(".xml"):
         scene = Path(terrain)
         if not scene.is_file():
@@ -76,6 +82,13 @@ def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | No
             detail = " ".join(str(exc).split())[:300]
             raise HexpipeError(f"cannot load scene '{scene}' ({detail}); rebuild it with "
                                "`hexpipe build-terrain`") from None
+    from hexpipe.terrain.course import drag_profile_of
+
+    drag = drag_profile_of(model)
+    if drag is not None and drag[1].max() > 0:  # a course (issue 14): drag lives in SimRobot
+        raise HexpipeError(f"'{terrain}' is a course whose vegetation drag is applied by the "
+                           "simulated robot, which this open-loop replay does not run; compare "
+                           "it with --closed-loop --policy policy.onnx")
     if params:
         from hexpipe.sim.randomization import apply_params
 
