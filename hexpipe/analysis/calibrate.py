@@ -129,6 +129,9 @@ class LogData:
     move_time_s: float
     issues: list = field(default_factory=list)
     info: dict = field(default_factory=dict)
+    # per joint (read times [s] on t_s's clock, positions): the log's own readings when it
+    # carries per-joint read stamps (round-robin bus); residuals are taken at those times
+    readings: list | None = None
 
     @property
     def has_imu(self) -> bool:
@@ -148,6 +151,7 @@ def prepare_for_calibration(log, model_dt_s: float, move_time_s: float) -> LogDa
         quat, gyro = tr.quat_wxyz, tr.ang_vel_body_radps
         t, valid, jp, jv, sched, issues = (pl.t_s, pl.valid, tr.joint_pos_rad,
                                            tr.joint_vel_radps, pl.commands, pl.issues)
+        readings = pl.joint_readings
     else:
         issues: list = []
         origin = P._origin_ns(log)
@@ -162,11 +166,15 @@ def prepare_for_calibration(log, model_dt_s: float, move_time_s: float) -> LogDa
         jv = P.resample(joints.t_s, joints.values["velocity"], t)
         sched = P.CommandSchedule(cmd.t_s, cmd.values["position"], "commands", cmd.topic)
         quat = gyro = None
+        readings = P.joint_readings(log, origin)
+        if readings is not None:
+            jp, jv = P.resample_readings(readings, t)
     dts = np.diff(sched.t_s)
     tick = float(np.median(dts[dts > 0])) if np.any(dts > 0) else 0.02
     return LogData(str(log.path), t, valid, jp, jv, quat, gyro, sched, tick, move_time_s, issues,
                    {"duration_s": float(t[-1] - t[0]), "has_imu": quat is not None,
-                    "grid_hz": 1.0 / float(t[1] - t[0]), "command_period_s": tick})
+                    "grid_hz": 1.0 / float(t[1] - t[0]), "command_period_s": tick,
+                    "joint_read_stamps": readings is not None}, readings)
 
 
 @dataclass
@@ -236,8 +244,35 @@ class WindowSim:
         # the feet win contacts (priority 1): their friction is the model's ground friction
         self.nominal_friction = float(model.geom_friction[self._foot_geoms[0], 0])
         self.init_states = np.stack([self._init_state(w) for w in windows])
+        self.joint_samples = [self._joint_samples(w) for w in windows]
         self.stats = {"rollouts": 0, "rollout_s": 0.0, "steps": 0}
         self._models: dict = {}
+
+    def _joint_samples(self, w: Window) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where window `w`'s joint residuals are taken: (rollout step index, joint, logged
+        angle). Without read stamps: every joint at every grid sample after the transient.
+        With them: each reading at its own read time, against the state of the last physics
+        step at or before it (what the sim's bus model samples, `hexpipe.sim.robot`)."""
+        lg, k = self.logs[w.log], self.k[w.log]
+        grid_dt = float(lg.t_s[1] - lg.t_s[0])
+        skip = max(1, int(round(self.transient_s / grid_dt)))
+        if lg.readings is None:
+            idx = np.arange(skip, w.n)
+            steps = np.repeat(idx * k - 1, 18)
+            joints = np.tile(np.arange(18), len(idx))
+            return steps, joints, lg.joint_pos[w.i0 + idx].ravel()
+        t0 = float(lg.t_s[w.i0])
+        last = (w.n - 1) * k  # physics steps in the window
+        steps, joints, ref = [], [], []
+        for j, (t, q) in enumerate(lg.readings):
+            m = np.floor((t - t0) / self.dt + 1e-6).astype(np.int64)
+            sel = (m >= skip * k) & (m <= last)
+            steps.append(m[sel] - 1)  # rollout row m-1: the state after m steps
+            joints.append(np.full(int(sel.sum()), j))
+            ref.append(q[sel])
+        steps, joints, ref = (np.concatenate(a) for a in (steps, joints, ref))
+        order = np.lexsort((joints, steps))
+        return steps[order], joints[order], ref[order]
 
     def _init_state(self, w: Window) -> np.ndarray:
         import mujoco
@@ -348,8 +383,8 @@ class WindowSim:
             skip = max(1, int(round(self.transient_s / float(lg.t_s[1] - lg.t_s[0]))))
             idx = np.arange(skip, w.n)
             steps = idx * k - 1  # state after step idx*k
-            ref = lg.joint_pos[w.i0 + idx]
-            parts.append(((qj[wi, steps] - ref) / SIGMA_Q_RAD).ravel())
+            js, jj, jref = self.joint_samples[wi]
+            parts.append((qj[wi, js, jj] - jref) / SIGMA_Q_RAD)
             if lg.has_imu and not joints_only:
                 parts.append(((gyro[wi, steps] - lg.gyro[w.i0 + idx]) / SIGMA_GYRO_RADPS).ravel())
                 g_ref = _gravity_body(lg.quat[w.i0 + idx])
@@ -360,15 +395,14 @@ class WindowSim:
     def joint_rmse(self, sim) -> np.ndarray:
         """Per joint RMSE [rad] over the windows (after the transient)."""
         qj = sim[0]
-        se, cnt = np.zeros(18), 0
-        for wi, w in enumerate(self.windows):
-            lg, k = self.logs[w.log], self.k[w.log]
-            skip = max(1, int(round(self.transient_s / float(lg.t_s[1] - lg.t_s[0]))))
-            idx = np.arange(skip, w.n)
-            e = qj[wi, idx * k - 1] - lg.joint_pos[w.i0 + idx]
-            se += np.nansum(e ** 2, axis=0)
-            cnt += len(idx)
-        return np.sqrt(se / max(cnt, 1))
+        se, cnt = np.zeros(18), np.zeros(18)
+        for wi in range(len(self.windows)):
+            js, jj, jref = self.joint_samples[wi]
+            e = qj[wi, js, jj] - jref
+            ok = np.isfinite(e)
+            np.add.at(se, jj[ok], e[ok] ** 2)
+            np.add.at(cnt, jj[ok], 1.0)
+        return np.sqrt(se / np.maximum(cnt, 1.0))
 
 
 def _gravity_body(quat: np.ndarray) -> np.ndarray:

@@ -58,6 +58,9 @@ class PreparedLog:
     init: InitialPose
     issues: list[Issue]
     info: dict = field(default_factory=dict)  # JSON-able summary for metrics.json["input"]
+    # per joint (read times [s] on the grid's clock, positions [rad]): each distinct reading
+    # at the time it was read, when the log carries per-joint read stamps (else None)
+    joint_readings: list[tuple[np.ndarray, np.ndarray]] | None = None
 
 
 def _rel_s(stream, origin_ns: int) -> np.ndarray:
@@ -74,6 +77,56 @@ def _origin_ns(log) -> int:
     if t_ns is not None and len(t_ns):
         return int(np.min(t_ns))
     return round(float(np.min(log.joints.t_s)) * 1e9) if len(log.joints.t_s) else 0
+
+
+def joint_readings(log, origin_ns: int) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """Each joint's distinct readings at their own read times [s after origin_ns], from the
+    log's per-joint read stamps (`/hexpipe/joint_read_stamps`); None when it has none.
+
+    On the robot's round-robin bus a /joint_states message holds readings up to ~180 ms old
+    (hexpipe.control.bus_model); its one header stamp is the oldest. A reading repeated in
+    later messages (not read again yet) counts once."""
+    offsets = log.joint_read_offsets_s() if hasattr(log, "joint_read_offsets_s") else None
+    if offsets is None:
+        return None
+    js = log.joints
+    t_ns = getattr(js, "t_ns", None)
+    if t_ns is None:
+        t_ns = np.round(np.asarray(js.t_s) * 1e9).astype(np.int64)
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    pos = np.asarray(js.position, dtype=np.float64)
+    out = []
+    for j in range(pos.shape[1]):
+        ok = np.isfinite(offsets[:, j]) & np.isfinite(pos[:, j])
+        read_ns = t_ns[ok] + np.round(offsets[ok, j] * 1e9).astype(np.int64)
+        q = pos[ok, j]
+        # one entry per reading: the same read time repeats while the joint waits its turn
+        read_ns, first = np.unique(read_ns, return_index=True)
+        if len(read_ns) < 2:
+            return None
+        out.append(((read_ns - origin_ns).astype(np.float64) * 1e-9, q[first]))
+    return out
+
+
+def resample_readings(readings: list[tuple[np.ndarray, np.ndarray]],
+                      t_grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-joint readings -> (positions, velocities) on the grid: a cubic spline through each
+    joint's own readings (a joint is read every ~100 ms on the round-robin bus: linear
+    interpolation would cut the corners of a 1-2 Hz gait by centiradians), held at the ends."""
+    from scipy.interpolate import CubicSpline
+
+    pos = np.empty((len(t_grid), len(readings)))
+    vel = np.empty_like(pos)
+    for j, (t, q) in enumerate(readings):
+        tg = np.clip(t_grid, t[0], t[-1])
+        if len(t) >= 4:
+            spline = CubicSpline(t, q)
+            pos[:, j], vel[:, j] = spline(tg), spline(tg, 1)
+        else:
+            pos[:, j] = np.interp(tg, t, q)
+            vel[:, j] = np.interp(tg, 0.5 * (t[1:] + t[:-1]), np.diff(q) / np.diff(t))
+        vel[(t_grid < t[0]) | (t_grid > t[-1]), j] = 0.0
+    return pos, vel
 
 
 def _joint_stream(js, issues: list[Issue], origin_ns: int) -> CleanStream:
@@ -168,6 +221,12 @@ def prepare_log(log, model_dt_s: float = 0.002, grid_hz: float | None = None,
         vel = resample(gt.t_s, gt.values["vel"], t)
     jp = resample(joints.t_s, joints.values["position"], t)
     jv = resample(joints.t_s, joints.values["velocity"], t)
+    readings = joint_readings(log, origin_ns)
+    if readings is not None:
+        jp, jv = resample_readings(readings, t)
+        issues.append(Issue("joint_read_stamps", joints.topic, "joint positions placed at each "
+                            "joint's own read time (round-robin bus), spline-interpolated per "
+                            "joint; velocities from the splines"))
     effort = joints.values.get("effort")
     jt = resample(joints.t_s, effort, t) if effort is not None else None
 
@@ -206,4 +265,5 @@ def prepare_log(log, model_dt_s: float = 0.002, grid_hz: float | None = None,
         "has_ground_truth": gt is not None,
         "reader_issues": list(getattr(log, "issues", []) or []),
     }
-    return PreparedLog(t, traj, valid, schedule, init, issues, info)
+    info["joint_read_stamps"] = readings is not None
+    return PreparedLog(t, traj, valid, schedule, init, issues, info, readings)

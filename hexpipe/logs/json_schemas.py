@@ -34,6 +34,13 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
     },
     "/hexpipe/safety": {"": "Safety layer events: state changes, trips and their reasons."},
     "/hexpipe/ground_truth": {"": "Sim only: world position, velocity and contacts."},
+    "/hexpipe/joint_read_stamps": {
+        "": "When each joint reading of the /joint_states message with the same stamp was "
+            "taken (the servo bus reads joints round-robin, so readings differ in age).",
+        "read_offset_s": "Per joint (the /joint_states message's name order), read time minus "
+                         "that message's header stamp [s]; >= 0 (the header stamp is the oldest "
+                         "reading); null: never read.",
+    },
 }
 
 

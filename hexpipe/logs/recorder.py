@@ -9,6 +9,11 @@ What goes in (see hexpipe.logs.topics):
   jsonschema record (KeyError in its MCAP reader): `hexpipe export-log --to ros1|ros2` converts
   a whole recording (JSON topics as std_msgs/msg/String). `embed_json_schemas=False` writes the
   old schemaless channels (schema in the channel metadata) that rosbags reads directly.
+- `/hexpipe/joint_read_stamps` (JSON, written by the control loop beside every `/joint_states`
+  message, same stamp): each joint's own read time as `read_offset_s` from the message's header
+  stamp (the oldest reading). The robot's bus reads a few joints a tick (round-robin), so a
+  JointState's single header stamp cannot say when each value was read; logs without the
+  channel (older recordings, foreign logs) mean "all joints at the header stamp".
 - The robot model (`robot_model=True`): `/robot_description` (std_msgs/msg/String, the URDF of
   hexpipe.robot.urdf, once), `/tf_static` (feet, IMU; once) and `/tf` (tf2_msgs/msg/TFMessage,
   every joint from each `/joint_states` message; in sim also world -> base_link from

@@ -106,6 +106,36 @@ class RobotLog:
     def ground_truth(self) -> JsonStream | None:
         return self.json.get(hexpipe_topics.GROUND_TRUTH)
 
+    def joint_read_offsets_s(self) -> np.ndarray | None:
+        """(N, 18) read time of each joint of each `joints` message minus its stamp [s], from
+        `/hexpipe/joint_read_stamps` (NaN: never read, or no stamps message for it); None when
+        the log has no such channel (every joint read at its message's stamp)."""
+        rs = self.json.get(hexpipe_topics.JOINT_READ_STAMPS)
+        if rs is None or not len(rs.t_ns) or self.joints.topic != hexpipe_topics.JOINT_STATES:
+            return None
+        out = np.full((len(self.joints.t_ns), len(JOINT_NAMES)), np.nan)
+        offsets = np.full((len(rs.messages), len(JOINT_NAMES)), np.nan)
+        for i, m in enumerate(rs.messages):
+            v = m.get("read_offset_s")
+            if isinstance(v, list) and len(v) == len(JOINT_NAMES):
+                offsets[i] = [np.nan if x is None else float(x) for x in v]
+        # Pair by stamp (the loop writes both with the same one), the n-th of equal stamps
+        # with the n-th: the oldest reading, hence the header stamp, can repeat for a few ticks.
+        def keyed(t_ns) -> list[tuple[int, int]]:
+            seen: dict[int, int] = {}
+            keys = []
+            for t in np.asarray(t_ns, dtype=np.int64).tolist():
+                seen[t] = seen.get(t, -1) + 1
+                keys.append((t, seen[t]))
+            return keys
+
+        where = {k: i for i, k in enumerate(keyed(rs.t_ns))}
+        for i, k in enumerate(keyed(self.joints.t_ns)):
+            m = where.get(k)
+            if m is not None:
+                out[i] = offsets[m]
+        return out
+
     def summary(self) -> dict[str, Any]:
         """JSON-able overview: topics used, their timing reports, issues, metadata names."""
         return {

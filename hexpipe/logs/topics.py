@@ -14,5 +14,9 @@ ACTION = "/hexpipe/action"  # JSON: the policy's raw action and the mapped CPG c
 CPG_STATE = "/hexpipe/cpg_state"  # JSON: oscillator states, gait parameters
 SAFETY = "/hexpipe/safety"  # JSON: safety monitor state, trips and their reasons
 GROUND_TRUTH = "/hexpipe/ground_truth"  # JSON, sim only: world position/velocity, contacts
+# JSON, one per /joint_states message (same stamp): when each joint's reading was taken, as
+# offsets from that message's header stamp (the oldest reading). Round-robin bus reads.
+JOINT_READ_STAMPS = "/hexpipe/joint_read_stamps"
 
-HEXPIPE_JSON_TOPICS: tuple[str, ...] = (OBSERVATION, ACTION, CPG_STATE, SAFETY, GROUND_TRUTH)
+HEXPIPE_JSON_TOPICS: tuple[str, ...] = (OBSERVATION, ACTION, CPG_STATE, SAFETY, GROUND_TRUTH,
+                                         JOINT_READ_STAMPS)

@@ -283,8 +283,14 @@ class ControlLoop:
             self.safety.pop_events()
             return
         ns = round(frame.stamp_s * 1e9)
-        rec.write_joint_state(topics.JOINT_STATES, round(frame.joint_pos_stamp_s * 1e9),
-                              JOINT_NAMES, frame.joint_pos_rad, joint_vel)
+        js_ns = round(frame.joint_pos_stamp_s * 1e9)
+        rec.write_joint_state(topics.JOINT_STATES, js_ns, JOINT_NAMES, frame.joint_pos_rad,
+                              joint_vel)
+        read_s = frame.extra.get("joint_pos_stamps_s") if frame.extra else None
+        if read_s is not None:
+            # each joint's own read time (round-robin bus), beside the message's oldest stamp
+            offsets = np.asarray(read_s, dtype=np.float64) - js_ns * 1e-9
+            rec.write_json(topics.JOINT_READ_STAMPS, js_ns, {"read_offset_s": offsets})
         rec.write_joint_state(topics.JOINT_COMMANDS, ns, JOINT_NAMES, safe)
         rec.write_imu(round(frame.imu_stamp_s * 1e9), quat, frame.gyro_body_radps,
                       frame.accel_body_mps2)
