@@ -269,6 +269,8 @@ def train_cmd(
     out: Path | None = typer.Option(None, "--out", help="Run directory."),
     resume: Path | None = typer.Option(None, "--resume", help="Continue this run."),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
+    params: Path | None = typer.Option(None, "--params", help="Centre domain randomization on "
+                                       "this parameter set (e.g. calibration.yaml)."),
 ) -> None:
     """Train SAC (or PPO, CrossQ) on the CPG env (or the joint env); checkpoints, evals, best model."""
     from hexpipe import guards, options
@@ -276,7 +278,8 @@ def train_cmd(
 
     options.check("train", {"--steps": steps, "--seed": seed})
     guards.set_signal_grace(120.0)  # Ctrl-C saves a checkpoint (model + replay buffer)
-    summary = stage.run(terrain, steps, seed, algo, controller, config, out, resume, progress)
+    summary = stage.run(terrain, steps, seed, algo, controller, config, out, resume, progress,
+                        params=params)
     typer.echo(f"trained {summary['num_timesteps']} steps in {summary['wall_s']:.0f} s -> "
                f"{summary['run_dir']}")
 

@@ -6,6 +6,15 @@ MjModel, starting from the nominal values each time so repeated resets never com
 set is what `hexpipe randomize` writes to disk, what the env reports (as a dict) in
 `info["randomization"]`, and what `hexpipe run --backend sim --params FILE` loads as the "real"
 robot.
+
+Centred randomization (`center`, e.g. `hexpipe train --params calibration.yaml`): the ranges
+are drawn as usual, then moved onto the centre parameter set keeping their widths relative to
+it: scale-type fields multiply (kp 0.72 with kp_scale (0.8, 1.2) -> U(0.576, 0.864), per
+joint), friction too (relative to the robot's nominal foot friction: friction 0.45 with
+(0.5, 1.25) around 1.0 -> U(0.225, 0.5625)), offsets and latencies add (CoM offset, gyro bias,
+`action_latency_steps` 1 with (0, 1) -> U{1, 2}); the centre's per-kind damping / armature /
+frictionloss scales (what calibrate fits) are kept. Pushes and the terrain seed are not
+centred. With `enabled: false` and a centre, every episode gets the centre itself.
 """
 
 from __future__ import annotations
@@ -42,6 +51,10 @@ class RandomizationConfig:
     push_force_n: float = bounded(6.0, ge=0, le=200)  # horizontal push on the torso: |F| ~ U(0, 6) N
     push_duration_s: float = bounded(0.1, ge=0, le=10)  # each push lasts 0.1 s
     terrain_seed_range: tuple[int, int] = bounded((0, 1_000_000), ge=0)  # new terrain seed: U{0, 1e6}
+    # The parameter set the ranges centre on (module docstring; None: the nominal model), and
+    # where it came from (recorded with the run's config: `hexpipe train --params FILE`).
+    center: PhysicalParams | None = None
+    center_source: str | None = None
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -53,10 +66,53 @@ def nominal_params() -> PhysicalParams:
     return PhysicalParams()
 
 
+def centred(sample: PhysicalParams, center: PhysicalParams) -> PhysicalParams:
+    """`sample` (drawn around the nominal model) moved onto `center` (module docstring)."""
+    from hexpipe.robot.spec import JETHEXA
+
+    def mul(a, b):
+        return tuple(float(x) * float(y) for x, y in zip(a, b))
+
+    def add(a, b):
+        return tuple(float(x) + float(y) for x, y in zip(a, b))
+
+    friction = sample.friction
+    if center.friction is not None:
+        base = JETHEXA.foot_friction if friction is None else friction
+        friction = float(base) * float(center.friction) / float(JETHEXA.foot_friction)
+    com = tuple(float(np.clip(v, -0.1, 0.1)) for v in add(sample.torso_com_offset_m,
+                                                          center.torso_com_offset_m))
+    return PhysicalParams(
+        friction=friction,
+        torso_mass_scale=float(sample.torso_mass_scale * center.torso_mass_scale),
+        torso_com_offset_m=com,
+        link_mass_scale=mul(sample.link_mass_scale, center.link_mass_scale),
+        damping_scale=float(sample.damping_scale * center.damping_scale),
+        frictionloss_scale=float(sample.frictionloss_scale * center.frictionloss_scale),
+        kp_scale=mul(sample.kp_scale, center.kp_scale),
+        kind_damping_scale=mul(sample.kind_damping_scale, center.kind_damping_scale),
+        kind_armature_scale=mul(sample.kind_armature_scale, center.kind_armature_scale),
+        kind_frictionloss_scale=mul(sample.kind_frictionloss_scale,
+                                    center.kind_frictionloss_scale),
+        torque_scale=float(sample.torque_scale * center.torque_scale),
+        obs_latency_steps=min(int(sample.obs_latency_steps + center.obs_latency_steps), 10),
+        action_latency_steps=min(int(sample.action_latency_steps
+                                     + center.action_latency_steps), 10),
+        sensor_noise_scale=float(sample.sensor_noise_scale * center.sensor_noise_scale),
+        gyro_bias_radps=add(sample.gyro_bias_radps, center.gyro_bias_radps),
+        push_interval_s=sample.push_interval_s, push_force_n=sample.push_force_n,
+        push_duration_s=sample.push_duration_s, terrain_seed=sample.terrain_seed)
+
+
 def sample_params(cfg: RandomizationConfig, rng: np.random.Generator) -> PhysicalParams:
     """Draw one physical parameter set. Pure: the result depends only on cfg and rng."""
     if not cfg.enabled:
-        return nominal_params()
+        return cfg.center if cfg.center is not None else nominal_params()
+    sample = _sample_nominal(cfg, rng)
+    return sample if cfg.center is None else centred(sample, cfg.center)
+
+
+def _sample_nominal(cfg: RandomizationConfig, rng: np.random.Generator) -> PhysicalParams:
     for name in ("friction", "torso_mass_scale", "link_mass_scale", "damping_scale",
                  "frictionloss_scale", "kp_scale", "torque_scale", "obs_latency_steps",
                  "action_latency_steps", "sensor_noise_scale", "push_interval_s",
