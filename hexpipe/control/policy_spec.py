@@ -116,11 +116,14 @@ def from_legacy_metadata(meta: dict, where: str = "policy") -> PolicySpec:
     env = config.get("resolved_env") or config.get("env") or {}
     sensors = env.get("sensors") if isinstance(env, dict) else None
     sensors = upgrade_sensor_dict(sensors) if sensors else {"bus": "ideal"}
-    spec, _ = PolicySpec.from_env({
-        "control": {k: control[k] for k in ("sim_dt_s", "cpg_dt_s", "policy_dt_s")
-                    if k in control},
-        "cpg": cpg, "action_mapping": meta.get("hexpipe.action_mapping") or {},
-        "sensors": sensors}, controller="cpg")
+    try:
+        spec, _ = PolicySpec.from_env({
+            "control": {k: control[k] for k in ("sim_dt_s", "cpg_dt_s", "policy_dt_s")
+                        if k in control},
+            "cpg": cpg, "action_mapping": meta.get("hexpipe.action_mapping") or {},
+            "sensors": sensors}, controller="cpg")
+    except HexpipeError as exc:  # name the file: the env config here is its old metadata
+        raise HexpipeError(f"{where} (pre-contract metadata): {exc}") from None
     if "hexpipe.action_size" in meta and int(meta["hexpipe.action_size"]) != spec.action_size:
         raise HexpipeError(f"{where} has {meta['hexpipe.action_size']} actions; this runtime "
                            f"drives the CPG with {spec.action_size}")
