@@ -74,6 +74,13 @@ class SimRobot:
         self.keyframe = keyframe
         self.sim_dt_s = sim_dt_s
         self.bus = BusModel(self.sensors.bus, self.policy_dt_s)
+        # The bus schedule is the same in every episode (the model restarts at reset): it is
+        # generated once, by a model of its own that is never reset, and replayed per tick,
+        # grouped by physics step (`_bus_plan`).
+        self._bus_source = BusModel(self.sensors.bus, self.policy_dt_s)
+        self._bus_ticks: list[list[tuple[int, float]]] = []
+        self._bus_plans: dict[int, list] = {}
+        self._bus_tick = 0
         self.params = PhysicalParams()
         self.bind(model)
 
@@ -108,6 +115,7 @@ class SimRobot:
         self.ctrl_hi = m.actuator_ctrlrange[self._act, 1].copy()
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
         self._qadr_list = [int(a) for a in self._qadr]
+        self._bus_plans = {}  # grouped by this model's physics step
         self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
         self.torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
         touch = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{leg}_foot_touch")
@@ -163,6 +171,7 @@ class SimRobot:
         d.xfrc_applied[:] = 0.0
         self._frozen: dict[str, tuple] = {}
         self.bus.reset()
+        self._bus_tick = 0
         self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
         self._q_stamp = np.full(N_JOINTS, float(d.time))  # start-up reads every servo once
         frame = self._sense()
@@ -192,21 +201,24 @@ class SimRobot:
         ctrl = d.ctrl
         torque = self._fault_torque_active()
         t0 = float(d.time)
+        step = mujoco.mj_step
+        ramp_left, delta, act_all = self._ramp_left, self._ramp_delta, self._act_all
         for i in range(n):
             if samples is not None and i in samples:
                 self._sample(samples[i], t0)
-            if self._ramp_left > 0:
-                self._ramp_left -= 1
-                if self._ramp_left == 0:
+            if ramp_left > 0:
+                ramp_left -= 1
+                if ramp_left == 0:
                     self._set_ctrl(self.targets)
-                elif self._act_all:
-                    np.add(ctrl, self._ramp_delta, out=ctrl)
+                elif act_all:
+                    np.add(ctrl, delta, out=ctrl)
                 else:
-                    ctrl[self._act] += self._ramp_delta
+                    ctrl[self._act] += delta
             if torque:
                 self._apply_fault_torque()
-            mujoco.mj_step(m, d)
+            step(m, d)
             buf[i] = sd_imu
+        self._ramp_left = ramp_left
         # The DLPF over this period's samples in one go: y_n = y_{n-1} + a (x_n - y_{n-1}).
         decay, weights = self._dlpf_weights[n]
         self._imu = decay * self._imu + (weights * buf).sum(axis=0)
@@ -235,26 +247,40 @@ class SimRobot:
     def _joint_noise(self, size: int):
         return self.rng.normal(0.0, self._joint_std, size) if self._joint_std > 0 else 0.0
 
-    def _bus_samples(self, n: int) -> dict[int, list[tuple[int, float]]] | None:
-        """{physics step index: [(joint, offset_s)]}: the reads of this period, each taken
-        from the state at the last physics step at or before its reply's arrival."""
+    def _bus_samples(self, n: int) -> dict[int, tuple[np.ndarray, np.ndarray]] | None:
+        """{physics step index: (joints, offsets_s)}: the reads of this period (the bus
+        model's next tick), each taken from the state at the last physics step at or before
+        its reply's arrival."""
         if self.bus.kind == "ideal":
             return None
-        out: dict[int, list[tuple[int, float]]] = {}
-        for joint, offset in self.bus.tick():
+        plan = self._bus_plans.setdefault(n, [])
+        tick = self._bus_tick
+        self._bus_tick += 1
+        while len(plan) <= tick:
+            plan.append(self._plan_tick(len(plan), n))
+        return plan[tick]
+
+    def _plan_tick(self, tick: int, n: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        while len(self._bus_ticks) <= tick:
+            self._bus_ticks.append(self._bus_source.tick())
+        groups: dict[int, list[tuple[int, float]]] = {}
+        for joint, offset in self._bus_ticks[tick]:
             if joint == HOUSEKEEPING:
                 continue
             k = min(int(offset / self.dt_s + 1e-9), n)
-            out.setdefault(k, []).append((joint, float(offset)))
-        return out
+            groups.setdefault(k, []).append((joint, float(offset)))
+        return {k: (np.array([j for j, _ in reads], dtype=np.intp),
+                    np.array([o for _, o in reads], dtype=np.float64))
+                for k, reads in groups.items()}
 
-    def _sample(self, reads: list[tuple[int, float]], t0: float) -> None:
-        qpos, qadr, step = self.data.qpos, self._qadr_list, self.noise.joint_resolution_rad
-        noise = self._joint_noise(len(reads)) if self._joint_std > 0 else None
-        for r, (j, offset) in enumerate(reads):
-            q = float(qpos[qadr[j]]) + (float(noise[r]) if noise is not None else 0.0)
-            self._q_read[j] = round(q / step) * step if step > 0 else q
-            self._q_stamp[j] = t0 + offset
+    def _sample(self, reads: tuple[np.ndarray, np.ndarray], t0: float) -> None:
+        joints, offsets = reads
+        q = self.data.qpos[self._qadr[joints]]
+        if self._joint_std > 0:
+            q = q + self._joint_noise(len(joints))
+        step = self.noise.joint_resolution_rad
+        self._q_read[joints] = np.round(q / step) * step if step > 0 else q
+        self._q_stamp[joints] = t0 + offsets
 
     def _maybe_push(self) -> None:
         p, d = self.params, self.data
