@@ -29,6 +29,7 @@ __all__ = ["ACTION_SIZE", "ActionMapping", "CPGCommand"]
 ACTION_SIZE = 2
 _LEFT_MASK = np.isin(np.arange(6), LEFT_LEGS).astype(np.float64)
 _RIGHT_MASK = np.isin(np.arange(6), RIGHT_LEGS).astype(np.float64)
+_SIDE_SIGN = _RIGHT_MASK - _LEFT_MASK  # -1 left, +1 right
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,9 @@ class ActionMapping:
         a0, a1 = np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE).tolist()
         a0, a1 = min(max(a0, -1.0), 1.0), min(max(a1, -1.0), 1.0)
         rate = nominal_rate_cpm * (1.0 + self.rate_span * a0)
-        scale = _LEFT_MASK * (1.0 - self.turn_span * a1) + _RIGHT_MASK * (1.0 + self.turn_span * a1)
+        # left 1 - turn_span a1, right 1 + turn_span a1 (the same floats, in two numpy ops)
+        scale = (self.turn_span * a1) * _SIDE_SIGN
+        scale += 1.0
         return CPGCommand(rate_cpm=float(rate), hip_scale=scale)
 
     def to_dict(self) -> dict:

@@ -85,13 +85,15 @@ class AttitudeFilter:
 
         Scalar arithmetic: the env runs this every policy step, and numpy's per-call overhead
         on 3-vectors costs more than the math."""
-        gx, gy, gz = (float(v) for v in gyro_radps)
-        ax, ay, az = (float(v) for v in accel_mps2)
-        if not all(math.isfinite(v) for v in (gx, gy, gz, ax, ay, az)):
+        gx, gy, gz = np.asarray(gyro_radps, dtype=np.float64).reshape(3).tolist()
+        ax, ay, az = np.asarray(accel_mps2, dtype=np.float64).reshape(3).tolist()
+        isfinite = math.isfinite
+        if not (isfinite(gx) and isfinite(gy) and isfinite(gz) and isfinite(ax)
+                and isfinite(ay) and isfinite(az)):
             return self.q.copy()  # a NaN sample must not poison the state
         if not self.initialized:
             return self.reset(np.array([ax, ay, az]))
-        w, x, y, z = (float(v) for v in self.q)
+        w, x, y, z = self.q.tolist()
         norm = math.sqrt(ax * ax + ay * ay + az * az)
         lo, hi = self.accel_gate_g
         if lo <= norm / STANDARD_GRAVITY_MPS2 <= hi:

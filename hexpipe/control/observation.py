@@ -57,7 +57,7 @@ def build_observation(
     joint_vel_radps: np.ndarray,
 ) -> np.ndarray:
     """Concatenate the proprioceptive state into the 46-vector the policy sees (float32)."""
-    w, x, y, z = (float(v) for v in np.asarray(quat_wxyz).reshape(4))
+    w, x, y, z = np.asarray(quat_wxyz, dtype=np.float64).reshape(4).tolist()
     norm = math.sqrt(w * w + x * x + y * y + z * z)
     if not norm > 0:
         w, x, y, z, norm = 1.0, 0.0, 0.0, 0.0, 1.0

@@ -83,7 +83,7 @@ class ObservationPipeline:
                 self._prev_stamps = stamps.copy()
             else:  # a round-robin bus: a few joints are new (scalar: cheaper than masks)
                 prev_q, prev_t, vel = self._prev_q, self._prev_stamps, self.joint_vel
-                for j in np.flatnonzero(fresh).tolist():
+                for j in fresh.nonzero()[0].tolist():
                     vel[j] = (q[j] - prev_q[j]) / (stamps[j] - prev_t[j])
                     prev_q[j], prev_t[j] = q[j], stamps[j]
         # Attitude: the device's own quaternion if it has one, else the one filter.

@@ -204,7 +204,7 @@ class HexapodEnv(gym.Env):
         if up_z < self._min_up_z:  # tilt beyond termination.max_tilt_rad
             return True
         if self.cfg.termination.torso_contact_is_fall and self.data.ncon:
-            return bool((self.data.contact.geom == self._torso_geom).any())
+            return self._torso_geom in self.data.contact.geom.ravel().tolist()
         return False
 
     def _stance_mask(self) -> np.ndarray | None:

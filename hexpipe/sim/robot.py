@@ -25,6 +25,7 @@ The numbers come from `hexpipe.control.sensor_model` (presets) and the physical 
 
 from __future__ import annotations
 
+import copy
 from collections import deque
 
 import mujoco
@@ -47,6 +48,7 @@ from hexpipe.sim.params import PhysicalParams, as_params
 from hexpipe.sim.randomization import NominalModel, apply_params
 
 N_JOINTS = len(JOINT_NAMES)
+BUS_CACHE_TICKS = 20_000  # bus ticks replayed from the cache (400 s at 50 Hz)
 
 
 class SimRobot:
@@ -74,12 +76,15 @@ class SimRobot:
         self.keyframe = keyframe
         self.sim_dt_s = sim_dt_s
         self.bus = BusModel(self.sensors.bus, self.policy_dt_s)
-        # The bus schedule is the same in every episode (the model restarts at reset): it is
-        # generated once, by a model of its own that is never reset, and replayed per tick,
-        # grouped by physics step (`_bus_plan`).
+        # The bus schedule is the same in every episode (the model restarts at reset): the
+        # first BUS_CACHE_TICKS ticks are generated once, by a model of their own that is never
+        # reset, and replayed grouped by physics step (`_bus_samples`); an episode that runs
+        # longer continues live from a copy of that model's state at the cache's end.
         self._bus_source = BusModel(self.sensors.bus, self.policy_dt_s)
         self._bus_ticks: list[list[tuple[int, float]]] = []
         self._bus_plans: dict[int, list] = {}
+        self._bus_snapshot: BusModel | None = None
+        self._bus_live: BusModel | None = None
         self._bus_tick = 0
         self.params = PhysicalParams()
         self.bind(model)
@@ -171,7 +176,7 @@ class SimRobot:
         d.xfrc_applied[:] = 0.0
         self._frozen: dict[str, tuple] = {}
         self.bus.reset()
-        self._bus_tick = 0
+        self._bus_tick, self._bus_live = 0, None
         self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
         self._q_stamp = np.full(N_JOINTS, float(d.time))  # start-up reads every servo once
         frame = self._sense()
@@ -203,9 +208,12 @@ class SimRobot:
         t0 = float(d.time)
         step = mujoco.mj_step
         ramp_left, delta, act_all = self._ramp_left, self._ramp_delta, self._act_all
+        noise = None
+        if samples and self._joint_std > 0:  # one draw for the period's reads, in bus order
+            noise = self._joint_noise(sum(len(g) for g in samples.values())).tolist()
         for i in range(n):
             if samples is not None and i in samples:
-                self._sample(samples[i], t0)
+                self._sample(samples[i], t0, noise)
             if ramp_left > 0:
                 ramp_left -= 1
                 if ramp_left == 0:
@@ -226,7 +234,7 @@ class SimRobot:
             self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
             self._q_stamp[:] = float(d.time)
         elif n in samples:
-            self._sample(samples[n], t0)
+            self._sample(samples[n], t0, noise)
 
     def read(self) -> SensorFrame:
         """The frame `obs_latency_steps` reads old (0: now)."""
@@ -247,40 +255,51 @@ class SimRobot:
     def _joint_noise(self, size: int):
         return self.rng.normal(0.0, self._joint_std, size) if self._joint_std > 0 else 0.0
 
-    def _bus_samples(self, n: int) -> dict[int, tuple[np.ndarray, np.ndarray]] | None:
+    def _bus_samples(self, n: int) -> dict[int, list[tuple[int, float]]] | None:
         """{physics step index: (joints, offsets_s)}: the reads of this period (the bus
         model's next tick), each taken from the state at the last physics step at or before
         its reply's arrival."""
         if self.bus.kind == "ideal":
             return None
-        plan = self._bus_plans.setdefault(n, [])
         tick = self._bus_tick
-        self._bus_tick += 1
+        self._bus_tick = tick + 1
+        plan = self._bus_plans.get(n)
+        if plan is not None and tick < len(plan):
+            return plan[tick]
+        if tick >= BUS_CACHE_TICKS:  # a long episode: on from the cache's end, live
+            if self._bus_live is None:
+                self._bus_live = copy.deepcopy(self._bus_snapshot)
+            return self._group_reads(self._bus_live.tick(), n)
+        raw = self._bus_ticks
+        while len(raw) <= tick:
+            raw.append(self._bus_source.tick())
+            if len(raw) == BUS_CACHE_TICKS:
+                self._bus_snapshot = copy.deepcopy(self._bus_source)
+        plan = self._bus_plans.setdefault(n, [])
         while len(plan) <= tick:
-            plan.append(self._plan_tick(len(plan), n))
+            plan.append(self._group_reads(raw[len(plan)], n))
         return plan[tick]
 
-    def _plan_tick(self, tick: int, n: int) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        while len(self._bus_ticks) <= tick:
-            self._bus_ticks.append(self._bus_source.tick())
+    def _group_reads(self, reads: list[tuple[int, float]],
+                     n: int) -> dict[int, list[tuple[int, float]]]:
         groups: dict[int, list[tuple[int, float]]] = {}
-        for joint, offset in self._bus_ticks[tick]:
+        for joint, offset in reads:
             if joint == HOUSEKEEPING:
                 continue
             k = min(int(offset / self.dt_s + 1e-9), n)
             groups.setdefault(k, []).append((joint, float(offset)))
-        return {k: (np.array([j for j, _ in reads], dtype=np.intp),
-                    np.array([o for _, o in reads], dtype=np.float64))
-                for k, reads in groups.items()}
+        return groups
 
-    def _sample(self, reads: tuple[np.ndarray, np.ndarray], t0: float) -> None:
-        joints, offsets = reads
-        q = self.data.qpos[self._qadr[joints]]
-        if self._joint_std > 0:
-            q = q + self._joint_noise(len(joints))
-        step = self.noise.joint_resolution_rad
-        self._q_read[joints] = np.round(q / step) * step if step > 0 else q
-        self._q_stamp[joints] = t0 + offsets
+    def _sample(self, reads: list[tuple[int, float]], t0: float,
+                noise: list[float] | None) -> None:
+        """The reads of one physics step (scalar: 1-2 joints, cheaper than fancy indexing);
+        `noise`: the period's joint noise, consumed from the front."""
+        qpos, qadr, step = self.data.qpos, self._qadr_list, self.noise.joint_resolution_rad
+        q_read, q_stamp = self._q_read, self._q_stamp
+        for j, offset in reads:
+            q = float(qpos[qadr[j]]) + (noise.pop(0) if noise is not None else 0.0)
+            q_read[j] = round(q / step) * step if step > 0 else q
+            q_stamp[j] = t0 + offset
 
     def _maybe_push(self) -> None:
         p, d = self.params, self.data
