@@ -77,15 +77,19 @@ class ObservationPipeline:
             self._prev_stamps = stamps.copy()
         else:
             fresh = stamps > self._prev_stamps
-            if fresh.all():
+            idx = fresh.nonzero()[0]
+            if len(idx) == N_JOINTS:
                 self.joint_vel = (q - self._prev_q) / (stamps - self._prev_stamps)
                 self._prev_q = q.copy()
                 self._prev_stamps = stamps.copy()
-            else:  # a round-robin bus: a few joints are new (scalar: cheaper than masks)
+            elif len(idx):  # a round-robin bus: a few joints are new (on Python floats:
+                # cheaper than masks or numpy scalars; the same IEEE arithmetic)
                 prev_q, prev_t, vel = self._prev_q, self._prev_stamps, self.joint_vel
-                for j in fresh.nonzero()[0].tolist():
-                    vel[j] = (q[j] - prev_q[j]) / (stamps[j] - prev_t[j])
-                    prev_q[j], prev_t[j] = q[j], stamps[j]
+                qs, ts = q[idx].tolist(), stamps[idx].tolist()
+                pq, pt = prev_q[idx].tolist(), prev_t[idx].tolist()
+                vel[idx] = [(a - b) / (c - d) for a, b, c, d in zip(qs, pq, ts, pt)]
+                prev_q[idx] = qs
+                prev_t[idx] = ts
         # Attitude: the device's own quaternion if it has one, else the one filter.
         gyro, accel = frame.gyro_body_radps, frame.accel_body_mps2
         if frame.quat_wxyz is not None:

@@ -183,10 +183,10 @@ class HexapodEnv(gym.Env):
         action = np.minimum(np.maximum(action, -1.0), 1.0)
         robot, data = self.robot, self.data
         robot.command(self._joint_targets(action), self.dt)
-        x_before = data.qpos[0]
+        x_before = float(data.qpos[0])
         robot.advance(self.dt)
         self.steps += 1
-        forward_speed = (data.qpos[0] - x_before) / self.dt
+        forward_speed = (float(data.qpos[0]) - x_before) / self.dt
         fell = self._fell()
         terms = reward_terms(forward_speed, self.cfg.v_tar_mps, data.qpos[3:7], fell,
                              self.cfg.reward)

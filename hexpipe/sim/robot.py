@@ -341,7 +341,8 @@ class SimRobot:
         extra = {"joint_pos_stamps_s": stamps, "lin_vel_body_mps": vel}
         if self.ground_truth:
             extra["ground_truth"] = self.truth_summary()
-        return SensorFrame(stamp_s=t, joint_pos_rad=q, joint_pos_stamp_s=float(stamps.min()),
+        return SensorFrame(stamp_s=t, joint_pos_rad=q,
+                           joint_pos_stamp_s=float(np.minimum.reduce(stamps)),
                            gyro_body_radps=gyro, accel_body_mps2=accel, imu_stamp_s=imu_stamp,
                            quat_wxyz=None, extra=extra)
 
