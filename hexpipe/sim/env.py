@@ -199,7 +199,7 @@ class HexapodEnv(gym.Env):
 
     # ---- physics-side details ------------------------------------------------------------
     def _fell(self) -> bool:
-        x, y = self.data.qpos[4], self.data.qpos[5]
+        x, y = self.data.qpos[4:6].tolist()
         up_z = 1.0 - 2.0 * (x * x + y * y)  # body z axis . world z
         if up_z < self._min_up_z:  # tilt beyond termination.max_tilt_rad
             return True
