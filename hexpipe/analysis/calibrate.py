@@ -29,10 +29,12 @@ zero torso velocity is wrong) is left out of the residuals.
 Residuals: joint positions (sigma 0.01 rad) and, with an IMU, the gyro (0.5 rad/s) and the
 gravity direction in the torso frame (0.02, i.e. tilt; yaw drifts so it is not used).
 
-Intervals: from the Jacobian at the solution, cov = s^2 (J^T J)^-1 with s^2 the residual
-variance; 95 % = +- 1.96 sigma in the fitted coordinate, mapped back to the value. A parameter
-is frozen at nominal when it ends at a bound, its interval covers the nominal, or its
-half-width exceeds 50 % of its value.
+Intervals: from the Jacobian at the solution, the window-cluster sandwich covariance
+(`window_robust_sigma`: residuals may be correlated in any way inside a window, windows are
+independent), 95 % = +- t(0.975, windows - 1) sigma in the fitted coordinate, mapped back to
+the value; a direction the data do not constrain gives an infinite interval. A parameter is
+frozen at nominal when it ends at a bound, its interval covers the nominal, or its half-width
+exceeds 50 % of its value.
 """
 
 from __future__ import annotations
@@ -392,6 +394,19 @@ class WindowSim:
         r = np.concatenate(parts)
         return np.where(np.isfinite(r), r, 1e3)
 
+    def residual_blocks(self, joints_only: bool) -> list[int]:
+        """Length of each window's part of `residuals` (the windows' residuals are
+        concatenated in window order)."""
+        out = []
+        for wi, w in enumerate(self.windows):
+            lg = self.logs[w.log]
+            n = len(self.joint_samples[wi][0])
+            if lg.has_imu and not joints_only:
+                skip = max(1, int(round(self.transient_s / float(lg.t_s[1] - lg.t_s[0]))))
+                n += (w.n - skip) * 5  # gyro 3 + tilt 2 per grid sample
+            out.append(n)
+        return out
+
     def joint_rmse(self, sim) -> np.ndarray:
         """Per joint RMSE [rad] over the windows (after the transient)."""
         qj = sim[0]
@@ -403,6 +418,55 @@ class WindowSim:
             np.add.at(se, jj[ok], e[ok] ** 2)
             np.add.at(cnt, jj[ok], 1.0)
         return np.sqrt(se / np.maximum(cnt, 1.0))
+
+
+def independent_sigma(J: np.ndarray, r: np.ndarray, rel_tol: float = 1e-9) -> np.ndarray:
+    """The classic s^2 (J^T J)^-1 standard errors (every residual independent); an
+    unconstrained direction gives inf."""
+    J, r = np.asarray(J, dtype=np.float64), np.asarray(r, dtype=np.float64)
+    s2 = float(np.sum(r ** 2)) / max(len(r) - J.shape[1], 1)
+    lam, V = np.linalg.eigh(J.T @ J)
+    good = lam > rel_tol * max(float(lam.max()), 1e-300)
+    sig = np.sqrt(np.clip(np.diag(s2 * (V[:, good] / lam[good]) @ V[:, good].T), 0, None))
+    if (~good).any():
+        sig[(np.abs(V[:, ~good]) > 1e-6).any(axis=1)] = np.inf
+    return sig
+
+
+def window_robust_sigma(J: np.ndarray, r: np.ndarray, blocks: list[int],
+                        rel_tol: float = 1e-9) -> tuple[np.ndarray, float]:
+    """Standard errors of the fitted coordinates that allow any correlation inside a window
+    (the cluster-robust "sandwich" covariance, windows as the clusters), and the two-sided
+    95 % quantile to scale them with (Student t with windows - 1 degrees of freedom).
+
+    The residuals of one window are strongly correlated in time (a servo lag or a wrong mass
+    shows in every sample of it), so the classic s^2 (J^T J)^-1, which counts every sample as
+    independent, is far too narrow. Windows are re-initialised from the log, so they are
+    treated as independent of each other:
+        cov = G / (G - 1) A^-1 (sum_w J_w^T r_w r_w^T J_w) A^-1,   A = J^T J.
+    A direction the data do not constrain (an eigenvalue of A below `rel_tol` of the largest)
+    gives an infinite error to every parameter with weight on it; fewer than 2 windows: inf.
+    """
+    J = np.asarray(J, dtype=np.float64)
+    r = np.asarray(r, dtype=np.float64)
+    p = J.shape[1]
+    edges = np.concatenate([[0], np.cumsum(blocks)]).astype(int)
+    G = len(blocks)
+    if edges[-1] != len(r) or G < 2 or not np.all(np.isfinite(J)):
+        return np.full(p, np.inf), float("inf")
+    from scipy.stats import t as student_t
+
+    A = J.T @ J
+    lam, V = np.linalg.eigh(A)
+    good = lam > rel_tol * max(float(lam.max()), 1e-300)
+    A_inv = (V[:, good] / lam[good]) @ V[:, good].T
+    scores = np.stack([J[a:b].T @ r[a:b] for a, b in zip(edges[:-1], edges[1:])])
+    meat = scores.T @ scores
+    cov = (G / (G - 1)) * A_inv @ meat @ A_inv
+    sig = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    unconstrained = (np.abs(V[:, ~good]) > 1e-6).any(axis=1) if (~good).any() else np.zeros(p, bool)
+    sig[unconstrained] = np.inf
+    return sig, float(student_t.ppf(0.975, G - 1))
 
 
 def _gravity_body(quat: np.ndarray) -> np.ndarray:
@@ -579,21 +643,26 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
     if cont and J is None:
         J = jac(x)
     r = fun(x)
-    cost_after = float(np.sum(r ** 2))
 
     table: dict = {}
     final = dict(nominal_val)
     if cont:
-        dof = max(len(r) - len(cont), 1)
-        s2 = cost_after / dof
-        try:
-            cov = s2 * np.linalg.pinv(J.T @ J)
-            sig = np.sqrt(np.clip(np.diag(cov), 0, None))
-        except np.linalg.LinAlgError:
-            sig = np.full(len(cont), np.inf)
+        sig_iid = independent_sigma(J, r)  # the classic one, for comparison
+        if len(ws.windows) >= 2:
+            sig, quantile = window_robust_sigma(J, r, ws.residual_blocks(joints_only))
+            notes.append(f"95 % intervals: window-cluster sandwich over {len(ws.windows)} "
+                         f"windows (t quantile {quantile:.2f}), median "
+                         f"{np.nanmedian(sig / np.maximum(sig_iid, 1e-300)):.1f}x the width of "
+                         "intervals that assume independent residuals")
+        else:
+            sig, quantile = sig_iid, 1.96
+            notes.append("one window: the 95 % intervals assume independent residuals and are "
+                         "too narrow; give more windows (a longer log, --max-windows)")
         for i, n in enumerate(cont):
             v = float(np.exp(x[i]))
-            lo_v, hi_v = float(np.exp(x[i] - 1.96 * sig[i])), float(np.exp(x[i] + 1.96 * sig[i]))
+            with np.errstate(over="ignore"):
+                lo_v = float(np.exp(x[i] - quantile * sig[i]))
+                hi_v = float(np.exp(x[i] + quantile * sig[i]))
             nom = nominal_val[n]
             reason = None
             if x[i] - lo[i] < 1e-3 or hi[i] - x[i] < 1e-3:
@@ -603,7 +672,9 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
             elif (hi_v - lo_v) / 2 > 0.5 * v:
                 reason = "interval half-width above 50 % of the value"
             table[n] = {"value": v, "nominal": nom, "ci95": [lo_v, hi_v], "frozen": reason is not None,
-                        "reason": reason, "fitted": True}
+                        "reason": reason, "fitted": True,
+                        "ci95_independent": [float(np.exp(x[i] - 1.96 * sig_iid[i])),
+                                             float(np.exp(x[i] + 1.96 * sig_iid[i]))]}
             final[n] = nom if reason else v
     for n, why in frozen_why.items():
         table[n] = {"value": nominal_val[n], "nominal": nominal_val[n], "ci95": None,
