@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from hexpipe.analysis.calibrate import independent_sigma, window_robust_sigma
 
@@ -65,3 +66,32 @@ def test_unconstrained_direction_is_infinitely_uncertain():
     assert np.isinf(sig[0]) and np.isinf(sig[1]) and np.isfinite(sig[2])
     # fewer than two windows: no estimate of the between-window spread
     assert np.isinf(window_robust_sigma(J[:, :2], r, [len(r)])[0]).all()
+
+
+@pytest.mark.slow
+def test_parameter_the_gait_does_not_excite_is_frozen(tmp_path):
+    """A real fit: the ankles only hold position (ankle_rad 0), so their dry friction hardly
+    shows; calibrate must freeze it at nominal, while kp_knee (excited) stays fitted. The
+    independent-residual interval would have claimed frictionloss_ankle != 1 (measured: 0.89,
+    classic [0.85, 0.93], sandwich [0.76, 1.04]). ~20 s of CPU."""
+    from hexpipe.analysis import calibrate as C
+    from hexpipe.analysis.replay import load_replay_model
+    from hexpipe.analysis.sim_recording import record_sim_gait
+    from hexpipe.logs import read_log
+    from hexpipe.sim.params import PhysicalParams
+
+    true = PhysicalParams(friction=0.45, torso_mass_scale=1.2, kp_scale=(0.72,) * 18)
+    model_true, _ = load_replay_model("flat", 0, tmp_path, true)
+    log = record_sim_gait(tmp_path / "a.mcap", duration_s=5.0, model=model_true, freq_hz=1.0,
+                          positions_only=True, imu=False, ground_truth=False, ankle_rad=0.0)
+    model, _ = load_replay_model("flat", 0, tmp_path, None)
+    data = [C.prepare_for_calibration(read_log(str(log)), float(model.opt.timestep), 0.0)]
+    ws = C.WindowSim(model, data, C.choose_windows(data, 1.0, 4))
+    assert len(ws.windows) == 3
+    res = C.fit(ws, C.parse_fit("kp_knee,frictionloss_ankle"), max_nfev=5)
+    fl, kp = res.table["frictionloss_ankle"], res.table["kp_knee"]
+    assert fl["frozen"] and fl["reason"] == "95 % interval covers the nominal"
+    lo, hi = fl["ci95_independent"]
+    assert not lo <= 1.0 <= hi  # the classic interval would not have frozen it
+    assert res.params.kind_frictionloss_scale[2] == 1.0  # written at nominal
+    assert not kp["frozen"] and kp["value"] == pytest.approx(0.72, rel=0.05)
