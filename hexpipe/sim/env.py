@@ -183,10 +183,10 @@ class HexapodEnv(gym.Env):
         action = np.minimum(np.maximum(action, -1.0), 1.0)
         robot, data = self.robot, self.data
         robot.command(self._joint_targets(action), self.dt)
-        x_before = data.qpos[0]
+        x_before = float(data.qpos[0])
         robot.advance(self.dt)
         self.steps += 1
-        forward_speed = (data.qpos[0] - x_before) / self.dt
+        forward_speed = (float(data.qpos[0]) - x_before) / self.dt
         fell = self._fell()
         terms = reward_terms(forward_speed, self.cfg.v_tar_mps, data.qpos[3:7], fell,
                              self.cfg.reward)
@@ -205,12 +205,12 @@ class HexapodEnv(gym.Env):
 
     # ---- physics-side details ------------------------------------------------------------
     def _fell(self) -> bool:
-        x, y = self.data.qpos[4], self.data.qpos[5]
+        x, y = self.data.qpos[4:6].tolist()
         up_z = 1.0 - 2.0 * (x * x + y * y)  # body z axis . world z
         if up_z < self._min_up_z:  # tilt beyond termination.max_tilt_rad
             return True
         if self.cfg.termination.torso_contact_is_fall and self.data.ncon:
-            return bool((self.data.contact.geom == self._torso_geom).any())
+            return self._torso_geom in self.data.contact.geom.ravel().tolist()
         return False
 
     def _stance_mask(self) -> np.ndarray | None:

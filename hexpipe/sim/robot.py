@@ -25,6 +25,7 @@ The numbers come from `hexpipe.control.sensor_model` (presets) and the physical 
 
 from __future__ import annotations
 
+import copy
 from collections import deque
 
 import mujoco
@@ -48,6 +49,7 @@ from hexpipe.sim.params import PhysicalParams, as_params
 from hexpipe.sim.randomization import NominalModel, apply_params
 
 N_JOINTS = len(JOINT_NAMES)
+BUS_CACHE_TICKS = 20_000  # bus ticks replayed from the cache (400 s at 50 Hz)
 
 
 class SimRobot:
@@ -75,6 +77,16 @@ class SimRobot:
         self.keyframe = keyframe
         self.sim_dt_s = sim_dt_s
         self.bus = BusModel(self.sensors.bus, self.policy_dt_s)
+        # The bus schedule is the same in every episode (the model restarts at reset): the
+        # first BUS_CACHE_TICKS ticks are generated once, by a model of their own that is never
+        # reset, and replayed grouped by physics step (`_bus_samples`); an episode that runs
+        # longer continues live from a copy of that model's state at the cache's end.
+        self._bus_source = BusModel(self.sensors.bus, self.policy_dt_s)
+        self._bus_ticks: list[list[tuple[int, float]]] = []
+        self._bus_plans: dict[int, list] = {}
+        self._bus_snapshot: BusModel | None = None
+        self._bus_live: BusModel | None = None
+        self._bus_tick = 0
         self.params = PhysicalParams()
         self.bind(model)
 
@@ -109,6 +121,7 @@ class SimRobot:
         self.ctrl_hi = m.actuator_ctrlrange[self._act, 1].copy()
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
         self._qadr_list = [int(a) for a in self._qadr]
+        self._bus_plans = {}  # grouped by this model's physics step
         self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
         self.torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
         touch = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{leg}_foot_touch")
@@ -177,6 +190,7 @@ class SimRobot:
         d.xfrc_applied[:] = 0.0
         self._frozen: dict[str, tuple] = {}
         self.bus.reset()
+        self._bus_tick, self._bus_live = 0, None
         self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
         self._q_stamp = np.full(N_JOINTS, float(d.time))  # start-up reads every servo once
         frame = self._sense()
@@ -207,24 +221,30 @@ class SimRobot:
         torque = self._fault_torque_active()
         drag = self.drag
         t0 = float(d.time)
+        step = mujoco.mj_step
+        ramp_left, delta, act_all = self._ramp_left, self._ramp_delta, self._act_all
+        noise = None
+        if samples and self._joint_std > 0:  # one draw for the period's reads, in bus order
+            noise = self._joint_noise(sum(len(g) for g in samples.values())).tolist()
         for i in range(n):
             if samples is not None and i in samples:
-                self._sample(samples[i], t0)
-            if self._ramp_left > 0:
-                self._ramp_left -= 1
-                if self._ramp_left == 0:
+                self._sample(samples[i], t0, noise)
+            if ramp_left > 0:
+                ramp_left -= 1
+                if ramp_left == 0:
                     self._set_ctrl(self.targets)
-                elif self._act_all:
-                    np.add(ctrl, self._ramp_delta, out=ctrl)
+                elif act_all:
+                    np.add(ctrl, delta, out=ctrl)
                 else:
-                    ctrl[self._act] += self._ramp_delta
+                    ctrl[self._act] += delta
             if torque:
                 self._apply_fault_torque()
             if drag is None:
-                mujoco.mj_step(m, d)
+                step(m, d)
             else:
                 drag.step(m, d)
             buf[i] = sd_imu
+        self._ramp_left = ramp_left
         # The DLPF over this period's samples in one go: y_n = y_{n-1} + a (x_n - y_{n-1}).
         decay, weights = self._dlpf_weights[n]
         self._imu = decay * self._imu + (weights * buf).sum(axis=0)
@@ -232,7 +252,7 @@ class SimRobot:
             self._q_read = self._quantize(d.qpos[self._qadr] + self._joint_noise(N_JOINTS))
             self._q_stamp[:] = float(d.time)
         elif n in samples:
-            self._sample(samples[n], t0)
+            self._sample(samples[n], t0, noise)
 
     def read(self) -> SensorFrame:
         """The frame `obs_latency_steps` reads old (0: now)."""
@@ -254,25 +274,50 @@ class SimRobot:
         return self.rng.normal(0.0, self._joint_std, size) if self._joint_std > 0 else 0.0
 
     def _bus_samples(self, n: int) -> dict[int, list[tuple[int, float]]] | None:
-        """{physics step index: [(joint, offset_s)]}: the reads of this period, each taken
-        from the state at the last physics step at or before its reply's arrival."""
+        """{physics step index: (joints, offsets_s)}: the reads of this period (the bus
+        model's next tick), each taken from the state at the last physics step at or before
+        its reply's arrival."""
         if self.bus.kind == "ideal":
             return None
-        out: dict[int, list[tuple[int, float]]] = {}
-        for joint, offset in self.bus.tick():
+        tick = self._bus_tick
+        self._bus_tick = tick + 1
+        plan = self._bus_plans.get(n)
+        if plan is not None and tick < len(plan):
+            return plan[tick]
+        if tick >= BUS_CACHE_TICKS:  # a long episode: on from the cache's end, live
+            if self._bus_live is None:
+                self._bus_live = copy.deepcopy(self._bus_snapshot)
+            return self._group_reads(self._bus_live.tick(), n)
+        raw = self._bus_ticks
+        while len(raw) <= tick:
+            raw.append(self._bus_source.tick())
+            if len(raw) == BUS_CACHE_TICKS:
+                self._bus_snapshot = copy.deepcopy(self._bus_source)
+        plan = self._bus_plans.setdefault(n, [])
+        while len(plan) <= tick:
+            plan.append(self._group_reads(raw[len(plan)], n))
+        return plan[tick]
+
+    def _group_reads(self, reads: list[tuple[int, float]],
+                     n: int) -> dict[int, list[tuple[int, float]]]:
+        groups: dict[int, list[tuple[int, float]]] = {}
+        for joint, offset in reads:
             if joint == HOUSEKEEPING:
                 continue
             k = min(int(offset / self.dt_s + 1e-9), n)
-            out.setdefault(k, []).append((joint, float(offset)))
-        return out
+            groups.setdefault(k, []).append((joint, float(offset)))
+        return groups
 
-    def _sample(self, reads: list[tuple[int, float]], t0: float) -> None:
+    def _sample(self, reads: list[tuple[int, float]], t0: float,
+                noise: list[float] | None) -> None:
+        """The reads of one physics step (scalar: 1-2 joints, cheaper than fancy indexing);
+        `noise`: the period's joint noise, consumed from the front."""
         qpos, qadr, step = self.data.qpos, self._qadr_list, self.noise.joint_resolution_rad
-        noise = self._joint_noise(len(reads)) if self._joint_std > 0 else None
-        for r, (j, offset) in enumerate(reads):
-            q = float(qpos[qadr[j]]) + (float(noise[r]) if noise is not None else 0.0)
-            self._q_read[j] = round(q / step) * step if step > 0 else q
-            self._q_stamp[j] = t0 + offset
+        q_read, q_stamp = self._q_read, self._q_stamp
+        for j, offset in reads:
+            q = float(qpos[qadr[j]]) + (noise.pop(0) if noise is not None else 0.0)
+            q_read[j] = round(q / step) * step if step > 0 else q
+            q_stamp[j] = t0 + offset
 
     def _maybe_push(self) -> None:
         p, d = self.params, self.data
@@ -314,7 +359,8 @@ class SimRobot:
         extra = {"joint_pos_stamps_s": stamps, "lin_vel_body_mps": vel}
         if self.ground_truth:
             extra["ground_truth"] = self.truth_summary()
-        return SensorFrame(stamp_s=t, joint_pos_rad=q, joint_pos_stamp_s=float(stamps.min()),
+        return SensorFrame(stamp_s=t, joint_pos_rad=q,
+                           joint_pos_stamp_s=float(np.minimum.reduce(stamps)),
                            gyro_body_radps=gyro, accel_body_mps2=accel, imu_stamp_s=imu_stamp,
                            quat_wxyz=None, extra=extra)
 
