@@ -76,6 +76,9 @@ class EstimatorConfig:
     leak_tau_s: float = bounded(1.0, gt=0, le=100)  # leak of the integrated accel velocity [s]
     gravity_mps2: float = bounded(GRAVITY_MPS2, gt=9, lt=10.5)
     max_leg_speed_mps: float = bounded(1.5, gt=0, le=10)  # faster leg-odometry samples: glitches
+    # Slip rejection: a stance leg whose odometry velocity is further than this from the
+    # median of the stance legs' is slipping (or not touching): left out. 0: off (all kept).
+    slip_tol_mps: float = bounded(0.0, ge=0, le=10)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -98,6 +101,21 @@ class BodyVelocityEstimator:
         self.v_body_mps = np.zeros(3)
         self.v_leg_mps: np.ndarray | None = None  # last leg-odometry sample (for logging)
         self._prev_feet: np.ndarray | None = None
+        self.legs_used = 0  # stance legs the last leg-odometry sample averaged
+
+    @staticmethod
+    def _consistent(v_legs: np.ndarray, ok: np.ndarray, tol_mps: float) -> np.ndarray:
+        """Legs whose velocity is within `tol_mps` of the median of the `ok` legs'.
+
+        A foot on the ground moves with the body (all stance legs agree); a slipping foot,
+        or one the CPG phase calls stance but that hangs over a hole, does not. The median
+        of 3 or more legs ignores one such leg; if none agrees, the median leg is kept."""
+        med = np.median(v_legs[ok], axis=0)
+        dist = np.linalg.norm(v_legs - med, axis=1)
+        keep = dist <= tol_mps
+        if not (keep & ok).any():
+            keep = dist <= dist[ok].min()
+        return keep
 
     def update(self, gyro_radps: np.ndarray, accel_with_gravity_mps2: np.ndarray,
                quat_wxyz: np.ndarray, joint_pos_rad: np.ndarray, stance_mask: np.ndarray,
@@ -119,10 +137,14 @@ class BodyVelocityEstimator:
         feet = foot_positions_body(joint_pos_rad, self.spec)
         stance = np.asarray(stance_mask, dtype=bool).reshape(6)
         self.v_leg_mps = None
+        self.legs_used = 0
         if self._prev_feet is not None and stance.any():
             dp_dt = (feet - self._prev_feet) / dt
             v_legs = -(dp_dt + np.cross(omega, feet))[stance]
             ok = np.linalg.norm(v_legs, axis=1) <= cfg.max_leg_speed_mps
+            if cfg.slip_tol_mps > 0 and ok.sum() >= 3:
+                ok = ok & self._consistent(v_legs, ok, cfg.slip_tol_mps)
+            self.legs_used = int(ok.sum())
             if ok.any():
                 self.v_leg_mps = v_legs[ok].mean(axis=0)
                 gain = dt / (cfg.leg_tau_s + dt)

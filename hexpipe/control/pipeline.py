@@ -27,9 +27,11 @@ from hexpipe.control.attitude import AttitudeFilter
 from hexpipe.control.estimator import BodyVelocityEstimator, EstimatorConfig
 from hexpipe.control.frame import SensorFrame, joint_stamps
 from hexpipe.control.observation import build_observation
+from hexpipe.control.quaternion import remove_yaw
 
 N_JOINTS = 18
 LinVelSource = Literal["true", "estimated"]
+AttitudeObs = Literal["quat", "heading_free"]
 
 
 class ObservationPipeline:
@@ -42,12 +44,19 @@ class ObservationPipeline:
             the robot, falls back to the estimator).
         estimator: estimator settings.
         attitude_tau_s: attitude filter time constant [s].
+        attitude_obs: what the observation's quaternion slot holds: "quat" the filter's
+            orientation (its yaw the integral of the biased gyro), "heading_free" the same
+            with the yaw removed (`quaternion.remove_yaw`: roll and pitch only, z slot 0).
     """
 
     def __init__(self, period_s: float, lin_vel_source: LinVelSource = "estimated",
-                 estimator: EstimatorConfig | None = None, attitude_tau_s: float = 1.0) -> None:
+                 estimator: EstimatorConfig | None = None, attitude_tau_s: float = 1.0,
+                 attitude_obs: AttitudeObs = "quat") -> None:
         if lin_vel_source not in ("true", "estimated"):
             raise ValueError(f"lin_vel_source {lin_vel_source!r} is not 'true' or 'estimated'")
+        if attitude_obs not in ("quat", "heading_free"):
+            raise ValueError(f"attitude_obs {attitude_obs!r} is not 'quat' or 'heading_free'")
+        self.heading_free = attitude_obs == "heading_free"
         self.period_s = float(period_s)
         self.lin_vel_source = lin_vel_source
         self.estimator = BodyVelocityEstimator(self.period_s, estimator)
@@ -111,4 +120,5 @@ class ObservationPipeline:
             q_now = q + self.joint_vel * np.where(np.isfinite(age), age, 0.0)
             self.lin_vel = self.estimator.update(gyro, accel, self.quat, q_now, self.stance,
                                                  dt_s=dt if dt < np.inf else None)
-        return build_observation(self.quat, self.lin_vel, gyro, q, self.joint_vel)
+        quat_obs = remove_yaw(self.quat) if self.heading_free else self.quat
+        return build_observation(quat_obs, self.lin_vel, gyro, q, self.joint_vel)

@@ -103,6 +103,9 @@ class SensorConfig:
     # lin_vel_noise_mps noise (sim only; the robot has none and falls back to the estimator).
     lin_vel_source: Literal["true", "estimated"] = "true"
     attitude_tau_s: float = bounded(1.0, gt=0, le=100)  # attitude filter time constant [s]
+    # The observation's quaternion: "quat" the filter's (yaw = integral of the biased gyro),
+    # "heading_free" yaw removed (roll/pitch only; docs/method.md "Heading-free attitude").
+    attitude_obs: Literal["quat", "heading_free"] = "quat"
 
     @property
     def noise(self) -> SensorNoise:

@@ -229,6 +229,12 @@ class HopfCPG:
         s = np.repeat(self._psi, 3) + phase_rad
         self._y[:] = self._sqrt_sigma * self.params.amplitude_R * np.exp(1j * s)
 
+    def scale_radius(self, fraction: float) -> None:
+        """Shrink (or grow) every oscillator's radius by `fraction`, phases kept: e.g. a
+        network at rest (radius ~0) that grows onto its limit cycle at rate sigma R^2."""
+        self._uv_cache = None
+        self._y *= float(fraction)
+
     def set_state(self, state: np.ndarray) -> None:
         """Set the oscillators from a paper-frame state (18, 2) [u, v]."""
         self._uv_cache = None

@@ -30,12 +30,15 @@ comes from `hexpipe.control.pipeline.ObservationPipeline` (the same code the rob
 Observation and action latencies (integer policy periods) come from the parameter set.
 
 ## Reward (hexpipe.sim.rewards; each term in `info["reward_terms"]`)
-r = lambda_v r_v - lambda_theta r_theta - fall_penalty * fell, with v the forward speed along
-the start heading (world x, from the torso displacement over the policy period).
+r = lambda_v r_v - lambda_theta r_theta - fall_penalty * fell - lambda_action_rate |da|^2,
+with v the forward speed along the start heading (world x, from the torso displacement over
+the last `reward.speed_window_s`, or the policy period when 0).
 
 ## Start, termination, truncation
 Reset to the `home` keyframe (feet on the terrain's flat spawn pad) and a CPG already on its
-limit cycle. Terminated on a fall: body tilt (angle of the body z axis from vertical) above
+limit cycle ("walking"), or (CPG env, reset option `start="standing"` or a share
+`standing_start_prob` of episodes) a CPG at rest: radius STANDING_RADIUS_FRAC R, growing onto
+its cycle, so the robot starts standing still. Terminated on a fall: body tilt (angle of the body z axis from vertical) above
 `termination.max_tilt_rad` (0.8 rad) or the torso box touching the ground. Truncated at
 `episode_s` (20 s).
 
@@ -65,11 +68,16 @@ from hexpipe.robot.names import SENSOR_ACC, SENSOR_GYRO
 from hexpipe.sim.env_config import EnvConfig, upgrade_env_dict
 from hexpipe.sim.params import as_params
 from hexpipe.sim.randomization import sample_params
-from hexpipe.sim.rewards import reward_terms
+from hexpipe.sim.rewards import SpeedWindow, reward_terms
 from hexpipe.sim.robot import SimRobot
 from hexpipe.sim.scene import load_scene
 
 GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])
+# A standing start's CPG radius, as a fraction of R: the Hopf oscillator's rest (radius 0) is
+# an equilibrium it never leaves, so "at rest" is this close to it; it reaches 90 % of R in
+# about ln(1 / 1e-3) / (sigma R^2) = 0.7 s at sigma 10.
+STANDING_RADIUS_FRAC = 1e-3
+START_MODES = ("walking", "standing")
 
 
 def resolve_config(config: EnvConfig | dict | None = None, **overrides) -> EnvConfig:
@@ -116,12 +124,17 @@ class HexapodEnv(gym.Env):
                               sim_dt_s=c.sim_dt_s)
         self.pipeline = ObservationPipeline(self.dt, self.cfg.sensors.lin_vel_source,
                                             self.cfg.estimator,
-                                            attitude_tau_s=self.cfg.sensors.attitude_tau_s)
+                                            attitude_tau_s=self.cfg.sensors.attitude_tau_s,
+                                            attitude_obs=self.cfg.sensors.attitude_obs)
         self._bind_model()
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.action_size,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
         self.params = self.robot.params
         self.robot_seed = self.cpg_seed = 0
+        self.start = "walking"
+        r = self.cfg.reward
+        self._speed = SpeedWindow(max(1, int(round(r.speed_window_s / self.dt))), self.dt)
+        self._prev_action = np.zeros(self.action_size)
 
     # ---- helpers -------------------------------------------------------------------------
     def _bind_model(self) -> None:
@@ -168,10 +181,20 @@ class HexapodEnv(gym.Env):
         # The robot's and the CPG's randomness: their own streams, seeded from the episode's
         # (`ControlLoop` + `SimBackend` given these seeds reproduce the episode exactly).
         self.robot_seed, self.cpg_seed = (int(x) for x in rng.integers(0, 2**63, size=2))
+        start = (options or {}).get("start")
+        if start is None:  # draw only when asked to: older configs keep their random streams
+            start = ("standing" if self.cfg.standing_start_prob > 0
+                     and rng.random() < self.cfg.standing_start_prob else "walking")
+        if start not in START_MODES:
+            raise HexpipeError(f"reset option start = {start!r}; use one of "
+                               f"{', '.join(START_MODES)}")
+        self.start = start
         frame = self.robot.reset(params, np.random.default_rng(self.robot_seed))
         self.params = params
         self._reset_controller(np.random.default_rng(self.cpg_seed))
         self.steps = 0
+        self._speed.reset(float(self.data.qpos[0]))
+        self._prev_action = np.zeros(self.action_size)  # the open-loop CPG's command
         self.pipeline.reset()
         obs = self.pipeline.update(frame, self._stance_mask())
         return obs, {"randomization": params.to_dict()}
@@ -187,10 +210,13 @@ class HexapodEnv(gym.Env):
         robot.advance(self.dt)
         self.steps += 1
         forward_speed = (data.qpos[0] - x_before) / self.dt
+        reward_speed = self._speed.push(float(data.qpos[0]))
         fell = self._fell()
-        terms = reward_terms(forward_speed, self.cfg.v_tar_mps, data.qpos[3:7], fell,
-                             self.cfg.reward)
-        reward = terms["velocity"] + terms["orientation"] + terms["fall"]
+        change = action - self._prev_action
+        self._prev_action = action
+        terms = reward_terms(reward_speed, self.cfg.v_tar_mps, data.qpos[3:7], fell,
+                             self.cfg.reward, float(change @ change))
+        reward = terms["velocity"] + terms["orientation"] + terms["fall"] + terms["action_rate"]
         obs = self.pipeline.update(robot.read(), self._stance_mask())
         truncated = self.steps >= self.max_steps
         info = {"reward_terms": terms, "forward_speed": float(forward_speed),
@@ -259,6 +285,8 @@ class HexapodCPGEnv(HexapodEnv):
         # The servos start where the keyframe put them; the first command ramps them onto
         # the CPG's limit cycle (as `hexpipe run` does on the robot).
         self.cpg.reset(rng)
+        if self.start == "standing":  # at rest: the legs start from home and grow the gait
+            self.cpg.network.scale_radius(STANDING_RADIUS_FRAC)
 
     def _joint_targets(self, action: np.ndarray) -> np.ndarray:
         command = self.mapping.apply(action, self.cfg.cpg.rate_cpm)

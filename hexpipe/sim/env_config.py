@@ -47,6 +47,9 @@ class EnvConfig:
     episode_s: float = bounded(20.0, gt=0, le=3600)  # [s]
     v_tar_mps: float = bounded(0.1, ge=-2, le=2)  # target forward speed [m/s]
     vary_terrain_seed: bool = True  # new heightfield per episode (when randomization is on)
+    # CPG env: share of episodes that start standing still, the CPG at rest (radius
+    # STANDING_RADIUS_FRAC R) instead of on its limit cycle; reset option start= overrides.
+    standing_start_prob: float = bounded(0.0, ge=0, le=1)
     joint_action_scale_rad: float = bounded(0.5, gt=0, le=3.2)  # joints env: target = home + scale * a
     control: ControlConfig = field(default_factory=ControlConfig)
     cpg: CPGConfig = field(default_factory=CPGConfig)

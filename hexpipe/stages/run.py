@@ -147,7 +147,8 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
     # The policy's own pipeline settings; a velocimeter exists only in sim ("true" falls back
     # to the estimator on the robot, whose frames carry none).
     pipeline = ObservationPipeline(period_s, spec.lin_vel_source, estimator,
-                                   attitude_tau_s=spec.sensors.attitude_tau_s)
+                                   attitude_tau_s=spec.sensors.attitude_tau_s,
+                                   attitude_obs=spec.sensors.attitude_obs)
     backend = _open_backend(cfg, period_s)
     safety_cfg = readback_aware_safety(cfg.safety, backend, period_s)
     safety = SafetyLayer(safety_cfg, rest_pose_rad=JETHEXA.home_joint_rad)
