@@ -1,0 +1,177 @@
+"""What the shipped policies train on: heading-free attitude, windowed-speed reward, action-rate
+term, standing starts, the estimator's slip rejection (issue 11)."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hexpipe.sim  # noqa: F401  (registers the env ids)
+from hexpipe.control.estimator import BodyVelocityEstimator, EstimatorConfig
+from hexpipe.control.quaternion import quat_mul, remove_yaw
+from hexpipe.errors import HexpipeError
+from hexpipe.sim.rewards import RewardConfig, SpeedWindow, reward_terms
+
+
+def _quat(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.array([math.cos(angle / 2), *(math.sin(angle / 2) * axis)])
+
+
+def _up_in_body(q):
+    from hexpipe.control.estimator import quat_to_matrix
+
+    return quat_to_matrix(q).T @ np.array([0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_remove_yaw_keeps_the_tilt_and_drops_the_heading(seed):
+    rng = np.random.default_rng(seed)
+    tilt = _quat([*rng.normal(size=2), 0.0], rng.uniform(0.0, 1.2))  # about a horizontal axis
+    for yaw in (0.0, 0.7, -2.5, math.pi):
+        q = quat_mul(_quat([0, 0, 1], yaw), tilt)  # heading on top of the tilt
+        swing = remove_yaw(q)
+        assert swing[3] == 0.0 and swing[0] >= 0.0
+        np.testing.assert_allclose(swing, tilt * np.sign(tilt[0]), atol=1e-12)
+        np.testing.assert_allclose(_up_in_body(swing), _up_in_body(q), atol=1e-12)
+    np.testing.assert_allclose(remove_yaw(_quat([0, 0, 1], 1.0)), [1, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(remove_yaw(np.zeros(4)), [1, 0, 0, 0])
+
+
+def test_heading_free_observation_in_the_env_ignores_the_gyro_heading():
+    from hexpipe.control.pipeline import ObservationPipeline
+
+    with pytest.raises(ValueError, match="attitude_obs"):
+        ObservationPipeline(0.02, attitude_obs="yawless")
+    obs = {}
+    for mode in ("quat", "heading_free"):
+        env = gym.make("hexpipe/HexapodCPG-v0", terrain="rocky", episode_s=2.0,
+                       config={"sensors": {"attitude_obs": mode, "bus": "ideal"}})
+        o, _ = env.reset(seed=0)
+        for _ in range(60):
+            o, *_ = env.step(np.array([0.0, 1.0]))  # a hard turn: the filter's yaw grows
+        obs[mode] = o
+        env.close()
+    assert abs(obs["quat"][3]) > 0.02  # yaw shows in the full quaternion's z
+    assert obs["heading_free"][3] == 0.0
+    np.testing.assert_allclose(_up_in_body(obs["heading_free"][:4]),
+                               _up_in_body(obs["quat"][:4]), atol=1e-5)
+    np.testing.assert_array_equal(obs["heading_free"][4:], obs["quat"][4:])
+
+
+def test_speed_window_averages_over_its_trailing_window():
+    w = SpeedWindow(4, 0.5)
+    w.reset(1.0)
+    assert w.push(2.0) == pytest.approx(2.0)  # first step: that step's speed
+    assert w.push(2.0) == pytest.approx(1.0)  # (2 - 1) / 1 s
+    for x in (3.0, 4.0):
+        w.push(x)
+    assert w.push(9.0) == pytest.approx((9.0 - 2.0) / 2.0)  # window of 4 steps = 2 s
+    one = SpeedWindow(1, 0.02)
+    one.reset(0.0)
+    one.push(0.002)
+    assert one.push(0.003) == pytest.approx(0.05)
+    with pytest.raises(ValueError):
+        SpeedWindow(0, 0.02)
+
+
+def test_reward_terms_include_the_action_rate():
+    cfg = RewardConfig(lambda_v=50, lambda_theta=3, fall_penalty=50, lambda_action_rate=2.0)
+    terms = reward_terms(0.1, 0.1, np.array([1.0, 0, 0, 0]), False, cfg, 0.25)
+    assert terms["action_rate"] == pytest.approx(-0.5)
+    assert terms["velocity"] == pytest.approx(50 * (1 - 1 / 1.1))
+
+
+def test_env_reward_uses_the_windowed_speed_and_the_action_change():
+    reward = {"speed_window_s": 1.0, "lambda_action_rate": 1.0}
+    env = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", episode_s=3.0, reward=reward)
+    env.reset(seed=1)
+    u = env.unwrapped
+    x0, speeds, actions = u.data.qpos[0], [], [np.zeros(2)]
+    rng = np.random.default_rng(0)
+    for k in range(80):
+        a = rng.uniform(-1, 1, 2)
+        _, r, _, _, info = env.step(a)
+        n = min(k + 1, 50)
+        v = (info["x"] - (x0 if k + 1 <= 50 else speeds[k - 50])) / (n * u.dt)
+        speeds.append(info["x"])
+        terms = info["reward_terms"]
+        d = a - actions[-1]
+        actions.append(a)
+        assert terms["action_rate"] == pytest.approx(-float(d @ d))
+        assert terms["velocity"] == pytest.approx(
+            u.cfg.reward.lambda_v * (1 / (abs(v - 0.1) + 1) - 1 / 1.1))
+        assert r == pytest.approx(sum(terms.values()))
+    env.close()
+
+
+def test_standing_start_grows_from_rest_and_bad_start_is_refused():
+    env = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", episode_s=3.0)
+    speeds = {}
+    for start in ("standing", "walking"):
+        env.reset(seed=2, options={"start": start})
+        assert env.unwrapped.start == start
+        x0 = env.unwrapped.data.qpos[0]
+        for _ in range(15):
+            env.step(np.zeros(2))
+        speeds[start] = (env.unwrapped.data.qpos[0] - x0) / 0.3
+    assert abs(speeds["standing"]) < 0.01 < speeds["walking"]
+    with pytest.raises(HexpipeError, match="start"):
+        env.reset(seed=2, options={"start": "running"})
+    env.close()
+
+
+def test_standing_start_prob_draws_only_when_set():
+    a = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", episode_s=1.0)
+    b = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", episode_s=1.0,
+                 config={"standing_start_prob": 1.0})
+    a.reset(seed=5)
+    b.reset(seed=5)
+    assert a.unwrapped.start == "walking" and b.unwrapped.start == "standing"
+    # the old streams are kept when the share is 0: same seeds drawn as before the option
+    assert a.unwrapped.robot_seed == b.unwrapped.robot_seed
+    a.close()
+    b.close()
+
+
+def _feet_step(est, v_body, slip_leg=None, slip=0.0, dt=0.02):
+    """Feed the estimator two frames whose stance feet move as on a body at v_body."""
+    from hexpipe.robot.spec import JETHEXA
+
+    q0 = np.array(JETHEXA.home_joint_rad, float)
+    zeros = np.zeros(3)
+    up = np.array([0.0, 0.0, 9.81])
+    quat = np.array([1.0, 0, 0, 0])
+    stance = np.ones(6, bool)
+    est.update(zeros, up, quat, q0, stance, dt)
+    # Move each foot by -v dt in the body frame via a finite-difference Jacobian.
+    feet0 = JETHEXA.foot_positions_body(q0)
+    q1 = q0.copy()
+    for leg in range(6):
+        target = -np.asarray(v_body) * dt + (np.array([slip, 0, 0]) * dt if leg == slip_leg
+                                              else 0.0)
+        sl = slice(3 * leg, 3 * leg + 3)
+        jac = np.zeros((3, 3))
+        for j in range(3):
+            dq = q0.copy()
+            dq[3 * leg + j] += 1e-6
+            jac[:, j] = (JETHEXA.foot_positions_body(dq)[leg] - feet0[leg]) / 1e-6
+        q1[sl] = q0[sl] + np.linalg.lstsq(jac, target, rcond=None)[0]
+    return est.update(zeros, up, quat, q1, stance, dt)
+
+
+def test_slip_rejection_drops_the_leg_that_disagrees():
+    cfg = EstimatorConfig(leg_tau_s=1e-6)  # follow leg odometry at once
+    plain = BodyVelocityEstimator(0.02, cfg)
+    v = _feet_step(plain, [0.1, 0.0, 0.0], slip_leg=2, slip=-0.6)
+    assert plain.legs_used == 6
+    assert v[0] == pytest.approx(0.1 + 0.6 / 6, abs=2e-3)  # the slipping foot leaks in
+    robust = BodyVelocityEstimator(0.02, EstimatorConfig(leg_tau_s=1e-6, slip_tol_mps=0.05))
+    v = _feet_step(robust, [0.1, 0.0, 0.0], slip_leg=2, slip=-0.6)
+    assert robust.legs_used == 5
+    assert v[0] == pytest.approx(0.1, abs=2e-3)
+    with pytest.raises(HexpipeError, match="slip_tol_mps"):
+        from hexpipe.config import from_dict
+
+        from_dict(EstimatorConfig, {"slip_tol_mps": -1.0}, "estimator")
