@@ -233,6 +233,11 @@ def eval_cmd(
                                        "(YAML/JSON, e.g. calibration.yaml); default nominal."),
     sensors: str | None = typer.Option(None, "--sensors", help="Sensor preset: robot (the "
                                        "JetHexa's numbers) or train; default: the policy's own."),
+    start: str = typer.Option("walking", "--start", help="walking (CPG on its cycle) or "
+                              "standing (standstill, CPG at rest: time to v_tar from rest)."),
+    sensing: str | None = typer.Option(None, "--sensing", help="robot (LX bus round-robin, "
+                                       "estimated velocity) or ideal (every joint every step, "
+                                       "true velocity); preset robot unless --sensors."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
@@ -247,10 +252,12 @@ def eval_cmd(
     guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
                           f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
-                  sensors=sensors)
+                  sensors=sensors, start=start, sensing=sensing)
+    ttt = m.get("time_to_target_speed_s")
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
-               f"{m['mean_forward_speed']:.3f} m/s, lateral "
-               f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}")
+               f"{m['mean_forward_speed']:.3f} m/s, lateral (2 m) "
+               f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}, time to v_tar "
+               f"({start} start) " + ("never" if ttt is None else f"{ttt:.2f} s"))
 
 # ---- end section: sim env / randomize / eval -------------------------------------------------
 

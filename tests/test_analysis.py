@@ -75,18 +75,31 @@ def test_lateral_deviation_on_a_slanted_straight_line():
     traj = _still(len(s), yaw_rad=yaw, pos_world_m=pos)
     m = trajectory_metrics(traj)
     assert m["max_lateral_deviation_m"] == pytest.approx(0.1, abs=1e-3)
+    assert m["max_lateral_deviation_episode_m"] == pytest.approx(0.6, abs=1e-3)
+    assert m["lateral_window_complete"] == 1
+    short = trajectory_metrics(_still(391, yaw_rad=yaw, pos_world_m=pos[:391]))
+    assert short["lateral_window_complete"] == 0  # stopped at 1.95 m: the window is not passed
     assert m["mean_forward_speed"] == pytest.approx(4.0 / traj.duration_s)
     assert m["speed_error"] == pytest.approx(abs(4.0 / traj.duration_s - 0.1))
 
 
 def test_time_to_target_on_a_ramp():
     t = np.arange(600) * DT  # 6 s
-    v = np.clip(0.1 * t, 0.0, 0.2)  # 0 -> 0.2 m/s over 2 s
+    v = np.clip(0.1 * t, 0.0, 0.1)  # 0 -> 0.1 m/s over 1 s, then held
     vel = np.zeros((len(t), 3))
     vel[:, 0] = v
     m = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel), v_tar_mps=0.1)
-    assert m["time_to_target_speed_s"] == pytest.approx(0.9, abs=DT + 1e-9)
+    assert m["time_to_target_speed_s"] == pytest.approx(0.9, abs=0.05)  # in the 10 % band
     assert m["mean_forward_speed"] == pytest.approx(np.mean(v))
+    # Passing through the band is not reaching the target: it must stay (settle_hold_s).
+    over = vel.copy()
+    over[:, 0] = np.clip(0.1 * t, 0.0, 0.2)
+    assert trajectory_metrics(_still(len(t), lin_vel_world_mps=over),
+                              v_tar_mps=0.1)["time_to_target_speed_s"] is None
+    back = vel.copy()
+    back[:, 0] = np.where(t < 3.0, np.clip(0.1 * t, 0.0, 0.2), 0.1)  # overshoot, then settle
+    assert trajectory_metrics(_still(len(t), lin_vel_world_mps=back), v_tar_mps=0.1)[
+        "time_to_target_speed_s"] == pytest.approx(3.0, abs=0.3)  # 0.5 s centred smoothing
     # Never reaching the target gives None, not a number.
     m2 = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel * 0.1), v_tar_mps=0.1)
     assert m2["time_to_target_speed_s"] is None and m2["speed_rms_error"] is None

@@ -124,3 +124,50 @@ def test_eval_sensors_preset_override(tmp_path):
                     "--episode-s", "0.5", "--sensors", "bogus", "--out", str(tmp_path / "b"))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "bogus" in r.stderr and "robot" in r.stderr
+
+
+def test_eval_standing_start_measures_time_to_target_from_rest(tmp_path):
+    from hexpipe.stages import eval as stage
+
+    # tall grass: the open-loop CPG walks about v_tar there (0.104 m/s), inside the 10 % band
+    kw = dict(episodes=1, episode_s=5.0, progress=False)
+    walk = stage.run("tall-grass", None, True, out=tmp_path / "w", start="walking", **kw)
+    stand = stage.run("tall-grass", None, True, out=tmp_path / "s", start="standing", **kw)
+    assert walk["start"] == "walking" and stand["start"] == "standing"
+    # From rest the CPG must first grow its gait: the robot needs longer and covers less.
+    assert stand["mean_forward_speed"] < walk["mean_forward_speed"]
+    tw, ts = walk["time_to_target_speed_s"], stand["time_to_target_speed_s"]
+    assert ts is not None and (tw is None or ts > tw)
+    assert 0.7 < ts < 4.0  # the gait grows in ~0.7 s, then the body speeds up
+    # the 2 m metric and the whole-episode one are both there (5 s: < 2 m of travel)
+    e = stand["per_episode"][0]
+    assert e["lateral_window_complete"] == 0
+    assert e["max_lateral_deviation_episode_m"] == pytest.approx(e["max_lateral_deviation_m"],
+                                                                 abs=0.02)
+
+
+def test_eval_sensing_sets_bus_and_velocity_source(tmp_path):
+    from hexpipe.stages import eval as stage
+
+    kw = dict(episodes=1, episode_s=0.5, progress=False)
+    ideal = stage.run("flat", None, True, out=tmp_path / "i", sensing="ideal", **kw)
+    robot = stage.run("flat", None, True, out=tmp_path / "r", sensing="robot", sensors="train",
+                      **kw)
+    assert ideal["config"]["sensors"] | {"attitude_tau_s": 0} == {
+        "preset": "robot", "bus": "ideal", "lin_vel_source": "true", "attitude_tau_s": 0,
+        "attitude_obs": "quat"}
+    assert robot["config"]["sensors"]["bus"] == "lx115200"
+    assert robot["config"]["sensors"]["lin_vel_source"] == "estimated"
+    assert robot["config"]["sensors"]["preset"] == "train"  # --sensors still picks the preset
+    assert ideal["sensing"] == "ideal"
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--start", "running"], "--start = 'running'"),
+    (["--sensing", "perfect"], "--sensing = 'perfect'"),
+])
+def test_eval_protocol_bad_input(tmp_path, args, needle):
+    r = hexpipe_cli("eval", "--terrain", "flat", "--open-loop", "--episodes", "1",
+                    "--episode-s", "0.5", "--out", str(tmp_path / "x"), *args)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert needle in r.stderr and not (tmp_path / "x").exists()

@@ -12,8 +12,11 @@ log has no position, a policy-less replay no reward) is None (JSON null), never 
 | speed_error             | m/s     | abs(mean_forward_speed - v_tar)                            |
 | speed_rms_error         | m/s     | RMS of (smoothed forward speed - v_tar) after the speed    |
 |                         |         | first reaches 90 % of v_tar (None if it never does)        |
-| time_to_target_speed_s  | s       | from t[0] (standstill, the command) to the first time the  |
-|                         |         | smoothed forward speed reaches 90 % of v_tar; None: never  |
+| time_to_target_speed_s  | s       | from t[0] (the command; with `eval --start standing` the   |
+|                         |         | robot stands still) to the first time the smoothed forward |
+|                         |         | speed is within 10 % of v_tar and stays there for          |
+|                         |         | settle_hold_s (1 s, or to the end); None: never (paper     |
+|                         |         | Fig. 15)                                                   |
 | vertical_accel_std      | m/s^2   | std of world-z acceleration (gravity removed), low-passed  |
 | exceedances_per_10s     | 1/10 s  | number of events (rising edges) where abs(vertical accel) |
 |                         |         | goes above accel_threshold_mps2, per 10 s of duration      |
@@ -24,6 +27,9 @@ log has no position, a policy-less replay no reward) is None (JSON null), never 
 | max_lateral_deviation_m | m       | max abs offset from the start heading line while the       |
 |                         |         | forward progress is within [0, lateral_window_m] (the     |
 |                         |         | paper's 100 x 200 cm test: a 2 m long corridor)            |
+| max_lateral_deviation_episode_m | m | max abs offset from the start heading line, whole episode |
+| lateral_window_complete | 0/1     | 1 if the robot got past lateral_window_m (2 m) of forward  |
+|                         |         | progress, so max_lateral_deviation_m covers the full 2 m   |
 | mean_yaw_rate           | rad/s   | (unwrapped yaw[-1] - yaw[0]) / duration                    |
 | falls                   | count   | 1 if the episode ended in a fall, else 0                   |
 | cost_of_transport       | -       | mean over time of sum_j abs(tau_j * qdot_j) / (m g v),     |
@@ -69,6 +75,8 @@ METRIC_NAMES: tuple[str, ...] = (
     "roll_rms_rad",
     "pitch_rms_rad",
     "max_lateral_deviation_m",
+    "max_lateral_deviation_episode_m",
+    "lateral_window_complete",
     "mean_yaw_rate",
     "falls",
     "cost_of_transport",
@@ -80,6 +88,7 @@ METRIC_UNITS: dict[str, str] = {
     "vertical_accel_std": "m/s^2", "exceedances_per_10s": "1/10s",
     "roll_angular_accel_std": "rad/s^2", "pitch_angular_accel_std": "rad/s^2",
     "roll_rms_rad": "rad", "pitch_rms_rad": "rad", "max_lateral_deviation_m": "m",
+    "max_lateral_deviation_episode_m": "m", "lateral_window_complete": "0/1",
     "mean_yaw_rate": "rad/s", "falls": "count", "cost_of_transport": "-",
 }
 
@@ -169,6 +178,7 @@ def trajectory_metrics(
     lateral_window_m: float = 2.0,
     speed_window_s: float = 0.5,
     filter_hz: float | None = 10.0,
+    settle_hold_s: float = 1.0,
 ) -> dict:
     """The metric table of one trajectory (names, units and definitions: module docstring)."""
     sig = trajectory_signals(traj, speed_window_s=speed_window_s, filter_hz=filter_hz)
@@ -193,8 +203,10 @@ def trajectory_metrics(
         reached = np.flatnonzero(speed >= 0.9 * v_tar_mps)
         if len(reached):
             k = int(reached[0])
-            m["time_to_target_speed_s"] = float(t[k] - t[0])
             m["speed_rms_error"] = float(np.sqrt(np.mean((speed[k:] - v_tar_mps) ** 2)))
+        settled = settle_index(t, speed, v_tar_mps, 0.1, settle_hold_s)
+        if settled is not None:
+            m["time_to_target_speed_s"] = float(t[settled] - t[0])
 
     acc_z = sig["vertical_accel_mps2"]
     if acc_z is not None:
@@ -216,9 +228,28 @@ def trajectory_metrics(
         inside = fwd[:stop] >= 0.0
         if stop > 0 and np.any(inside):
             m["max_lateral_deviation_m"] = float(np.max(np.abs(lat[:stop][inside])))
+        m["max_lateral_deviation_episode_m"] = float(np.max(np.abs(lat)))
+        m["lateral_window_complete"] = int(len(beyond) > 0)
 
     m["cost_of_transport"] = _cost_of_transport(traj, m["mean_forward_speed"])
     return {k: (_none_if_nan(v) if isinstance(v, float) else v) for k, v in m.items()}
+
+
+def settle_index(t: np.ndarray, speed: np.ndarray, target: float, tol: float,
+                 hold_s: float) -> int | None:
+    """First index from which `speed` stays within tol * |target| of target for hold_s (or
+    to the end of the signal, if that comes first and the signal ends inside); None if never."""
+    inside = np.abs(speed - target) <= tol * abs(target)
+    # exits[i]: index of the first sample at or after i that is outside (len if none)
+    n = len(inside)
+    nxt = np.full(n + 1, n)
+    for i in range(n - 1, -1, -1):
+        nxt[i] = nxt[i + 1] if inside[i] else i
+    for i in np.flatnonzero(inside):
+        end = nxt[i]
+        if end == n or t[end - 1] - t[i] >= hold_s:
+            return int(i)
+    return None
 
 
 def _cost_of_transport(traj: Trajectory, speed_mps: float | None) -> float | None:

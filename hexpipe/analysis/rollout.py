@@ -98,15 +98,19 @@ def _load_sb3(zip_path: Path):
     return cls.load(str(zip_path), device="cpu")
 
 
-def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, params=None):
+def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, params=None,
+                start: str | None = None):
     """One deterministic episode; returns an analysis.Trajectory at the policy rate.
-    `params`: a fixed physical parameter set for the episode (None: the env's own)."""
+    `params`: a fixed physical parameter set for the episode (None: the env's own);
+    `start`: "walking" | "standing" (None: the env's own choice)."""
     from hexpipe.analysis.trajectory import Trajectory
     from hexpipe.guards import check_physics
 
     options = {"terrain_seed": terrain_seed}
     if params is not None:
         options["params"] = params
+    if start is not None:
+        options["start"] = start
     obs, _ = env.reset(seed=seed, options=options)
     u = env.unwrapped
     samples = [u.truth()]

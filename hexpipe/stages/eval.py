@@ -4,6 +4,14 @@ Writes OUT/metrics.json (the paper's metrics, aggregated over episodes at the to
 episode under `per_episode`, plus the resolved config and the policy's sha256) and OUT/speed.png
 (paper Fig. 15), OUT/stability.png (Figs. 16-18), OUT/path.png (Figs. 19-21).
 Physics are nominal (no randomization): the point is to compare policies on equal footing.
+
+Protocol options:
+- `start`: "walking" (the CPG on its limit cycle at t = 0) or "standing" (the robot stands
+  still, the CPG at rest; `time_to_target_speed_s` is then the paper's time from standstill).
+- `sensing`: "robot" (joints round-robin on the LX bus, IMU + leg-odometry velocity: what the
+  robot has) or "ideal" (every joint every step, the sim's velocimeter); both keep the
+  sensor preset `sensors` (default: `robot` with `sensing`, else the policy's own).
+- `params`: a fixed physical parameter set (e.g. calibrate's calibration.yaml).
 """
 
 from __future__ import annotations
@@ -14,10 +22,16 @@ from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
+STARTS = ("walking", "standing")
+# What each `sensing` sets in the env's sensors section (the preset comes from `sensors`).
+SENSING = {"robot": {"bus": "lx115200", "lin_vel_source": "estimated"},
+           "ideal": {"bus": "ideal", "lin_vel_source": "true"}}
+
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float = 20.0, progress: bool = True,
-        params: Path | None = None, sensors: str | None = None) -> dict:
+        params: Path | None = None, sensors: str | None = None, start: str = "walking",
+        sensing: str | None = None) -> dict:
     import gymnasium as gym
 
     import hexpipe
@@ -31,6 +45,11 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
 
     if open_loop == (policy is not None):
         raise HexpipeError("give exactly one of --policy PATH or --open-loop")
+    if start not in STARTS:
+        raise HexpipeError(f"--start = {start!r} is not allowed; use one of {', '.join(STARTS)}")
+    if sensing is not None and sensing not in SENSING:
+        raise HexpipeError(f"--sensing = {sensing!r} is not allowed; use one of "
+                           f"{', '.join(SENSING)}")
     if episodes < 1:
         raise HexpipeError(f"--episodes must be >= 1, got {episodes}")
     if episode_s <= 0:
@@ -51,7 +70,9 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     base_env = {k: v for k, v in loaded.env_config.items() if k not in ("terrain",)}
     overrides: dict = {"terrain": terrain, "episode_s": episode_s,
                        "randomization": {"enabled": False}}
-    if sensors is not None:  # the sensor preset to evaluate under (e.g. the robot's own)
+    if sensing is not None:  # the robot's sensing or an ideal one, robot preset by default
+        overrides["sensors"] = {**SENSING[sensing], "preset": sensors or "robot"}
+    elif sensors is not None:  # the sensor preset to evaluate under (e.g. the robot's own)
         overrides["sensors"] = {"preset": sensors}
     env_cfg = resolve_config(merge(base_env, overrides))
     out = Path(out) if out is not None else Path("runs") / f"eval-{terrain}"
@@ -70,7 +91,8 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
         task = bar.add_task(f"eval {terrain} ({loaded.source})", total=episodes)
         for k in range(episodes):
             traj = run_episode(env, loaded, seed=seed + k,
-                               terrain_seed=EVAL_TERRAIN_SEED_BASE + seed + k, params=fixed)
+                               terrain_seed=EVAL_TERRAIN_SEED_BASE + seed + k, params=fixed,
+                               start=start)
             trajectories.append(traj)
             per_episode.append({**trajectory_metrics(traj, v_tar_mps=env_cfg.v_tar_mps),
                                 "terrain_seed": EVAL_TERRAIN_SEED_BASE + seed + k})
@@ -79,7 +101,8 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     env.close()
     metrics = {**aggregate(per_episode), "terrain": terrain, "policy": loaded.source,
                "policy_sha256": loaded.sha256, "controller": loaded.controller,
-               "open_loop": open_loop, "seed": seed, "per_episode": per_episode,
+               "open_loop": open_loop, "seed": seed, "start": start, "sensing": sensing,
+               "per_episode": per_episode,
                "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
     from hexpipe.atomic import write_text_atomic
 
