@@ -238,6 +238,9 @@ def eval_cmd(
     sensing: str | None = typer.Option(None, "--sensing", help="robot (LX bus round-robin, "
                                        "estimated velocity) or ideal (every joint every step, "
                                        "true velocity); preset robot unless --sensors."),
+    config: Path | None = typer.Option(None, "--config", help="Training config (a model's "
+                                       "config.yaml or a --config file) whose env section to "
+                                       "use, e.g. open loop under a policy's reward weights."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
@@ -252,7 +255,7 @@ def eval_cmd(
     guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
                           f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
-                  sensors=sensors, start=start, sensing=sensing)
+                  sensors=sensors, start=start, sensing=sensing, config=config)
     ttt = m.get("time_to_target_speed_s")
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral (2 m) "

@@ -11,9 +11,10 @@ import yaml
 
 ROWS = [("mean_episode_reward", "reward (20 s)", "{:.1f}"),
         ("mean_forward_speed", "forward speed [m/s]", "{:.3f}"),
-        ("max_lateral_deviation_m", "max lateral deviation [m]", "{:.3f}"),
+        ("max_lateral_deviation_m", "max lateral deviation, first 2 m [m]", "{:.3f}"),
+        ("max_lateral_deviation_episode_m", "max lateral deviation, episode [m]", "{:.3f}"),
         ("falls", "falls", "{:d}"),
-        ("time_to_target_speed_s", "time to 90 % of v_tar [s]", "{:.2f}"),
+        ("time_to_target_speed_s", "time to v_tar +-10 %, walking start [s]", "{:.2f}"),
         ("vertical_accel_std", "vertical accel std [m/s^2]", "{:.3f}"),
         ("roll_angular_accel_std", "roll ang. accel std [rad/s^2]", "{:.2f}"),
         ("pitch_angular_accel_std", "pitch ang. accel std [rad/s^2]", "{:.2f}"),
@@ -21,6 +22,14 @@ ROWS = [("mean_episode_reward", "reward (20 s)", "{:.1f}"),
 
 
 STABILITY = ("vertical_accel_std", "roll_angular_accel_std", "pitch_angular_accel_std")
+# The paper's numbers (Wang et al. 2025): max lateral deviation over 2 m (Figs. 19-21) and time
+# to the target speed from standstill (Fig. 15).
+PAPER_LATERAL_M = {"low-grass": 0.0938, "rocky": 0.2836, "tall-grass": 0.2856}
+PAPER_TIME_TO_TARGET_S = {"low-grass": 1.2, "rocky": 1.9, "tall-grass": 2.7}
+
+
+def load_json(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.is_file() else {}
 
 
 def fmt(value, pattern):
@@ -40,19 +49,25 @@ def main() -> None:
            "attitude filter's quaternion, the IMU + leg-odometry body velocity). Each folder "
            "holds `policy.zip` (SB3, the best deterministic eval checkpoint), `config.yaml` (the "
            "resolved training config: everything needed to reproduce it from the seed), "
-           "`metrics.json` (`hexpipe eval --episodes 10 --sensors robot`: 10 held-out terrain "
-           "seeds, 20 s episodes, nominal physics, the JetHexa's sensor preset), "
-           "`open_loop_metrics.json` (the open-loop CPG on the same seeds and sensing), "
+           "`metrics.json` (`hexpipe eval --episodes 10 --sensing robot`: 10 held-out terrain "
+           "seeds, 20 s episodes, nominal physics, the robot's sensing: LX bus round-robin, "
+           "estimated velocity, the JetHexa's sensor preset), `standing_metrics.json` (the same "
+           "with `--start standing`: from standstill, the CPG at rest), "
+           "`open_loop_metrics.json` / `open_loop_standing_metrics.json` (the open-loop CPG on "
+           "the same seeds, sensing and reward weights: `--config <model>/config.yaml`), "
            "`learning_curve.png`, `evaluations.csv`, and `policy.onnx` (`hexpipe export`, parity "
            "checked) for the robot.", "",
            "Ship a run: `bash scripts/ship_model.sh runs/<run> <terrain>`; regenerate this page: "
-           "`.venv/bin/python scripts/models_readme.py`. The time to 90 % of v_tar is measured "
-           "from a CPG already on its limit cycle (not from standstill) and the lateral "
-           "deviation over the whole episode (not the first 2 m).", ""]
+           "`.venv/bin/python scripts/models_readme.py`. Time to v_tar: the first time the "
+           "forward speed (0.5 s centred mean) is within 10 % of v_tar and stays there for 1 s. "
+           "At ~0.1 m/s a 20 s episode travels about 2 m, so the first-2-m lateral deviation "
+           "covers about the paper's 2 m corridor.", ""]
     for model in sorted(p for p in Path("models").iterdir() if (p / "metrics.json").is_file()):
         cfg = yaml.safe_load((model / "config.yaml").read_text())
         pol = json.loads((model / "metrics.json").read_text())
         ol = json.loads((model / "open_loop_metrics.json").read_text())
+        pol_st = load_json(model / "standing_metrics.json")
+        ol_st = load_json(model / "open_loop_standing_metrics.json")
         run, summary = None, {}
         for candidate in args.runs.glob(f"{model.name}-*"):
             if (candidate / "summary.json").is_file() and \
@@ -71,21 +86,38 @@ def main() -> None:
                 f"{cfg['seed']}, {cfg['steps']} env steps, domain randomization "
                 f"{'on' if env.get('randomization', {}).get('enabled') else 'off'}, body velocity "
                 f"from {'the IMU + leg-odometry estimator' if vel == 'estimated' else 'ground truth + noise'}, "
-                f"bus {bus}, sensor preset {preset}, lambda_v {lam.get('lambda_v')}, lambda_theta "
-                f"{lam.get('lambda_theta')})",
+                f"bus {bus}, sensor preset {preset}, attitude "
+                f"{env.get('sensors', {}).get('attitude_obs', 'quat')}, lambda_v "
+                f"{lam.get('lambda_v')}, lambda_theta {lam.get('lambda_theta')}, speed window "
+                f"{lam.get('speed_window_s', 0.0)} s, lambda_action_rate "
+                f"{lam.get('lambda_action_rate', 0.0)}, standing starts "
+                f"{env.get('standing_start_prob', 0.0)})",
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
                 "- wall time: see the run's summary.json", "",
                 "| metric | policy | open-loop CPG |", "|---|---|---|"]
         for key, label, pattern in ROWS:
             out.append(f"| {label} | {fmt(pol.get(key), pattern)} | {fmt(ol.get(key), pattern)} |")
+        key = "time_to_target_speed_s"
+        if pol_st:
+            out.append(f"| time to v_tar +-10 %, from standstill [s] (episodes that got there) | "
+                       f"{fmt(pol_st.get(key), '{:.2f}')} ({pol_st.get(key + '_n', pol_st['episodes'])}"
+                       f"/{pol_st['episodes']}) | {fmt(ol_st.get(key), '{:.2f}')} "
+                       f"({ol_st.get(key + '_n', ol_st.get('episodes'))}/{ol_st.get('episodes')}) |")
         stable = all(pol[k] <= ol[k] for k in STABILITY)
+        ttt = pol_st.get(key)
+        reached_all = pol_st and pol_st.get(key + "_n", pol_st["episodes"]) == pol_st["episodes"]
+        paper_t = PAPER_TIME_TO_TARGET_S.get(model.name)
+        paper_lat = PAPER_LATERAL_M.get(model.name)
         checks = [("speed within 0.005 m/s of 0.1", abs(pol["mean_forward_speed"] - 0.1) <= 0.005),
                   ("no falls", pol["falls"] == 0),
                   ("stability no worse than the open-loop CPG (vertical accel, roll and pitch "
                    "angular accel std)", stable),
-                  ("max lateral deviation below the open-loop CPG's",
-                   pol["max_lateral_deviation_m"] < ol["max_lateral_deviation_m"]),
+                  (f"max lateral deviation over 2 m below the paper's {paper_lat} m",
+                   paper_lat is not None and pol["max_lateral_deviation_m"] < paper_lat),
+                  (f"time to v_tar from standstill at most the paper's {paper_t} s (every "
+                   "episode)", bool(reached_all) and ttt is not None and paper_t is not None
+                   and ttt <= paper_t),
                   ("reward above the open-loop CPG's",
                    pol["mean_episode_reward"] > ol["mean_episode_reward"])]
         out += ["", "Acceptance (issue 11 targets this page can check): " + "; ".join(

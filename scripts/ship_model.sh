@@ -1,23 +1,34 @@
 #!/usr/bin/env bash
-# Ship a trained run as models/<terrain>/: policy.zip (best eval), config.yaml, metrics.json of
-# `hexpipe eval` on 10 held-out terrain seeds (20 s episodes, nominal physics, the robot's sensor
-# preset), the open-loop baseline's metrics on the same seeds and sensing, the learning curve PNG, and the ONNX export (parity checked).
-# Usage: bash scripts/ship_model.sh runs/rocky-sac-cpg-s0 rocky
+# Ship a trained run as models/<terrain>/: policy.zip (best eval), config.yaml, and
+# `hexpipe eval` on 10 held-out terrain seeds (20 s episodes, nominal physics, the robot's
+# sensing: LX bus round-robin, estimated velocity, the robot sensor preset):
+#   metrics.json                    walking start (CPG on its cycle)
+#   standing_metrics.json           standing start (time to v_tar from standstill)
+#   open_loop_metrics.json          the open-loop CPG, same seeds, sensing and reward weights
+#   open_loop_standing_metrics.json its standing start
+# plus the learning curve PNG, eval plots and the ONNX export (parity checked).
+# Usage: [BIN=.venv/bin] bash scripts/ship_model.sh runs/rocky-sac-cpg-robot-s0 rocky
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=$1; TERRAIN=$2; OUT=models/$TERRAIN; BIN=${BIN:-.venv/bin}
-EVAL=(--episodes 10 --sensors robot)
+EVAL=(--terrain "$TERRAIN" --episodes 10 --sensing robot)
 mkdir -p "$OUT"
 cp "$RUN/best_model.zip" "$OUT/policy.zip"
 cp "$RUN/config.yaml" "$OUT/config.yaml"
 cp "$RUN/evaluations.csv" "$OUT/evaluations.csv"
 tmp=$(mktemp -d)
-$BIN/hexpipe eval --terrain "$TERRAIN" --policy "$OUT" "${EVAL[@]}" --out "$tmp/policy"
-$BIN/hexpipe eval --terrain "$TERRAIN" --open-loop "${EVAL[@]}" --out "$tmp/open_loop"
+$BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --out "$tmp/policy"
+$BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --start standing --out "$tmp/standing"
+$BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --out "$tmp/open_loop"
+$BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --start standing \
+  --out "$tmp/open_loop_standing"
 cp "$tmp/policy/metrics.json" "$OUT/metrics.json"
+cp "$tmp/standing/metrics.json" "$OUT/standing_metrics.json"
 cp "$tmp/policy/speed.png" "$OUT/eval_speed.png"
+cp "$tmp/standing/speed.png" "$OUT/eval_speed_standing.png"
 cp "$tmp/policy/path.png" "$OUT/eval_path.png"
 cp "$tmp/open_loop/metrics.json" "$OUT/open_loop_metrics.json"
+cp "$tmp/open_loop_standing/metrics.json" "$OUT/open_loop_standing_metrics.json"
 $BIN/hexpipe plot-training "$RUN" --out "$OUT/learning_curve.png" --force
 $BIN/hexpipe export "$OUT" --out "$OUT/policy.onnx" --terrain "$TERRAIN"
 rm -rf "$tmp"

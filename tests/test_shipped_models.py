@@ -11,9 +11,11 @@ import yaml
 MODELS = Path(__file__).resolve().parents[1] / "models"
 TERRAINS = ("low-grass", "rocky", "tall-grass")
 STABILITY = ("vertical_accel_std", "roll_angular_accel_std", "pitch_angular_accel_std")
-# The paper's max lateral deviation over 2 m of travel [m] (Figs. 19-21). Our metric is the
-# max over the whole 20 s episode, which travels < 2 m at these speeds.
+# The paper's max lateral deviation over 2 m of travel [m] (Figs. 19-21; our
+# max_lateral_deviation_m: forward progress within [0, 2 m]) and time to the target speed from
+# standstill [s] (Fig. 15; our time_to_target_speed_s under `eval --start standing`).
 PAPER_LATERAL_M = {"low-grass": 0.0938, "rocky": 0.2836, "tall-grass": 0.2856}
+PAPER_TIME_TO_TARGET_S = {"low-grass": 1.2, "rocky": 1.9, "tall-grass": 2.7}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
     "low-grass": {"speed within 0.005 of v_tar", "stability no worse than open-loop",
@@ -25,20 +27,25 @@ KNOWN_MISSES = {
 }
 
 
-def _load(terrain):
+def _load(terrain, prefix=""):
     folder = MODELS / terrain
-    return (json.loads((folder / "metrics.json").read_text()),
-            json.loads((folder / "open_loop_metrics.json").read_text()))
+    return (json.loads((folder / f"{prefix}metrics.json").read_text()),
+            json.loads((folder / f"open_loop_{prefix}metrics.json").read_text()))
 
 
 def missed_targets(terrain: str) -> set[str]:
     pol, ol = _load(terrain)
+    stand, _ = _load(terrain, "standing_")
+    ttt = stand["time_to_target_speed_s"]
+    every = stand.get("time_to_target_speed_s_n", stand["episodes"]) == stand["episodes"]
     checks = {
         "speed within 0.005 of v_tar": abs(pol["mean_forward_speed"] - 0.1) <= 0.005,
-        "no falls": pol["falls"] == 0,
+        "no falls": pol["falls"] == 0 and stand["falls"] == 0,
         "stability no worse than open-loop": all(pol[k] <= ol[k] for k in STABILITY),
         "lateral below open-loop": pol["max_lateral_deviation_m"] < ol["max_lateral_deviation_m"],
         "lateral below the paper": pol["max_lateral_deviation_m"] < PAPER_LATERAL_M[terrain],
+        "time from standstill within the paper's": every and ttt is not None
+        and ttt <= PAPER_TIME_TO_TARGET_S[terrain],
         "reward above open-loop": pol["mean_episode_reward"] > ol["mean_episode_reward"],
     }
     return {name for name, ok in checks.items() if not ok}
@@ -48,25 +55,33 @@ def missed_targets(terrain: str) -> set[str]:
 def test_shipped_model_files_and_training_setup(terrain):
     folder = MODELS / terrain
     for name in ("policy.zip", "config.yaml", "metrics.json", "open_loop_metrics.json",
+                 "standing_metrics.json", "open_loop_standing_metrics.json",
                  "learning_curve.png", "policy.onnx", "evaluations.csv"):
         assert (folder / name).is_file(), name
     cfg = yaml.safe_load((folder / "config.yaml").read_text())
     assert cfg["terrain"] == terrain and cfg["algo"] == "sac" and cfg["controller"] == "cpg"
-    # Trained under the robot's sensing (configs/shipped.yaml).
-    sensors = cfg["resolved_env"]["sensors"]
-    assert sensors == {**sensors, "bus": "lx115200", "preset": "train",
-                       "lin_vel_source": "estimated"}
-    assert cfg["resolved_env"]["reward"]["lambda_v"] == 30.0
-    assert cfg["resolved_env"]["randomization"]["enabled"] is True
-    pol, ol = _load(terrain)
-    for m in (pol, ol):  # evaluated on 10 held-out seeds, nominal physics, the robot's sensors
-        assert m["episodes"] == 10 and m["terrain"] == terrain
+    # Trained under the robot's sensing with the shipped reward (configs/shipped.yaml).
+    shipped = yaml.safe_load((MODELS.parent / "configs" / "shipped.yaml").read_text())
+    env = cfg["resolved_env"]
+    assert env["sensors"] == {**env["sensors"], **shipped["env"]["sensors"]}
+    assert env["reward"] == {**env["reward"], **shipped["env"]["reward"]}
+    assert env["standing_start_prob"] == shipped["env"]["standing_start_prob"]
+    assert env["randomization"]["enabled"] is True
+    assert cfg["steps"] == shipped["steps"]
+    walk, ol = _load(terrain)
+    stand, ol_stand = _load(terrain, "standing_")
+    for m, start in ((walk, "walking"), (ol, "walking"), (stand, "standing"),
+                     (ol_stand, "standing")):
+        # 10 held-out seeds, nominal physics, the robot's sensing, the policy's reward weights
+        assert m["episodes"] == 10 and m["terrain"] == terrain and m["start"] == start
+        assert m["sensing"] == "robot"
         assert m["duration_s"] == pytest.approx(20.0, abs=0.021)  # 1000 policy steps
-        assert m["config"]["sensors"]["preset"] == "robot"
-        assert m["config"]["sensors"]["bus"] == "lx115200"
+        assert m["config"]["sensors"] == {**m["config"]["sensors"], "preset": "robot",
+                                          "bus": "lx115200", "lin_vel_source": "estimated"}
+        assert m["config"]["reward"] == env["reward"]
         assert m["config"]["randomization"]["enabled"] is False
-    assert [e["terrain_seed"] for e in pol["per_episode"]] == \
-        [e["terrain_seed"] for e in ol["per_episode"]]
+        assert [e["terrain_seed"] for e in m["per_episode"]] == \
+            [e["terrain_seed"] for e in walk["per_episode"]]
 
 
 @pytest.mark.parametrize("terrain", TERRAINS)
@@ -86,10 +101,14 @@ def test_shipped_model_acceptance(terrain):
 def test_shipped_metrics_reproduce_from_the_committed_policy(terrain, tmp_path):
     from hexpipe.stages import eval as stage
 
-    committed = json.loads((MODELS / terrain / "metrics.json").read_text())
-    fresh = stage.run(terrain, MODELS / terrain, False, episodes=committed["episodes"],
-                      seed=committed["seed"], out=tmp_path, progress=False,
-                      sensors=committed["config"]["sensors"]["preset"])
-    for key in ("mean_episode_reward", "mean_forward_speed", "max_lateral_deviation_m",
-                *STABILITY):
-        assert fresh[key] == pytest.approx(committed[key], rel=1e-6, abs=1e-9), key
+    for name, keys in (("metrics.json", ("mean_episode_reward", "mean_forward_speed",
+                                          "max_lateral_deviation_m", *STABILITY)),
+                       ("standing_metrics.json", ("time_to_target_speed_s",
+                                                  "mean_forward_speed"))):
+        committed = json.loads((MODELS / terrain / name).read_text())
+        fresh = stage.run(terrain, MODELS / terrain, False, episodes=committed["episodes"],
+                          seed=committed["seed"], out=tmp_path / name, progress=False,
+                          sensors=committed["config"]["sensors"]["preset"],
+                          sensing=committed["sensing"], start=committed["start"])
+        for key in keys:
+            assert fresh[key] == pytest.approx(committed[key], rel=1e-6, abs=1e-9), (name, key)

@@ -38,9 +38,9 @@ the last `reward.speed_window_s`, or the policy period when 0).
 Reset to the `home` keyframe (feet on the terrain's flat spawn pad) and a CPG already on its
 limit cycle ("walking"), or (CPG env, reset option `start="standing"` or a share
 `standing_start_prob` of episodes) a CPG at rest: radius STANDING_RADIUS_FRAC R, growing onto
-its cycle, so the robot starts standing still. Terminated on a fall: body tilt (angle of the body z axis from vertical) above
-`termination.max_tilt_rad` (0.8 rad) or the torso box touching the ground. Truncated at
-`episode_s` (20 s).
+its cycle, so the robot starts standing still. Terminated on a fall: body tilt (angle of
+the body z axis from vertical) above `termination.max_tilt_rad` (0.8 rad) or the torso box
+touching the ground. Truncated at `episode_s` (20 s).
 
 ## Arguments
 `terrain` (name or scene.xml path), `config` (EnvConfig or dict, see env_config.py; its

@@ -12,6 +12,9 @@ Protocol options:
   robot has) or "ideal" (every joint every step, the sim's velocimeter); both keep the
   sensor preset `sensors` (default: `robot` with `sensing`, else the policy's own).
 - `params`: a fixed physical parameter set (e.g. calibrate's calibration.yaml).
+- `config`: a training config (a run's or model's config.yaml, or a --config file) whose env
+  section the episodes use instead of the policy's own: e.g. the open-loop CPG under a
+  policy's reward weights, so the rewards compare.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ SENSING = {"robot": {"bus": "lx115200", "lin_vel_source": "estimated"},
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float = 20.0, progress: bool = True,
         params: Path | None = None, sensors: str | None = None, start: str = "walking",
-        sensing: str | None = None) -> dict:
+        sensing: str | None = None, config: Path | None = None) -> dict:
     import gymnasium as gym
 
     import hexpipe
@@ -67,7 +70,13 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
         fixed = load_params(params)
     terrain = resolve_name(terrain)
     loaded = load_policy(policy)
-    base_env = {k: v for k, v in loaded.env_config.items() if k not in ("terrain",)}
+    env_source = loaded.env_config
+    if config is not None:
+        from hexpipe.config import load_yaml
+
+        train_cfg = load_yaml(config)  # refuses a missing file or a non-mapping in one line
+        env_source = train_cfg.get("resolved_env") or train_cfg.get("env") or {}
+    base_env = {k: v for k, v in env_source.items() if k not in ("terrain",)}
     overrides: dict = {"terrain": terrain, "episode_s": episode_s,
                        "randomization": {"enabled": False}}
     if sensing is not None:  # the robot's sensing or an ideal one, robot preset by default
