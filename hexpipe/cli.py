@@ -251,8 +251,9 @@ def eval_cmd(
         from hexpipe.atomic import check_writable_parent
 
         check_writable_parent(out / "metrics.json", "--out")
-    # 60 s to load, then at worst half real time (measured: ~10x real time on one core).
-    guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
+    # 60 s to load, then at worst a sixth of real time (measured: ~10x real time on one free
+    # core; a 10 x 20 s eval beside three trainings on 2 shared cores ran past 2x real time).
+    guards.set_wall_limit(60 + 6.0 * episodes * episode_s,
                           f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
                   sensors=sensors, start=start, sensing=sensing, config=config)

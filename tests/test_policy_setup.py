@@ -175,3 +175,17 @@ def test_slip_rejection_drops_the_leg_that_disagrees():
         from hexpipe.config import from_dict
 
         from_dict(EstimatorConfig, {"slip_tol_mps": -1.0}, "estimator")
+
+
+def test_policy_spec_carries_the_attitude_observation_to_the_runtime():
+    from hexpipe.control.policy_spec import PolicySpec
+
+    spec, _ = PolicySpec.from_env({"sensors": {"attitude_obs": "heading_free"}})
+    back = PolicySpec.from_metadata(spec.to_metadata())
+    assert back.sensors.attitude_obs == "heading_free"
+    # an older policy's metadata (no attitude_obs) keeps the full quaternion it trained on
+    old = spec.to_dict()
+    del old["sensors"]["attitude_obs"]
+    assert PolicySpec.from_dict(old).sensors.attitude_obs == "quat"
+    with pytest.raises(HexpipeError, match="attitude_obs"):
+        PolicySpec.from_env({"sensors": {"attitude_obs": "no_yaw"}})

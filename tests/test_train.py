@@ -47,6 +47,10 @@ def test_short_training_writes_config_and_loadable_model(tmp_path, tiny_config):
     assert header.startswith("env_steps,wall_s,episode_reward,episode_length,forward_speed")
     assert (out / "evaluations.csv").is_file() and (out / "best_model.zip").is_file()
     assert any((out / "tb").rglob("events.out.tfevents.*"))
+    # Without a terminal: one plain line per evaluation (eval_every 400 -> at 400 and 800).
+    lines = [x for x in r.stdout.splitlines() if x.startswith("eval ")]
+    assert [x.split()[1] for x in lines] == ["400/1000", "800/1000"], r.stdout
+    assert all("reward" in x and "m/s" in x and "falls" in x and "eta" in x for x in lines)
 
 
 def test_same_seed_same_first_actions():

@@ -24,12 +24,14 @@ class TrainCallback(BaseCallback):
         self._task = None
         self._next_eval = None
         self._next_ckpt = None
+        self._steps_at_start = 0
 
     def wall_s(self) -> float:
         return self._wall0 + time.perf_counter() - self._start
 
     def _on_training_start(self) -> None:
         done = self.num_timesteps
+        self._steps_at_start = done
         self._next_eval = (done // self.cfg.eval_every + 1) * self.cfg.eval_every
         self._next_ckpt = (done // self.cfg.checkpoint_every + 1) * self.cfg.checkpoint_every
         if self.show_progress:
@@ -112,3 +114,15 @@ class TrainCallback(BaseCallback):
         if result["eval_reward"] > (state.get("best_eval_reward") or -np.inf):
             state["best_eval_reward"] = result["eval_reward"]
             self.model.save(str(self.trainer.run_dir / "best_model.zip"))
+        if self._progress is None:  # no terminal (nohup, CI, a sweep): one plain line
+            print(self.eval_line(result), flush=True)
+
+    def eval_line(self, result: dict) -> str:
+        """One line per evaluation: steps, reward, speed, falls, eta (from this session's rate)."""
+        done, total = int(self.num_timesteps), int(self.cfg.steps)
+        elapsed = time.perf_counter() - self._start
+        new = done - self._steps_at_start
+        eta = (total - done) * elapsed / new if new > 0 else float("nan")
+        return (f"eval {done}/{total} steps: reward {result['eval_reward']:.1f}, speed "
+                f"{result['eval_forward_speed']:.3f} m/s, falls {int(result['eval_falls'])}, "
+                f"eta {eta / 60:.1f} min")
