@@ -1,0 +1,60 @@
+"""scripts/robustness.py: the matrix covers what the issue lists, renders, and (slow) runs."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "robustness.py"
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("robustness", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_cells_cover_sensing_every_range_end_push_and_latency():
+    from hexpipe.sim.params import as_params
+
+    cells = _module().cells()
+    names = [c[0] for c in cells]
+    assert names[:2] == ["nominal, ideal sensing", "nominal, robot sensing"]
+    for rng in ("friction", "torso_mass_scale", "damping_scale", "frictionloss_scale",
+                "torque_scale", "sensor_noise_scale", "link_mass_scale", "kp_scale"):
+        assert any(n.startswith(f"{rng} low") for n in names), rng
+        assert any(n.startswith(f"{rng} high") for n in names), rng
+    assert any(n.startswith("2x default push") for n in names)
+    assert "action latency +1 tick" in names and "action latency +3 ticks" in names
+    for _, sensing, overrides in cells:  # every cell is a valid parameter set
+        assert sensing in ("ideal", "robot")
+        as_params(overrides)
+    push = dict((c[0], c[2]) for c in cells)[next(n for n in names if n.startswith("2x"))]
+    assert push["push_force_n"] == 12.0
+
+
+def test_render_writes_one_row_per_cell():
+    row = {"cell": "nominal, robot sensing", "sensing": "robot", "params": {},
+           "policy": {"mean_forward_speed": 0.1, "falls": 0, "max_lateral_deviation_m": 0.05},
+           "open_loop": {"mean_forward_speed": 0.12, "falls": 1,
+                         "max_lateral_deviation_m": None}}
+    md = _module().render({"episodes": 3, "episode_s": 20.0,
+                           "terrains": {"rocky": {"rows": [row]}}})
+    assert "| nominal, robot sensing | 0.100 (0.120) | 0 (1) | 0.050 (-) |" in md
+
+
+@pytest.mark.slow
+def test_matrix_runs_on_a_model(tmp_path):
+    import shutil
+
+    models = tmp_path / "models"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "models" / "rocky", models / "rocky")
+    mod = _module()
+    mod.cells = lambda: [("nominal, robot sensing", "robot", {}),
+                         ("action latency +3 ticks", "robot", {"action_latency_steps": 3})]
+    data = mod.run(models, episodes=1, episode_s=1.0)
+    rows = data["terrains"]["rocky"]["rows"]
+    assert [r["cell"] for r in rows] == ["nominal, robot sensing", "action latency +3 ticks"]
+    assert json.dumps(data)  # JSON-able
