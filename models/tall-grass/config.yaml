@@ -1,7 +1,7 @@
 terrain: tall-grass
 algo: sac
 controller: cpg
-steps: 45000
+steps: 60000
 seed: 0
 n_envs: 1
 torch_threads: 1
@@ -14,14 +14,18 @@ success_speed_tolerance: 0.2
 env:
   randomization:
     enabled: true
+  standing_start_prob: 0.2
   sensors:
     preset: train
     bus: lx115200
     lin_vel_source: estimated
+    attitude_obs: heading_free
   reward:
-    lambda_v: 30.0
+    lambda_v: 50.0
     lambda_theta: 3.0
-    fall_penalty: 30.0
+    fall_penalty: 50.0
+    speed_window_s: 1.0
+    lambda_action_rate: 1.0
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -70,6 +74,7 @@ resolved_env:
   episode_s: 20.0
   v_tar_mps: 0.1
   vary_terrain_seed: true
+  standing_start_prob: 0.2
   joint_action_scale_rad: 0.5
   control:
     sim_dt_s: 0.002
@@ -84,9 +89,11 @@ resolved_env:
     rate_span: 0.5
     turn_span: 0.4
   reward:
-    lambda_v: 30.0
+    lambda_v: 50.0
     lambda_theta: 3.0
-    fall_penalty: 30.0
+    fall_penalty: 50.0
+    speed_window_s: 1.0
+    lambda_action_rate: 1.0
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
@@ -95,11 +102,13 @@ resolved_env:
     bus: lx115200
     lin_vel_source: estimated
     attitude_tau_s: 1.0
+    attitude_obs: heading_free
   estimator:
     leg_tau_s: 0.08
     leak_tau_s: 1.0
     gravity_mps2: 9.81
     max_leg_speed_mps: 1.5
+    slip_tol_mps: 0.0
   randomization:
     enabled: true
     friction:
