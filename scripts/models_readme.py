@@ -46,7 +46,8 @@ def main() -> None:
            "One CPG+SAC policy per terrain, trained with `hexpipe train --config "
            "configs/shipped.yaml` on this project's 2-core, no-GPU machine under the robot's own "
            "sensing (joints read round-robin on the LX bus, the `train` sensor preset, the "
-           "attitude filter's quaternion, the IMU + leg-odometry body velocity). Each folder "
+           "attitude filter's orientation -- heading-free, yaw removed, where the config says "
+           "`attitude heading_free` -- and the IMU + leg-odometry body velocity). Each folder "
            "holds `policy.zip` (SB3, the best deterministic eval checkpoint), `config.yaml` (the "
            "resolved training config: everything needed to reproduce it from the seed), "
            "`metrics.json` (`hexpipe eval --episodes 10 --sensing robot`: 10 held-out terrain "
@@ -76,8 +77,15 @@ def main() -> None:
                 run = candidate
         env = cfg.get("resolved_env", {})
         vel = env.get("sensors", {}).get("lin_vel_source", "true")
+        shipped = yaml.safe_load(Path("configs/shipped.yaml").read_text())
+        current = all(env.get("reward", {}).get(k) == v
+                      for k, v in shipped["env"]["reward"].items())
         cmd = (f"hexpipe train --terrain {cfg['terrain']} --seed {cfg['seed']} --steps "
-               f"{cfg['steps']}" + (" --config configs/shipped.yaml" if vel == "estimated" else ""))
+               f"{cfg['steps']}" + (" --config configs/shipped.yaml" if current else
+                                    f" --config models/{model.name}/config.yaml"))
+        if not current:
+            cmd += ("` (an earlier configs/shipped.yaml; kept because the policy retrained "
+                    "under today's was not better) `")
         bus = env.get("sensors", {}).get("bus", "ideal")
         preset = env.get("sensors", {}).get("preset", "train")
         lam = env.get("reward", {})
