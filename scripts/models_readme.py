@@ -83,14 +83,13 @@ def main() -> None:
         cmd = (f"hexpipe train --terrain {cfg['terrain']} --seed {cfg['seed']} --steps "
                f"{cfg['steps']}" + (" --config configs/shipped.yaml" if current else
                                     f" --config models/{model.name}/config.yaml"))
-        if not current:
-            cmd += ("` (an earlier configs/shipped.yaml; kept because the policy retrained "
-                    "under today's was not better) `")
+        kept = "" if current else (" (an earlier configs/shipped.yaml; kept because the "
+                                   "policy retrained under today's was not better)")
         bus = env.get("sensors", {}).get("bus", "ideal")
         preset = env.get("sensors", {}).get("preset", "train")
         lam = env.get("reward", {})
         out += [f"## {model.name}", "",
-                f"- trained with: `{cmd}` ({cfg['algo'].upper()} + {cfg['controller']}, seed "
+                f"- trained with: `{cmd}`{kept} ({cfg['algo'].upper()} + {cfg['controller']}, seed "
                 f"{cfg['seed']}, {cfg['steps']} env steps, domain randomization "
                 f"{'on' if env.get('randomization', {}).get('enabled') else 'off'}, body velocity "
                 f"from {'the IMU + leg-odometry estimator' if vel == 'estimated' else 'ground truth + noise'}, "
