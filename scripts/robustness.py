@@ -57,7 +57,8 @@ def cells() -> list[tuple[str, str, dict]]:
     return out
 
 
-def run(models: Path, episodes: int, episode_s: float, open_loop: bool = True) -> dict:
+def run(models: Path, episodes: int, episode_s: float, open_loop: bool = True,
+        terrains: tuple[str, ...] = TERRAINS, on_terrain=None) -> dict:
     from hexpipe.hashing import sha256_file
     from hexpipe.stages import eval as stage
 
@@ -65,7 +66,7 @@ def run(models: Path, episodes: int, episode_s: float, open_loop: bool = True) -
               "terrains": {}}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        for terrain in TERRAINS:
+        for terrain in terrains:
             model = models / terrain
             if not (model / "policy.zip").is_file():
                 continue
@@ -92,6 +93,8 @@ def run(models: Path, episodes: int, episode_s: float, open_loop: bool = True) -
                       f" m/s falls {row['policy']['falls']}", flush=True)
             result["terrains"][terrain] = {"policy_sha256": sha256_file(model / "policy.zip"),
                                            "rows": rows}
+            if on_terrain is not None:  # e.g. write what is done so far
+                on_terrain(result)
     return result
 
 
@@ -130,6 +133,7 @@ def main() -> None:
     parser.add_argument("--episode-s", type=float, default=20.0)
     parser.add_argument("--models", type=Path, default=ROOT / "models")
     parser.add_argument("--render", action="store_true", help="only rewrite the markdown")
+    parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=TERRAINS)
     parser.add_argument("--no-open-loop", action="store_true",
                         help="policies only (half the time; no open-loop reference column)")
     args = parser.parse_args()
@@ -140,9 +144,15 @@ def main() -> None:
         if args.episodes < 1 or args.episode_s <= 0:
             raise SystemExit("error: --episodes must be >= 1 and --episode-s > 0")
         start = time.perf_counter()
-        data = run(args.models, args.episodes, args.episode_s, open_loop=not args.no_open_loop)
-        data["wall_s"] = round(time.perf_counter() - start, 1)
-        js.write_text(json.dumps(data, indent=1) + "\n")
+
+        def save(partial: dict) -> None:
+            partial["wall_s"] = round(time.perf_counter() - start, 1)
+            js.write_text(json.dumps(partial, indent=1) + "\n")
+            md.write_text(render(partial))
+
+        data = run(args.models, args.episodes, args.episode_s, open_loop=not args.no_open_loop,
+                   terrains=tuple(args.terrains), on_terrain=save)
+        save(data)
     md.write_text(render(data))
     print(f"wrote {md}")
 

@@ -165,9 +165,24 @@ def test_eval_sensing_sets_bus_and_velocity_source(tmp_path):
 @pytest.mark.parametrize("args, needle", [
     (["--start", "running"], "--start = 'running'"),
     (["--sensing", "perfect"], "--sensing = 'perfect'"),
+    (["--config", "/no/such/config.yaml"], "does not exist"),
 ])
 def test_eval_protocol_bad_input(tmp_path, args, needle):
     r = hexpipe_cli("eval", "--terrain", "flat", "--open-loop", "--episodes", "1",
                     "--episode-s", "0.5", "--out", str(tmp_path / "x"), *args)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert needle in r.stderr and not (tmp_path / "x").exists()
+
+
+def test_eval_config_gives_the_open_loop_a_policys_env(tmp_path):
+    from pathlib import Path
+
+    from hexpipe.stages import eval as stage
+
+    shipped = Path(__file__).resolve().parents[1] / "configs" / "shipped.yaml"
+    m = stage.run("flat", None, True, episodes=1, out=tmp_path, episode_s=0.5, progress=False,
+                  config=shipped, sensing="robot")
+    assert m["config"]["reward"]["lambda_v"] == 50.0
+    assert m["config"]["reward"]["speed_window_s"] == 1.0
+    assert m["config"]["sensors"]["attitude_obs"] == "heading_free"
+    assert m["config"]["randomization"]["enabled"] is False  # eval is always nominal
