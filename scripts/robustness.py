@@ -110,8 +110,15 @@ def render(data: dict) -> str:
              "under the robot's sensing (LX bus round-robin, estimated velocity, robot "
              "sensor preset).", ""]
     for terrain, block in data["terrains"].items():
-        lines += [f"## {terrain}", "", "| cell | speed [m/s] | falls | lateral (2 m) [m] |",
-                  "|---|---|---|---|"]
+        pol = [r["policy"] for r in block["rows"]]
+        speeds = [p["mean_forward_speed"] for p in pol if p.get("mean_forward_speed") is not None]
+        lat = [(p.get("max_lateral_deviation_m") or 0.0, r["cell"])
+               for p, r in zip(pol, block["rows"])]
+        summary = (f"Policy over all cells: speed {min(speeds):.3f}-{max(speeds):.3f} m/s, "
+                   f"{sum(p.get('falls') or 0 for p in pol)} falls, largest lateral deviation "
+                   f"{max(lat)[0]:.3f} m ({max(lat)[1]})." if speeds else "")
+        lines += [f"## {terrain}", "", summary, "",
+                  "| cell | speed [m/s] | falls | lateral (2 m) [m] |", "|---|---|---|---|"]
         for row in block["rows"]:
             p, o = row["policy"], row["open_loop"]
 
