@@ -261,6 +261,14 @@ def eval_cmd(
                                        "(YAML/JSON, e.g. calibration.yaml); default nominal."),
     sensors: str | None = typer.Option(None, "--sensors", help="Sensor preset: robot (the "
                                        "JetHexa's numbers) or train; default: the policy's own."),
+    start: str = typer.Option("walking", "--start", help="walking (CPG on its cycle) or "
+                              "standing (standstill, CPG at rest: time to v_tar from rest)."),
+    sensing: str | None = typer.Option(None, "--sensing", help="robot (LX bus round-robin, "
+                                       "estimated velocity) or ideal (every joint every step, "
+                                       "true velocity); preset robot unless --sensors."),
+    config: Path | None = typer.Option(None, "--config", help="Training config (a model's "
+                                       "config.yaml or a --config file) whose env section to "
+                                       "use, e.g. open loop under a policy's reward weights."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
@@ -271,17 +279,20 @@ def eval_cmd(
         from hexpipe.atomic import check_writable_parent
 
         check_writable_parent(out / "metrics.json", "--out")
-    # 60 s to load, then at worst half real time (measured: ~10x real time on one core).
+    # 60 s to load, then at worst a sixth of real time (measured: ~10x real time on one free
+    # core; a 10 x 20 s eval beside three trainings on 2 shared cores ran past 2x real time).
     from hexpipe.stages.eval_course import default_episode_s
 
     wall_s = episode_s if episode_s is not None else default_episode_s(terrain, 0.1)
-    guards.set_wall_limit(60 + 2.0 * episodes * wall_s,
+    guards.set_wall_limit(60 + 6.0 * episodes * wall_s,
                           f"eval of {episodes} x {wall_s:g} s episodes ran past its limit")
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
-                  sensors=sensors)
+                  sensors=sensors, start=start, sensing=sensing, config=config)
+    ttt = m.get("time_to_target_speed_s")
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
-               f"{m['mean_forward_speed']:.3f} m/s, lateral "
-               f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}")
+               f"{m['mean_forward_speed']:.3f} m/s, lateral (2 m) "
+               f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}, time to v_tar "
+               f"({start} start) " + ("never" if ttt is None else f"{ttt:.2f} s"))
     for seg in m.get("per_segment", []):  # a course
         speed = seg["mean_forward_speed"]
         typer.echo(f"  segment {seg['index']} {seg['label']:<10} reached {seg['reached']}/"
