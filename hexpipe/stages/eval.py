@@ -16,7 +16,7 @@ from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
-        out: Path | None = None, episode_s: float | None = 20.0, progress: bool = True,
+        out: Path | None = None, episode_s: float | None = None, progress: bool = True,
         params: Path | None = None, sensors: str | None = None) -> dict:
     from hexpipe.stages import eval_course
 
