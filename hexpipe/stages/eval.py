@@ -32,7 +32,7 @@ SENSING = {"robot": {"bus": "lx115200", "lin_vel_source": "estimated"},
 
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
-        out: Path | None = None, episode_s: float | None = 20.0, progress: bool = True,
+        out: Path | None = None, episode_s: float | None = None, progress: bool = True,
         params: Path | None = None, sensors: str | None = None, start: str = "walking",
         sensing: str | None = None, config: Path | None = None) -> dict:
     from hexpipe.stages import eval_course
