@@ -186,8 +186,8 @@ def test_recovers_true_parameters(tmp_path):
 @pytest.mark.slow
 def test_recovers_from_sim_backend_recordings(tmp_path):
     """The same acceptance on `hexpipe run --backend sim` recordings (CPG gait, sensor noise,
-    quantization, IMU DLPF, servo ramp; `--bus ideal`: the round-robin bus's stale joint reads
-    are not modelled by calibrate yet, see docs/calibrate.md); ~1-2 min."""
+    quantization, IMU DLPF, servo ramp; `--bus ideal`; the round-robin bus with its per-joint
+    read stamps: tests/test_joint_read_stamps.py); ~1-2 min."""
     import yaml
 
     from hexpipe.analysis.replay import load_replay_model
