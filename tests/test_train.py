@@ -124,3 +124,31 @@ def test_unknown_config_key_is_an_error(tmp_path):
                 str(tmp_path / "x"), "--no-progress")
     assert r.returncode != 0 and "learning_rat" in r.stderr and "Traceback" not in r.stderr
     assert not (Path(tmp_path) / "x").exists()
+
+
+def test_checkpoint_step_count_matches_the_replay_buffer_inside_a_callback():
+    """SB3 counts a step before it stores the step's transition and runs callbacks (our
+    periodic checkpoints, or a Ctrl-C landing in one) in between: the count a checkpoint saves
+    must be the buffer's, or a resumed run is one transition short."""
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from hexpipe.learn.trainer import stored_timesteps
+
+    seen = []
+
+    class Probe(BaseCallback):
+        def _on_step(self) -> bool:
+            buf = self.model.replay_buffer
+            seen.append((self.model.num_timesteps, stored_timesteps(self.model), buf.pos))
+            return True
+
+    env = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", episode_s=0.2)
+    model = SAC("MlpPolicy", env, learning_starts=1000, buffer_size=8, seed=0, verbose=0)
+    model.learn(total_timesteps=20, callback=Probe())  # the ring buffer wraps twice
+    assert len(seen) == 20
+    for counted, stored, pos in seen:
+        assert counted == stored + 1  # inside the callback the last step is not stored yet
+        assert pos == stored % 8
+    assert stored_timesteps(model) == model.num_timesteps == 20  # after learn: all stored

@@ -97,6 +97,24 @@ def _load_model(cfg: TrainConfig, path: Path, vec_env):
     return cls.load(str(path), env=vec_env, device="cpu")
 
 
+
+def stored_timesteps(model) -> int:
+    """The step count the replay buffer agrees with. SB3 counts a step (`num_timesteps +=`)
+    before it stores that step's transition, and callbacks -- our periodic checkpoints, and so
+    a Ctrl-C that lands in one -- run in between: a checkpoint taken there would claim a step
+    whose transition the buffer lacks, and a resumed run would be one transition short."""
+    n = int(model.num_timesteps)
+    buf = getattr(model, "replay_buffer", None)
+    k = int(getattr(model, "n_envs", 1) or 1)
+    if buf is None or n < k or n % k:
+        return n
+    size = int(buf.buffer_size)
+    if buf.pos % size == (n // k) % size:  # every counted step is stored
+        return n
+    if buf.pos % size == (n // k - 1) % size:  # the last counted step is not stored yet
+        return n - k
+    return n
+
 class OpenLoopCPG:
     """The baseline every policy must beat: the CPG with zero action (SB3 predict API)."""
 
@@ -171,11 +189,16 @@ class Trainer:
 
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         tmp = self.ckpt_dir / "model.tmp.zip"
-        model.save(str(tmp))
+        counted = model.num_timesteps
+        model.num_timesteps = steps = stored_timesteps(model)
+        try:
+            model.save(str(tmp))
+        finally:
+            model.num_timesteps = counted  # the live run goes on with SB3's own count
         tmp.replace(self.ckpt_dir / "model.zip")
         if getattr(model, "replay_buffer", None) is not None:
             save_buffer(model.replay_buffer, self.ckpt_dir / "replay_buffer.npz")
-        self.state["num_timesteps"] = int(model.num_timesteps)
+        self.state["num_timesteps"] = steps
         state = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
                  for k, v in self.state.items()}
         (self.ckpt_dir / "state.json").write_text(jsonio.dumps(state, indent=2))
@@ -241,8 +264,8 @@ class Trainer:
         if interrupted:
             from hexpipe.errors import UserInterrupted
 
-            raise UserInterrupted(f"interrupted at {model.num_timesteps} steps; checkpoint saved. "
-                               f"Continue with: hexpipe train --resume {self.run_dir}")
+            raise UserInterrupted(f"interrupted at {self.state['num_timesteps']} steps; checkpoint "
+                                  f"saved. Continue with: hexpipe train --resume {self.run_dir}")
         model.save(str(self.run_dir / "model.zip"))
         summary = {"run_dir": str(self.run_dir), "num_timesteps": int(model.num_timesteps),
                    **{k: v for k, v in self.state.items() if k != "num_timesteps"}}
