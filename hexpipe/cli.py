@@ -233,6 +233,14 @@ def eval_cmd(
                                        "(YAML/JSON, e.g. calibration.yaml); default nominal."),
     sensors: str | None = typer.Option(None, "--sensors", help="Sensor preset: robot (the "
                                        "JetHexa's numbers) or train; default: the policy's own."),
+    policies: Path | None = typer.Option(
+        None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
+                                 "classifier label (e.g. models/); needs --classifier."),
+    classifier: Path | None = typer.Option(
+        None, "--classifier", help="Terrain classifier (classifier.onnx) that picks the policy."),
+    hysteresis: int | None = typer.Option(
+        None, "--hysteresis", min=1, max=500,
+        help="Consistent decisions before a switch (default: the classifier's)."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
@@ -246,6 +254,21 @@ def eval_cmd(
     # 60 s to load, then at worst half real time (measured: ~10x real time on one core).
     guards.set_wall_limit(60 + 2.0 * episodes * episode_s,
                           f"eval of {episodes} x {episode_s:g} s episodes ran past its limit")
+    if policies is not None or classifier is not None:  # policy switching (issue 14b)
+        if policies is None or classifier is None or policy is not None or open_loop:
+            fail("policy switching needs --policies DIR and --classifier FILE, without "
+                 "--policy / --open-loop")
+        from hexpipe.stages import switching_eval
+
+        m = switching_eval.run(terrain, policies, classifier, episodes, seed, out, episode_s,
+                               params=params, sensors=sensors, hysteresis=hysteresis)
+        c = m["classifier"]
+        typer.echo(f"{m['terrain']} (switched): reward {m['mean_episode_reward']:.1f}, speed "
+                   f"{m['mean_forward_speed']:.3f} m/s, falls {m['falls']}; classifier "
+                   f"accuracy {c['accuracy'] * 100:.1f}% (pure windows "
+                   f"{c['accuracy_pure'] * 100:.1f}%), {m['n_switches']} switches, boundary "
+                   f"delay mean {m['boundary_delay_s']['mean']} s")
+        return
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
                   sensors=sensors)
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
@@ -375,6 +398,14 @@ def run_cmd(
     bus: str = typer.Option("lx115200", "--bus",
                             help="sim: servo bus model, lx115200 (round-robin reads, as the "
                                  "robot) or ideal (every joint every tick)."),
+    policies: Path | None = typer.Option(
+        None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
+                                 "classifier label (e.g. models/); needs --classifier."),
+    classifier: Path | None = typer.Option(
+        None, "--classifier", help="Terrain classifier (classifier.onnx) that picks the policy."),
+    hysteresis: int | None = typer.Option(
+        None, "--hysteresis", min=1, max=500,
+        help="Consistent decisions before a switch (default: the classifier's)."),
 ) -> None:
     """Run the fixed-rate control loop (sensors -> estimator -> policy -> CPG -> safety)."""
     import dataclasses
@@ -397,6 +428,8 @@ def run_cmd(
 
     cfg = RunConfig(
         backend=backend, policy=str(policy) if policy else None, open_loop=open_loop,
+        policies=str(policies) if policies else None,
+        classifier=str(classifier) if classifier else None, hysteresis=hysteresis,
         terrain=terrain, duration_s=duration, record=str(record) if record else None,
         rate_hz=rate, params=str(params) if params else None, realtime=realtime, seed=seed,
         rt_priority=rt_priority,
@@ -962,6 +995,40 @@ def export_log_cmd(
     typer.echo(f"wrote {result['out']} ({to}): {total} messages on "
                f"{len(result['messages'])} topics")
 # ---- end section: recordings for ROS tools ---------------------------------------------------
+
+
+# ---- section: terrain classifier + policy switching (issue 14b) -----------------------------
+@app.command("train-classifier")
+@user_errors
+def train_classifier_cmd(
+    out: Path = typer.Option(Path("models/classifier"), "--out",
+                             help="Output folder (classifier.onnx, metrics.json, confusion.png, "
+                                  "config.yaml)."),
+    episodes: int = typer.Option(16, "--episodes", help="Training episodes per terrain (the "
+                                 "drivers, shipped policies and the open-loop CPG, take turns)."),
+    heldout: int = typer.Option(8, "--heldout", help="Held-out episodes per terrain."),
+    seed: int = typer.Option(0, "--seed", help="Seed of rollouts, splicing and training."),
+    episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
+    window: int = typer.Option(50, "--window", help="Window length in policy ticks (50 = one "
+                               "gait cycle at 60 cycles/min)."),
+    epochs: int = typer.Option(15, "--epochs"),
+    policies: Path = typer.Option(Path("models"), "--policies",
+                                  help="Driver policies: DIR/<terrain>/policy.onnx."),
+    torch_threads: int = typer.Option(1, "--torch-threads"),
+    force: bool = typer.Option(False, "--force", help="Write into a non-empty --out."),
+) -> None:
+    """Train the blind terrain classifier (sim rollouts -> 1-D CNN -> ONNX) and score it."""
+    from hexpipe.stages import train_classifier as stage
+
+    overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
+                 "episode_s": episode_s, "window": window, "epochs": epochs,
+                 "policies_dir": str(policies), "torch_threads": torch_threads}
+    m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo)
+    acc = ", ".join(f"{k} {v * 100:.1f}%" for k, v in m["heldout_accuracy_per_terrain"].items())
+    d = m["detection_delay"]
+    typer.echo(f"held-out accuracy: {acc}; detection delay mean {d['mean_s']} s, max "
+               f"{d['max_s']} s ({d['missed']} missed of {d['n']}); wrote {out}")
+# ---- end section: terrain classifier + policy switching --------------------------------------
 
 
 # ---- section: packaging (issue 15) -----------------------------------------------------------

@@ -34,6 +34,28 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
     },
     "/hexpipe/safety": {"": "Safety layer events: state changes, trips and their reasons."},
     "/hexpipe/ground_truth": {"": "Sim only: world position, velocity and contacts."},
+    "/hexpipe/terrain": {
+        "": "Terrain classifier decision each tick and the policy acting (policy switching).",
+        "tick": "Control tick since the start.",
+        "label": "Terrain the classifier picks this tick (null until its window is full).",
+        "labels": "The classifier's labels, the order of `probabilities`.",
+        "probabilities": "Classifier output per label (null until its window is full).",
+        "active_policy": "Terrain whose policy acts (changes after N consistent decisions).",
+        "switched": "True on the tick the active policy changed.",
+        "blend_weight": "Share of the active policy in the action (< 1 while cross-fading).",
+        "window_full": "True once the classifier's window holds enough ticks.",
+    },
+}
+
+_NUM = {"type": ["number", "null"]}
+# Channels whose first message may hold nulls: their schema is written out, not inferred.
+FIXED: dict[str, dict] = {
+    "/hexpipe/terrain": {"type": "object", "properties": {
+        "tick": _NUM, "label": {"type": ["string", "null"]},
+        "labels": {"type": "array", "items": {"type": "string"}},
+        "probabilities": {"type": ["array", "null"], "items": _NUM},
+        "active_policy": {"type": "string"}, "switched": {"type": "boolean"},
+        "blend_weight": _NUM, "window_full": {"type": "boolean"}}},
 }
 
 
@@ -61,12 +83,13 @@ def _schema_of(value: Any) -> dict:
 
 def infer(topic: str, message: dict) -> dict:
     """The JSON Schema of `topic` from its first (already JSON-decoded) message."""
-    schema = _schema_of(message)
+    schema = FIXED.get(topic) or _schema_of(message)
     schema = {"$schema": DRAFT, "title": topic, **schema}
     notes = DESCRIPTIONS.get(topic, {})
     if notes.get(""):
         schema["description"] = notes[""]
-    for name, prop in schema.get("properties", {}).items():
-        if name in notes:
-            prop["description"] = notes[name]
+    if "properties" in schema:  # copies: FIXED stays as written
+        schema["properties"] = {name: ({**prop, "description": notes[name]} if name in notes
+                                       else prop)
+                                for name, prop in schema["properties"].items()}
     return schema

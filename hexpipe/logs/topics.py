@@ -14,5 +14,7 @@ ACTION = "/hexpipe/action"  # JSON: the policy's raw action and the mapped CPG c
 CPG_STATE = "/hexpipe/cpg_state"  # JSON: oscillator states, gait parameters
 SAFETY = "/hexpipe/safety"  # JSON: safety monitor state, trips and their reasons
 GROUND_TRUTH = "/hexpipe/ground_truth"  # JSON, sim only: world position/velocity, contacts
+TERRAIN = "/hexpipe/terrain"  # JSON: classifier decision (label, probabilities, active policy)
 
-HEXPIPE_JSON_TOPICS: tuple[str, ...] = (OBSERVATION, ACTION, CPG_STATE, SAFETY, GROUND_TRUTH)
+HEXPIPE_JSON_TOPICS: tuple[str, ...] = (OBSERVATION, ACTION, CPG_STATE, SAFETY, GROUND_TRUTH,
+                                         TERRAIN)

@@ -45,6 +45,11 @@ class RunConfig:
     backend: str = "sim"  # sim | hiwonder
     policy: str | None = None  # policy.onnx; None only with open_loop
     open_loop: bool = False  # CPG with zero action, no policy
+    # Policy switching: one policy per terrain (DIR/<terrain>/policy.onnx) chosen by a classifier
+    policies: str | None = None
+    classifier: str | None = None  # classifier.onnx (hexpipe train-classifier)
+    hysteresis: int | None = None  # consistent windows before a switch; None: the classifier's
+    blend_ticks: int = 10  # action cross-fade from the old policy to the new [ticks]
     terrain: str = "flat"  # sim: terrain name or a scene .xml path
     duration_s: float | None = None  # None: sim 10 s, hiwonder until SIGINT / SIGTERM
     record: str | None = None  # run.mcap

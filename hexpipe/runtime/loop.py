@@ -297,6 +297,9 @@ class ControlLoop:
             "policy": self.policy is not None, "safety_state": self.safety.state.value})
         state = self.cpg.state_dict() if hasattr(self.cpg, "state_dict") else {}
         rec.write_json(topics.CPG_STATE, ns, {**state, "targets_rad": targets})
+        decision = getattr(self.policy, "decision", None)  # a PolicySwitcher's last decision
+        if decision is not None:
+            rec.write_json(topics.TERRAIN, ns, decision)
         gt = frame.extra.get("ground_truth") if frame.extra else None
         if gt is not None:
             rec.write_json(topics.GROUND_TRUTH, ns, gt)

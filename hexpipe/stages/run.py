@@ -87,7 +87,12 @@ def _validate(cfg: RunConfig) -> None:
         raise HexpipeError(f"unknown backend '{cfg.backend}'; use one of {', '.join(BACKENDS)}")
     if cfg.open_loop and cfg.policy:
         raise HexpipeError("--open-loop runs without a policy; drop --policy or --open-loop")
-    if not cfg.open_loop and not cfg.policy:
+    if bool(cfg.policies) != bool(cfg.classifier):
+        raise HexpipeError("policy switching needs both --policies DIR and --classifier "
+                           "classifier.onnx")
+    if cfg.policies and (cfg.policy or cfg.open_loop):
+        raise HexpipeError("--policies/--classifier pick the policy; drop --policy/--open-loop")
+    if not cfg.open_loop and not cfg.policy and not cfg.policies:
         raise HexpipeError("give --policy policy.onnx (from `hexpipe export`), or --open-loop "
                            "to run the CPG alone")
     if cfg.backend != "sim" and not cfg.realtime:
@@ -131,7 +136,15 @@ def run(cfg: RunConfig, progress: bool = True) -> dict:
 def _run(cfg: RunConfig, progress: bool) -> dict:
     policy = None
     policy_meta: dict = {}
-    if cfg.policy:
+    switcher = None
+    if cfg.classifier:
+        from hexpipe.stages.switching import open_switching
+
+        switcher, spec, policy_meta = open_switching(cfg.policies, cfg.classifier,
+                                                     cfg.hysteresis, cfg.blend_ticks)
+        policy = switcher
+        source, estimator = "policy metadata (switched set)", spec.estimator
+    elif cfg.policy:
         from hexpipe.runtime.policy import OnnxPolicy
 
         policy = OnnxPolicy(cfg.policy)
@@ -142,6 +155,10 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
         spec = _env_defaults()
         source, estimator = "env defaults (open loop)", cfg.estimator
     cpg = spec.make_cpg()
+    if switcher is not None:
+        from hexpipe.runtime.terrain import cpg_phase_rad
+
+        switcher.phase = lambda: cpg_phase_rad(cpg)  # the one CPG runs through every switch
     rate_hz = cfg.rate_hz or 1.0 / spec.control.policy_dt_s
     period_s = 1.0 / rate_hz
     # The policy's own pipeline settings; a velocimeter exists only in sim ("true" falls back
@@ -188,6 +205,10 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
     summary = {"end_reason": result.end_reason, "ticks": result.ticks,
                "duration_s": result.duration_s, "rate_hz": rate_hz, "timing": result.timing,
                "safety": result.safety, "record": cfg.record, "config": run_meta}
+    if switcher is not None:
+        summary["switching"] = {"classifier": switcher.classifier.describe(),
+                                "initial": switcher.logic.initial,
+                                "final_policy": switcher.active, "switches": switcher.switches}
     if cfg.record:
         from hexpipe import jsonio
         from hexpipe.atomic import write_text_atomic
@@ -259,6 +280,10 @@ def format_summary(summary: dict) -> list[str]:
         lines.append("unpaced (--fast): period stats are compute time only")
     lines.append(f"compute p50 {t['compute_ms_p50']:.3f} ms, p99 {t['compute_ms_p99']:.3f} ms; "
                  f"policy p50 {t['policy_ms_p50']:.3f} ms")
+    if summary.get("switching"):
+        sw = summary["switching"]
+        path = " -> ".join([sw["initial"]] + [x["to"] for x in sw["switches"]])
+        lines.append(f"terrain switching: {len(sw['switches'])} switches ({path})")
     trips = ", ".join(tr["reason"] for tr in s["trips"]) or "none"
     lines.append(f"safety: final state {s['final_state']}, trips: {trips}, clamps "
                  f"{s['clamp_counts']}")

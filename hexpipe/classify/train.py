@@ -1,0 +1,326 @@
+"""`hexpipe train-classifier`: collect labelled windows in sim, train the CNN, export, score.
+
+Writes OUT/classifier.onnx (opset 13, metadata `hexpipe.classifier`: labels, window, rate,
+feature layout, hysteresis), OUT/metrics.json (held-out accuracy per terrain on windows fully
+inside one terrain, confusion matrix, detection delay after a terrain change), OUT/confusion.png
+and OUT/config.yaml (the resolved config). All scores come from the exported ONNX through the
+runtime's own `TerrainClassifier` / `FeatureRing` / `SwitchLogic`, i.e. what the robot runs.
+
+Held-out data: other episode seeds (offset 1_000_000) on the eval terrain seeds
+(EVAL_TERRAIN_SEED_BASE + k), so neither the physics draw nor the heightfield was seen.
+Detection delay: with no course terrain, each held-out stream of one terrain is followed by a
+held-out stream of another, joined where their CPG phases match (a synthetic boundary); the
+delay is the time from the boundary to the switch of the active label (hysteresis included).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hexpipe import jsonio
+from hexpipe.config import bounded, dump_yaml, to_dict
+from hexpipe.errors import HexpipeError
+from hexpipe.runtime.terrain import (
+    FEATURE_NAMES,
+    N_FEATURES,
+    FeatureRing,
+    SwitchLogic,
+    TerrainClassifier,
+)
+
+TERRAINS = ("low-grass", "rocky", "tall-grass")
+HELDOUT_SEED_OFFSET = 1_000_000
+
+
+@dataclass(frozen=True)
+class ClassifierConfig:
+    terrains: tuple[str, ...] = TERRAINS  # the labels, in output order
+    episodes: int = bounded(16, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
+    heldout_episodes: int = bounded(8, ge=1, le=2000)  # held-out episodes per terrain
+    seed: int = bounded(0, ge=0, lt=2**31)
+    episode_s: float = bounded(20.0, ge=2, le=600)  # [s] per episode
+    window: int = bounded(50, ge=4, le=500)  # rows = policy ticks (50 = one gait cycle at 60 cpm)
+    stride: int = bounded(5, ge=1, le=500)  # training windows every `stride` ticks
+    splice_ratio: float = bounded(0.5, ge=0, le=10)  # synthetic terrain changes per pure window
+    splice_min_new_frac: float = bounded(0.4, gt=0, lt=1)  # new terrain share that flips the label
+    epochs: int = bounded(15, ge=1, le=1000)
+    batch_size: int = bounded(256, ge=1, le=65536)
+    lr: float = bounded(2e-3, gt=0, le=1)
+    width: int = bounded(32, ge=4, le=512)  # conv channels
+    torch_threads: int = bounded(1, ge=1, le=64)
+    hysteresis: int = bounded(5, ge=1, le=500)  # consistent windows before a switch (runtime default)
+    sensors: str = "robot"  # sensor preset of the simulated robot (robot | train)
+    policies_dir: str = "models"  # drivers: <dir>/<terrain>/policy.onnx (+ the open-loop CPG)
+
+
+def _drivers(cfg: ClassifierConfig, say) -> dict:
+    from hexpipe.runtime.policy import OnnxPolicy
+
+    drivers: dict = {"open-loop": None}
+    for t in cfg.terrains:
+        path = Path(cfg.policies_dir) / t / "policy.onnx"
+        if path.is_file():
+            drivers[f"policy:{t}"] = OnnxPolicy(path)
+        else:
+            say(f"note: {path} not found; not used as a driver")
+    return drivers
+
+
+def collect(cfg: ClassifierConfig, progress: bool = True, say=print):
+    """(train episodes, held-out episodes) of `Episode`s, every driver on every terrain."""
+    from rich.progress import Progress
+
+    from hexpipe.classify.dataset import Episode, env_config, rollout
+    from hexpipe.sim.env import HexapodCPGEnv
+    from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+
+    drivers = _drivers(cfg, say)
+    names = list(drivers)
+    total = len(cfg.terrains) * (cfg.episodes + cfg.heldout_episodes)
+    train, held = [], []
+    with Progress(disable=not progress, transient=True) as bar:
+        task = bar.add_task("collecting rollouts", total=total)
+        for li, terrain in enumerate(cfg.terrains):
+            env = HexapodCPGEnv(config=env_config(terrain, cfg.episode_s, cfg.sensors))
+            try:
+                for split, n, out in (("train", cfg.episodes, train),
+                                      ("heldout", cfg.heldout_episodes, held)):
+                    for k in range(n):
+                        driver = names[k % len(names)]
+                        seed = cfg.seed + k + (HELDOUT_SEED_OFFSET if split == "heldout" else 0)
+                        tseed = EVAL_TERRAIN_SEED_BASE + cfg.seed + k if split == "heldout" else None
+                        bar.update(task, description=f"{split} {terrain} ({driver})")
+                        feats, labels, fell = rollout(env, drivers[driver], seed, li,
+                                                      terrain_seed=tseed)
+                        out.append(Episode(terrain, driver, seed, feats, labels, fell))
+                        bar.advance(task)
+            finally:
+                env.close()
+    return train, held
+
+
+def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.random.Generator,
+               progress: bool):
+    import torch
+    from rich.progress import Progress
+
+    from hexpipe.classify.model import build_net
+
+    torch.set_num_threads(cfg.torch_threads)
+    torch.manual_seed(int(rng.integers(2**31)))
+    flat = x.reshape(-1, N_FEATURES)
+    mean = flat.mean(axis=0)
+    std = np.maximum(flat.std(axis=0), 1e-3)
+    net = build_net(N_FEATURES, cfg.window, len(cfg.terrains), mean, std, cfg.width)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
+    xt, yt = torch.from_numpy(x), torch.from_numpy(y)
+    # balance the classes: each label weighs the same in the loss
+    counts = np.bincount(y, minlength=len(cfg.terrains)).astype(np.float64)
+    weight = torch.as_tensor(counts.sum() / np.maximum(counts, 1) / len(counts),
+                             dtype=torch.float32)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
+    history = []
+    with Progress(disable=not progress, transient=True) as bar:
+        task = bar.add_task("training", total=cfg.epochs)
+        for epoch in range(cfg.epochs):
+            net.train()
+            order = torch.from_numpy(rng.permutation(len(x)))
+            total, correct, n = 0.0, 0, 0
+            for start in range(0, len(x), cfg.batch_size):
+                idx = order[start:start + cfg.batch_size]
+                logits = net.logits(xt[idx])
+                loss = loss_fn(logits, yt[idx])
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                total += loss.item() * len(idx)
+                correct += int((logits.argmax(1) == yt[idx]).sum())
+                n += len(idx)
+            sched.step()
+            history.append({"epoch": epoch + 1, "loss": total / n, "train_accuracy": correct / n})
+            bar.update(task, advance=1, description=f"training (loss {total / n:.3f})")
+    net.eval()
+    return net, history
+
+
+def predict(clf: TerrainClassifier, xs: np.ndarray) -> np.ndarray:
+    """Labels (indices) for windows (N, W, F), one ONNX call each (what the robot does)."""
+    return np.array([int(np.argmax(clf(w[None]))) for w in xs], dtype=np.int64)
+
+
+def stream_active(clf: TerrainClassifier, rows: np.ndarray, hysteresis: int,
+                  initial: str | None = None) -> tuple[list, list]:
+    """Feed rows (T, F) through the runtime's ring + classifier + hysteresis; per tick the
+    decided label (None until the window fills) and the active label."""
+    ring = FeatureRing(clf.window, clf.n_features)
+    logic = SwitchLogic(clf.labels, hysteresis, initial)
+    decided, active = [], []
+    for row in rows:
+        ring.push(row)
+        label = None
+        if ring.full:
+            label = clf.labels[int(np.argmax(clf(ring.window())))]
+            logic.update(label)
+        decided.append(label)
+        active.append(logic.active)
+    return decided, active
+
+
+def detection_delays(clf: TerrainClassifier, held: list, hysteresis: int, dt_s: float,
+                     rng: np.random.Generator, lead_s: float = 6.0, tail_s: float = 6.0
+                     ) -> list[dict]:
+    """Synthetic boundaries between held-out streams of every ordered terrain pair."""
+    from hexpipe.classify.dataset import Episode  # noqa: F401 (type of `held`)
+
+    lead, tail = int(lead_s / dt_s), int(tail_s / dt_s)
+    ph = slice(N_FEATURES - 4, N_FEATURES - 2)
+    out = []
+    labels = list(clf.labels)
+    by = {t: [e for e in held if e.terrain == t and len(e.features) >= max(lead, tail + 61)]
+          for t in labels}
+    for a in labels:
+        for b in labels:
+            if a == b:
+                continue
+            for ea, eb in zip(by[a], rng.permutation(by[b]).tolist()):
+                i = len(ea.features) - 1  # join after the last row of ea
+                cand = np.arange(60, len(eb.features) - tail)
+                j = int(cand[np.argmax(eb.features[cand, ph] @ ea.features[i, ph])])
+                # the row after ea's end should continue its phase: match the *next* phase
+                rows = np.concatenate([ea.features[i - lead + 1:i + 1],
+                                       eb.features[j + 1:j + 1 + tail]])
+                _, active = stream_active(clf, rows, hysteresis, initial=a)
+                after = np.array(active[lead:])
+                hit = np.flatnonzero(after == b)
+                delay = float((hit[0] + 1) * dt_s) if len(hit) else None
+                wrong_before = int(sum(1 for s in active[:lead] if s != a))
+                out.append({"from": a, "to": b, "delay_s": delay,
+                            "ticks_wrong_before_boundary": wrong_before,
+                            "from_seed": ea.seed, "to_seed": eb.seed})
+    return out
+
+
+def plot_confusion(conf: np.ndarray, labels: list[str], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frac = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(4.8, 4.2), dpi=120)
+    ax.imshow(frac, cmap="Blues", vmin=0, vmax=1)
+    for i in range(len(labels)):
+        for j in range(len(labels)):
+            ax.text(j, i, f"{frac[i, j] * 100:.1f}%\n({conf[i, j]})", ha="center", va="center",
+                    color="white" if frac[i, j] > 0.5 else "black", fontsize=8)
+    ax.set_xticks(range(len(labels)), labels)
+    ax.set_yticks(range(len(labels)), labels)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true terrain")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print) -> dict:
+    from hexpipe.atomic import write_text_atomic
+    from hexpipe.classify.dataset import spliced_windows, windows
+    from hexpipe.classify.model import export_onnx
+    from hexpipe.sim.env_config import EnvConfig
+    from hexpipe.terrain.names import resolve_name
+
+    terrains = tuple(resolve_name(t) for t in cfg.terrains)
+    if len(set(terrains)) != len(terrains) or len(terrains) < 2:
+        raise HexpipeError(f"train-classifier needs >= 2 distinct terrains, got {list(terrains)}")
+    if cfg.sensors not in ("robot", "train"):
+        raise HexpipeError(f"sensors = {cfg.sensors!r} is not allowed; use 'robot' or 'train'")
+    if cfg.episode_s * 50 < 2 * cfg.window:
+        raise HexpipeError(f"episode_s = {cfg.episode_s} s is too short for windows of "
+                           f"{cfg.window} ticks; use >= {2 * cfg.window / 50:g} s")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    dt_s = EnvConfig().control.policy_dt_s
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(cfg.seed)
+    train_eps, held_eps = collect(cfg, progress, say)
+    t_collect = time.perf_counter() - t0
+    xs, ys = [], []
+    for ep in train_eps:
+        x, y = windows(ep.features, ep.labels, cfg.window, cfg.stride)
+        xs.append(x)
+        ys.append(y)
+    n_pure = sum(len(v) for v in ys)
+    xs_s, ys_s = spliced_windows(train_eps, cfg.window, int(cfg.splice_ratio * n_pure), rng,
+                                 cfg.splice_min_new_frac)
+    x = np.concatenate([*xs, xs_s])
+    y = np.concatenate([*ys, ys_s])
+    say(f"{len(train_eps)} training episodes -> {len(x) - len(xs_s)} windows + "
+        f"{len(xs_s)} synthetic terrain changes ({t_collect:.0f} s of collection)")
+    net, history = _train_net(cfg, x, y, rng, progress)
+    meta = {"labels": list(terrains), "window": cfg.window, "n_features": N_FEATURES,
+            "features": list(FEATURE_NAMES), "rate_hz": 1.0 / dt_s,
+            "window_s": cfg.window * dt_s, "hysteresis": cfg.hysteresis,
+            "input": "window [1, W, F] float32, oldest row first (raw features; the graph "
+                     "standardises them)",
+            "output": "probs [1, L] (softmax), labels order", "model": "cnn1d",
+            "sensors": cfg.sensors}
+    onnx_path = out / "classifier.onnx"
+    export = export_onnx(net, onnx_path, cfg.window, N_FEATURES, meta)
+    clf = TerrainClassifier(onnx_path)
+    # parity torch vs onnx on some training windows
+    import torch
+
+    with torch.no_grad():
+        probe = x[:: max(1, len(x) // 200)]
+        ref = net(torch.from_numpy(probe)).numpy()
+    got = np.stack([clf(w[None]) for w in probe])
+    parity = float(np.abs(ref - got).max())
+    # held-out scores (pure windows, every tick: the runtime classifies every tick)
+    L = len(terrains)
+    conf = np.zeros((L, L), dtype=np.int64)
+    for ep in held_eps:
+        xh, yh = windows(ep.features, ep.labels, cfg.window, 1)
+        if len(xh):
+            pred = predict(clf, xh)
+            np.add.at(conf, (yh, pred), 1)
+    per = {t: float(conf[i, i] / max(conf[i].sum(), 1)) for i, t in enumerate(terrains)}
+    side_s = max(min(6.0, cfg.episode_s / 2 - 1.5), 2 * cfg.window * dt_s)
+    delays = detection_delays(clf, held_eps, cfg.hysteresis, dt_s, rng, side_s, side_s)
+    dvals = np.array([d["delay_s"] for d in delays if d["delay_s"] is not None])
+    missed = sum(1 for d in delays if d["delay_s"] is None)
+    metrics = {
+        "labels": list(terrains),
+        "heldout_accuracy_per_terrain": per,
+        "heldout_accuracy": float(np.trace(conf) / max(conf.sum(), 1)),
+        "heldout_windows": int(conf.sum()),
+        "confusion": conf.tolist(),
+        "confusion_note": "rows: true terrain, columns: predicted; every window of length "
+                          f"{cfg.window} fully inside one held-out episode, stride 1",
+        "detection_delay": {
+            "source": "synthetic boundaries between held-out streams (phase-matched joins)",
+            "hysteresis": cfg.hysteresis, "n": len(delays), "missed": missed,
+            "mean_s": float(dvals.mean()) if len(dvals) else None,
+            "p95_s": float(np.percentile(dvals, 95)) if len(dvals) else None,
+            "max_s": float(dvals.max()) if len(dvals) else None,
+            "per_boundary": delays},
+        "heldout_episodes": [{"terrain": e.terrain, "driver": e.driver, "seed": e.seed,
+                              "ticks": len(e.features), "fell": e.fell} for e in held_eps],
+        "train_episodes": len(train_eps), "train_windows": int(len(x)),
+        "falls_train": sum(e.fell for e in train_eps),
+        "history": history, "onnx_parity_max_abs": parity, "export": export,
+        "collect_s": t_collect, "total_s": time.perf_counter() - t0,
+        "drivers": sorted({e.driver for e in train_eps}),
+        "policy_commit_note": "drivers are the policies in policies_dir at training time",
+    }
+    write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2, default=float))
+    dump_yaml({"classifier": to_dict(cfg), "metadata": meta}, out / "config.yaml")
+    plot_confusion(conf, list(terrains), out / "confusion.png",
+                   f"held-out windows ({cfg.window} ticks), accuracy "
+                   f"{metrics['heldout_accuracy'] * 100:.1f}%")
+    return metrics

@@ -1,0 +1,255 @@
+"""`hexpipe eval --policies DIR --classifier C`: switched per-terrain policies, scored.
+
+Each episode runs the CPG env (nominal physics, held-out terrain seeds, the sensor preset given
+or the policies' own) with a `PolicySwitcher` as the policy: the classifier sees the same
+feature rows as on the robot; the one CPG keeps running through every switch. Beside the usual
+metrics (analysis.metrics), metrics.json holds
+
+- `classifier.accuracy`: decided label == terrain under the robot, over every tick with a full
+  window; `classifier.accuracy_pure` over windows fully inside one terrain;
+- `classifier.confusion`: rows true terrain, columns decided label (ticks with a full window);
+- `switches`: per episode, each switch (tick, time, x, from, to);
+- `boundaries`: per episode, each crossing of a terrain boundary and the delay until the active
+  policy became the new terrain's (null if it never did);
+and path.png shows each path coloured by the active policy.
+
+The terrain under the robot comes from the env's per-step label (`info["terrain"]` on a course)
+or, on a single terrain, the terrain's name.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hexpipe import jsonio
+from hexpipe.errors import HexpipeError
+
+COLORS = {"low-grass": "tab:green", "rocky": "tab:brown", "tall-grass": "tab:olive"}
+
+
+def step_label(info: dict, default: str) -> str:
+    """The terrain under the robot this step (a course's per-step label, else the terrain)."""
+    for key in ("terrain", "terrain_label", "segment"):
+        value = info.get(key)
+        if isinstance(value, str):
+            return value
+    return default
+
+
+def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, terrain: str,
+                         params=None):
+    """One episode with `switcher` acting; (Trajectory, per-tick record dict)."""
+    from hexpipe.analysis.trajectory import Trajectory
+    from hexpipe.guards import check_physics
+    from hexpipe.runtime.terrain import cpg_phase_rad
+
+    options: dict = {"terrain_seed": terrain_seed}
+    if params is not None:
+        options["params"] = params
+    obs, info = env.reset(seed=seed, options=options)
+    u = env.unwrapped
+    switcher.reset()
+    switcher.phase = lambda: cpg_phase_rad(u.cpg)
+    samples, rewards = [u.truth()], [0.0]
+    truth, decided, active = [], [], []
+    current = step_label(info, terrain)
+    done, info = False, {"fell": False}
+    while not done:
+        truth.append(current)
+        action = switcher(obs)
+        decided.append(switcher.decision["label"])
+        active.append(switcher.decision["active_policy"])
+        obs, reward, term, trunc, info = env.step(action)
+        current = step_label(info, terrain)
+        check_physics(u.model, u.data, "eval episode")
+        samples.append(u.truth())
+        rewards.append(float(reward))
+        done = term or trunc
+
+    def stack(key: str) -> np.ndarray:
+        return np.array([s[key] for s in samples])
+
+    traj = Trajectory(t_s=stack("t_s"), quat_wxyz=stack("quat_wxyz"),
+                      ang_vel_body_radps=stack("ang_vel_body_radps"),
+                      pos_world_m=stack("pos_world_m"),
+                      lin_vel_world_mps=stack("lin_vel_world_mps"),
+                      lin_acc_world_mps2=stack("lin_acc_world_mps2"),
+                      joint_pos_rad=stack("joint_pos_rad"),
+                      joint_vel_radps=stack("joint_vel_radps"),
+                      joint_torque_nm=stack("joint_torque_nm"),
+                      joint_cmd_rad=stack("joint_targets_rad"), fell=bool(info["fell"]),
+                      mass_kg=float(u.model.body_subtreemass[1]), reward=np.array(rewards),
+                      meta={"seed": seed, "terrain_seed": terrain_seed})
+    record = {"truth": truth, "decided": decided, "active": active,
+              "switches": list(switcher.switches)}
+    return traj, record
+
+
+def score_episode(record: dict, labels: list[str], window: int, dt_s: float,
+                  pos_x: np.ndarray) -> dict:
+    """Classifier accuracy / confusion, switches and boundary delays of one episode."""
+    truth, decided, active = record["truth"], record["decided"], record["active"]
+    n = len(truth)
+    index = {lab: i for i, lab in enumerate(labels)}
+    conf = np.zeros((len(labels), len(labels)), dtype=np.int64)
+    hits = total = pure_hits = pure_total = 0
+    for k in range(n):
+        if decided[k] is None or truth[k] not in index:
+            continue
+        ok = decided[k] == truth[k]
+        conf[index[truth[k]], index[decided[k]]] += 1
+        hits, total = hits + ok, total + 1
+        # the window ending at tick k is pure if its rows k-window+1..k share one terrain
+        lo = max(0, k - window + 1)
+        if k - lo + 1 == window and all(t == truth[k] for t in truth[lo:k + 1]):
+            pure_hits, pure_total = pure_hits + ok, pure_total + 1
+    boundaries = []
+    for k in range(1, n):
+        if truth[k] != truth[k - 1]:
+            end = next((j for j in range(k + 1, n) if truth[j] != truth[k]), n)
+            hit = next((j for j in range(k, end) if active[j] == truth[k]), None)
+            boundaries.append({"tick": k, "t_s": k * dt_s, "x_m": float(pos_x[min(k, len(pos_x)
+                                                                               - 1)]),
+                               "from": truth[k - 1], "to": truth[k],
+                               "delay_s": None if hit is None else (hit - k + 1) * dt_s})
+    switches = [{**s, "t_s": s["tick"] * dt_s,
+                 "x_m": float(pos_x[min(s["tick"], len(pos_x) - 1)])} for s in record["switches"]]
+    return {"confusion": conf, "hits": hits, "total": total, "pure_hits": pure_hits,
+            "pure_total": pure_total, "boundaries": boundaries, "switches": switches,
+            "wrong_active_ticks": int(sum(a != t for a, t in zip(active, truth)))}
+
+
+def plot_switched_paths(trajs, records, labels, path: Path, title: str, heightmap=None,
+                        boundaries_x=None) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
+    if heightmap is not None:
+        hm, ext = heightmap
+        ax.imshow(hm, extent=ext, origin="lower", cmap="Greys", alpha=0.35, aspect="auto")
+    for x in boundaries_x or []:
+        ax.axvline(x, color="k", ls="--", lw=0.8)
+    seen = set()
+    for traj, rec in zip(trajs, records):
+        xy = traj.pos_world_m[1:, :2]
+        act = rec["active"]
+        for lab in labels:
+            m = np.array([a == lab for a in act[:len(xy)]])
+            if m.any():
+                ax.scatter(xy[m, 0], xy[m, 1], s=3, color=COLORS.get(lab),
+                           label=None if lab in seen else f"active: {lab}")
+                seen.add(lab)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, markerscale=4, loc="best")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def run(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5, seed: int = 0,
+        out: Path | None = None, episode_s: float = 20.0, progress: bool = True,
+        params: Path | None = None, sensors: str | None = None,
+        hysteresis: int | None = None) -> dict:
+    import gymnasium as gym
+    from rich.progress import Progress
+
+    import hexpipe
+    import hexpipe.sim  # noqa: F401  (registers the env ids)
+    from hexpipe.analysis.metrics import aggregate, trajectory_metrics
+    from hexpipe.analysis.rollout import heightmap
+    from hexpipe.config import merge, to_dict
+    from hexpipe.guards import route_mujoco_warnings
+    from hexpipe.sim.env import resolve_config
+    from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+    from hexpipe.stages.switching import open_switching
+    from hexpipe.terrain.names import resolve_name
+
+    if episodes < 1:
+        raise HexpipeError(f"--episodes must be >= 1, got {episodes}")
+    if episode_s <= 0:
+        raise HexpipeError(f"--episode-s must be positive, got {episode_s}")
+    route_mujoco_warnings()
+    switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis)
+    labels = list(switcher.labels)
+    fixed = None
+    if params is not None:
+        from hexpipe.sim.params import load_params
+
+        fixed = load_params(params)
+    terrain = resolve_name(terrain)
+    first = next(iter(meta["hexpipe.policies"].values()))
+    base_env = dict(((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {}))
+    base_env.pop("terrain", None)
+    overrides: dict = {"terrain": terrain, "episode_s": episode_s,
+                       "randomization": {"enabled": False}}
+    if sensors is not None:
+        overrides["sensors"] = {"preset": sensors}
+    env_cfg = resolve_config(merge(base_env, overrides))
+    out = Path(out) if out is not None else Path("runs") / f"eval-{terrain}-switched"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HexpipeError(f"cannot create output directory '{out}': {exc.strerror}") from None
+    dt_s = env_cfg.control.policy_dt_s
+    env = gym.make("hexpipe/HexapodCPG-v0", config=env_cfg,
+                   max_episode_steps=int(round(env_cfg.episode_s / dt_s)))
+    trajs, records, per_episode, scores = [], [], [], []
+    with Progress(disable=not progress, transient=True) as bar:
+        task = bar.add_task(f"eval {terrain} (switched)", total=episodes)
+        for k in range(episodes):
+            tseed = EVAL_TERRAIN_SEED_BASE + seed + k
+            traj, rec = run_switched_episode(env, switcher, seed + k, tseed, terrain, fixed)
+            sc = score_episode(rec, labels, switcher.classifier.window, dt_s,
+                               traj.pos_world_m[:, 0])
+            trajs.append(traj)
+            records.append(rec)
+            scores.append(sc)
+            per_episode.append({**trajectory_metrics(traj, v_tar_mps=env_cfg.v_tar_mps),
+                                "terrain_seed": tseed, "switches": sc["switches"],
+                                "boundaries": sc["boundaries"],
+                                "classifier_accuracy": sc["hits"] / max(sc["total"], 1),
+                                "wrong_active_ticks": sc["wrong_active_ticks"]})
+            bar.advance(task)
+    hm = heightmap(env.unwrapped.model)
+    env.close()
+    conf = sum(s["confusion"] for s in scores)
+    delays = [b["delay_s"] for s in scores for b in s["boundaries"]]
+    found = [d for d in delays if d is not None]
+    metrics = {
+        **aggregate(per_episode), "terrain": terrain, "policy": "switched",
+        "policies": {lab: p["path"] for lab, p in meta["hexpipe.policies"].items()},
+        "classifier": {
+            "path": str(classifier), "labels": labels,
+            "accuracy": sum(s["hits"] for s in scores) / max(sum(s["total"] for s in scores), 1),
+            "accuracy_pure": (sum(s["pure_hits"] for s in scores)
+                              / max(sum(s["pure_total"] for s in scores), 1)),
+            "pure_windows": sum(s["pure_total"] for s in scores),
+            "confusion": conf.tolist(),
+            "confusion_note": "rows: terrain under the robot, columns: decided label, every "
+                              "tick with a full window"},
+        "switching": meta["hexpipe.switching"],
+        "switches": [s["switches"] for s in scores],
+        "n_switches": sum(len(s["switches"]) for s in scores),
+        "boundaries": [s["boundaries"] for s in scores],
+        "boundary_delay_s": {"n": len(delays), "missed": len(delays) - len(found),
+                             "mean": float(np.mean(found)) if found else None,
+                             "max": float(np.max(found)) if found else None},
+        "controller": "cpg", "open_loop": False, "seed": seed, "per_episode": per_episode,
+        "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
+    from hexpipe.atomic import write_text_atomic
+
+    write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2, default=float))
+    bx = sorted({round(b["x_m"], 2) for s in scores[-1:] for b in s["boundaries"]})
+    plot_switched_paths(trajs, records, labels, out / "path.png",
+                        f"{terrain}: paths coloured by the active policy ({episodes} seeds)",
+                        heightmap=None if hm is None else (hm[0], hm[1]), boundaries_x=bx)
+    return metrics

@@ -1,0 +1,227 @@
+"""Terrain classifier runtime + policy switching (issue 14b): ring buffer, hysteresis, handover,
+classifier contract checks, `hexpipe run --policies --classifier` and its /hexpipe/terrain
+channel, one-line refusals."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexpipe.errors import HexpipeError
+from hexpipe.runtime.terrain import (
+    FEATURE_NAMES,
+    METADATA_KEY,
+    N_FEATURES,
+    FeatureRing,
+    PolicySwitcher,
+    SwitchLogic,
+    TerrainClassifier,
+    feature_row,
+    load_policy_set,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "models"
+SHIPPED = MODELS / "classifier" / "classifier.onnx"
+LABELS = ["low-grass", "rocky", "tall-grass"]
+
+
+def tiny_classifier(path: Path, window: int = 6, meta_window: int | None = None,
+                    weights: np.ndarray | None = None, labels=LABELS) -> Path:
+    """window [1, W, F] -> mean over time -> MatMul -> Softmax; metadata as the trainer's."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    w = np.zeros((N_FEATURES, len(labels)), np.float32) if weights is None else weights
+    graph = helper.make_graph(
+        [helper.make_node("ReduceMean", ["window"], ["m"], axes=[1], keepdims=0),
+         helper.make_node("MatMul", ["m", "w"], ["z"]),
+         helper.make_node("Softmax", ["z"], ["probs"], axis=-1)],
+        "tiny", [helper.make_tensor_value_info("window", TensorProto.FLOAT,
+                                               [1, window, N_FEATURES])],
+        [helper.make_tensor_value_info("probs", TensorProto.FLOAT, [1, len(labels)])],
+        [numpy_helper.from_array(w, "w")])
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    meta = {"labels": list(labels), "window": meta_window or window, "n_features": N_FEATURES,
+            "features": list(FEATURE_NAMES), "rate_hz": 50.0, "hysteresis": 3}
+    entry = model.metadata_props.add()
+    entry.key, entry.value = METADATA_KEY, json.dumps(meta)
+    onnx.save(model, str(path))
+    return path
+
+
+def test_feature_ring_keeps_the_last_rows_in_order():
+    ring = FeatureRing(4, 3)
+    for k in range(1, 11):
+        ring.push(np.full(3, k, np.float32))
+        if k < 4:
+            assert not ring.full
+    win = ring.window()
+    assert win.shape == (1, 4, 3) and win.flags["C_CONTIGUOUS"]
+    assert win[0, :, 0].tolist() == [7, 8, 9, 10]
+    ring.push(np.full(3, 11, np.float32))
+    assert ring.window()[0, :, 0].tolist() == [8, 9, 10, 11]
+
+
+def test_feature_row_layout():
+    obs = np.arange(46, dtype=np.float32)
+    row = feature_row(obs, np.pi / 2, np.array([0.25, -0.5]))
+    assert row.shape == (N_FEATURES,) and len(FEATURE_NAMES) == N_FEATURES == 50
+    assert np.array_equal(row[:46], obs)
+    assert row[46:].tolist() == pytest.approx([1.0, 0.0, 0.25, -0.5], abs=1e-7)
+    assert FEATURE_NAMES[46:] == ("cpg.phase_sin", "cpg.phase_cos", "prev_action.0",
+                                  "prev_action.1")
+
+
+def test_hysteresis_needs_n_consistent_decisions():
+    logic = SwitchLogic(LABELS, hysteresis=3)
+    assert logic.active == "low-grass"
+    seq = ["rocky", "rocky", "low-grass", "rocky", "rocky", "tall-grass", "rocky", "tall-grass"]
+    assert [logic.update(s) for s in seq] == [False] * 8  # never 3 in a row
+    assert logic.active == "low-grass"
+    assert [logic.update("rocky") for _ in range(3)] == [False, False, True]
+    assert logic.active == "rocky" and logic.previous == "low-grass"
+    with pytest.raises(HexpipeError, match="hysteresis"):
+        SwitchLogic(LABELS, hysteresis=0)
+
+
+def test_switcher_switches_after_hysteresis_and_cross_fades(tmp_path):
+    # weights: the feature prev_action.0 (index 48) votes for rocky, so the classifier's answer
+    # follows the action the switcher itself produced -> a switch we can predict exactly.
+    w = np.zeros((N_FEATURES, 3), np.float32)
+    w[46, 0] = 50.0  # phase_sin > 0 -> low-grass
+    w[47, 1] = 50.0  # phase_cos > 0 -> rocky
+    clf = TerrainClassifier(tiny_classifier(tmp_path / "c.onnx", window=4, weights=w))
+    phase = {"v": np.pi / 2}
+    pols = {"low-grass": lambda o: np.array([1.0, 0.0]), "rocky": lambda o: np.array([-1.0, 0.0]),
+            "tall-grass": lambda o: np.array([0.0, 1.0])}
+    sw = PolicySwitcher(pols, clf, lambda: phase["v"], hysteresis=3, blend_ticks=3)
+    obs = np.zeros(46, np.float32)
+    acts = [sw(obs)[0] for _ in range(6)]
+    assert acts == [1.0] * 6 and sw.active == "low-grass" and sw.decision["label"] == "low-grass"
+    assert sw.decision["window_full"] and len(sw.decision["probabilities"]) == 3
+    phase["v"] = 0.0  # from now on the rows say rocky; the window turns over in 2-3 ticks
+    for _ in range(40):
+        sw(obs)
+        if sw.switches:
+            break
+    tick = sw.switches[0]["tick"]
+    assert sw.switches[0] == {"tick": tick, "from": "low-grass", "to": "rocky"}
+    assert sw.decision["switched"] and sw.decision["active_policy"] == "rocky"
+    # hysteresis: exactly 3 rocky decisions happened before the switch
+    first_rocky = tick - 2
+    assert 6 <= first_rocky <= 10
+    # the cross-fade: 1 -> -1 in blend_ticks + 1 steps, linear
+    fade = [sw.decision["blend_weight"]] + [None] * 3
+    vals = [float(sw.prev_action[0])]
+    for k in range(1, 4):
+        vals.append(float(sw(obs)[0]))
+        fade[k] = sw.decision["blend_weight"]
+    assert fade == pytest.approx([0.25, 0.5, 0.75, 1.0])
+    assert vals == pytest.approx([0.5, 0.0, -0.5, -1.0])
+
+
+def test_missing_policy_for_a_label_is_one_line(tmp_path):
+    clf = TerrainClassifier(tiny_classifier(tmp_path / "c.onnx"))
+    with pytest.raises(HexpipeError, match="no policy for terrain tall-grass") as err:
+        PolicySwitcher({"low-grass": abs, "rocky": abs}, clf, lambda: 0.0)
+    assert "\n" not in str(err.value)
+    d = tmp_path / "pols"
+    for lab in ("low-grass", "rocky"):
+        (d / lab).mkdir(parents=True)
+        shutil.copy(MODELS / lab / "policy.onnx", d / lab / "policy.onnx")
+    with pytest.raises(HexpipeError, match="has no policy for terrain tall-grass") as err:
+        load_policy_set(d, LABELS)
+    assert "\n" not in str(err.value)
+    shutil.copy(MODELS / "tall-grass" / "policy.onnx", d / "tall-grass.onnx")  # bundle layout
+    assert sorted(load_policy_set(d, LABELS)) == LABELS
+
+
+def test_classifier_window_other_than_its_metadata_is_one_line(tmp_path):
+    bad = tiny_classifier(tmp_path / "bad.onnx", window=6, meta_window=8)
+    with pytest.raises(HexpipeError, match=r"takes input \[1, 6, 50\] but its metadata says "
+                                           r"window 8") as err:
+        TerrainClassifier(bad)
+    assert "\n" not in str(err.value)
+    other_labels = tiny_classifier(tmp_path / "l.onnx", labels=LABELS[:2])
+    assert TerrainClassifier(other_labels).labels == tuple(LABELS[:2])
+    with pytest.raises(HexpipeError, match="does not exist"):
+        TerrainClassifier(tmp_path / "nope.onnx")
+    (tmp_path / "junk.onnx").write_bytes(b"not onnx")
+    with pytest.raises(HexpipeError, match="not a loadable ONNX"):
+        TerrainClassifier(tmp_path / "junk.onnx")
+
+
+@pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped classifier")
+def test_shipped_classifier_contract():
+    clf = TerrainClassifier(SHIPPED)
+    assert clf.labels == tuple(LABELS)
+    assert 50 <= clf.window <= 100 and clf.rate_hz == 50.0
+    probs = clf(np.zeros((1, clf.window, N_FEATURES), np.float32))
+    assert probs.shape == (3,) and abs(float(probs.sum()) - 1.0) < 1e-5
+    metrics = json.loads((SHIPPED.parent / "metrics.json").read_text())
+    assert set(metrics["heldout_accuracy_per_terrain"]) == set(LABELS)
+    assert (SHIPPED.parent / "confusion.png").is_file()
+    assert (SHIPPED.parent / "config.yaml").is_file()
+
+
+def _cli(*args):
+    from typer.testing import CliRunner
+
+    from hexpipe.cli import app
+
+    return CliRunner().invoke(app, list(args))
+
+
+@pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped classifier")
+def test_run_switched_records_terrain_channel(tmp_path):
+    """`hexpipe run --policies models --classifier ...` in sim; every tick's decision is on
+    /hexpipe/terrain and validates against the channel's JSON schema."""
+    import jsonschema
+    from mcap.reader import make_reader
+
+    rec = tmp_path / "run.mcap"
+    res = _cli("run", "--policies", str(MODELS), "--classifier", str(SHIPPED), "--terrain",
+               "rocky", "--fast", "--duration", "2.5", "--record", str(rec))
+    assert res.exit_code == 0, res.output
+    assert "terrain switching:" in res.output
+    msgs, schema = [], None
+    with rec.open("rb") as f:
+        for sch, _chan, msg in make_reader(f).iter_messages(topics=["/hexpipe/terrain"]):
+            schema = json.loads(sch.data)
+            msgs.append(json.loads(msg.data))
+    clf = TerrainClassifier(SHIPPED)
+    assert len(msgs) >= 125
+    assert schema["title"] == "/hexpipe/terrain" and "active_policy" in schema["properties"]
+    for m in msgs:
+        jsonschema.validate(m, schema)
+    assert [m["window_full"] for m in msgs[:clf.window]] == [False] * (clf.window - 1) + [True]
+    full = [m for m in msgs if m["window_full"]]
+    assert all(m["label"] in LABELS and abs(sum(m["probabilities"]) - 1) < 1e-4 for m in full)
+    summary = json.loads((tmp_path / "run.summary.json").read_text())
+    assert summary["switching"]["final_policy"] == msgs[-1]["active_policy"]
+    assert len(summary["switching"]["switches"]) == sum(m["switched"] for m in msgs)
+
+
+def test_run_refusals_are_one_line(tmp_path):
+    clf = tiny_classifier(tmp_path / "c.onnx")
+    d = tmp_path / "pols"
+    (d / "rocky").mkdir(parents=True)
+    shutil.copy(MODELS / "rocky" / "policy.onnx", d / "rocky" / "policy.onnx")
+    res = _cli("run", "--policies", str(d), "--classifier", str(clf), "--fast", "--duration",
+               "1")
+    assert res.exit_code == 2
+    assert "has no policy for terrain low-grass, tall-grass" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+    bad = tiny_classifier(tmp_path / "bad.onnx", window=6, meta_window=7)
+    res = _cli("run", "--policies", str(MODELS), "--classifier", str(bad), "--fast",
+               "--duration", "1")
+    assert res.exit_code == 2 and "metadata says window 7" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+    res = _cli("run", "--policies", str(MODELS), "--fast", "--duration", "1")
+    assert res.exit_code == 2 and "needs both --policies" in res.output
