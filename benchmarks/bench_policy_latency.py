@@ -14,7 +14,14 @@ Runners:
   ort_session_raw   bare InferenceSession.run on a prepared (1, 46) array (no hexpipe code)
   torch_actor       the exported torch module under torch.no_grad() (the reference)
   sb3_predict       SB3 model.predict(obs, deterministic=True) (what a naive deploy does)
-Goal (issue 5): ort_policy p99 <= 25 us on this machine.
+  classifier        the shipped terrain classifier (models/classifier/classifier.onnx, or
+                    --classifier) through hexpipe.runtime.terrain.TerrainClassifier on a full
+                    (1, window, 50) window: what PolicySwitcher calls every tick
+  switcher_tick     PolicySwitcher.__call__ with that classifier and the ort_policy runner as
+                    every terrain's policy: feature row + ring buffer + classifier + hysteresis
+                    + policy, i.e. the whole per-tick cost of switching
+Goal (issue 5): ort_policy p99 <= 25 us on this machine. Goal (issue 14): classifier <= 100 us
+a call; reported as a ratio to ort_policy (the policy's call) in the same run.
 """
 
 from __future__ import annotations
@@ -76,6 +83,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5000, help="calls per runner per round")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    parser.add_argument("--classifier", type=Path,
+                        default=Path(__file__).resolve().parents[1] / "models" / "classifier"
+                        / "classifier.onnx", help="terrain classifier to time (skipped if absent)")
     args = parser.parse_args()
 
     import onnxruntime as ort
@@ -109,6 +119,19 @@ def main() -> None:
         for name, fn in runners.items():  # warm-up, and every runner computes the same thing
             got = np.stack([np.asarray(fn(x)).reshape(2) for x in inputs[:200]])
             assert np.abs(got - ref).max() <= 1e-5, name
+        clf_info = None
+        if args.classifier.is_file():
+            from hexpipe.runtime.terrain import PolicySwitcher, TerrainClassifier
+
+            clf = TerrainClassifier(args.classifier)
+            win = rng.normal(size=(1, clf.window, clf.n_features)).astype(np.float32)
+            switcher = PolicySwitcher({lab: bound for lab in clf.labels}, clf, lambda: 0.3)
+            for x in inputs[:clf.window]:  # fill the ring: every timed call classifies
+                switcher(x)
+            runners["classifier"] = lambda _x: clf(win)
+            runners["switcher_tick"] = switcher
+            clf_info = {"path": str(args.classifier), "window": clf.window,
+                        "n_features": clf.n_features, "labels": list(clf.labels)}
         samples: dict[str, list[np.ndarray]] = {name: [] for name in runners}
         for _ in range(args.rounds):
             for name, fn in runners.items():
@@ -121,6 +144,14 @@ def main() -> None:
                          "p99_us": float(np.percentile(ns, 99)),
                          "mean_us": float(ns.mean()), "n": len(ns)}
     ort_r, torch_r = results["ort_policy"], results["torch_actor"]
+    classifier = None
+    if "classifier" in results:
+        c = results["classifier"]
+        classifier = {**clf_info, "p50_us": c["p50_us"], "p99_us": c["p99_us"],
+                      "over_policy_p50": c["p50_us"] / ort_r["p50_us"],
+                      "over_policy_p99": c["p99_us"] / ort_r["p99_us"],
+                      "switcher_tick_p50_us": results["switcher_tick"]["p50_us"],
+                      "goal_p50_us": 100.0, "goal_met": c["p50_us"] <= 100.0}
     summary = {
         "benchmark": "policy latency, batch 1, SAC actor 46-256-256-2",
         "results": results,
@@ -128,6 +159,7 @@ def main() -> None:
         "torch_over_ort_p99": torch_r["p99_us"] / ort_r["p99_us"],
         "goal_ort_p99_us": GOAL_P99_US, "goal_met": ort_r["p99_us"] <= GOAL_P99_US,
         "parity_max_abs_diff": report["parity"]["max_abs_diff"],
+        "classifier": classifier,
         "machine": {"cpu_count": os.cpu_count(), "loadavg_1min": os.getloadavg()[0],
                     "python": platform.python_version(), "onnxruntime": ort.__version__,
                     "torch": torch.__version__},

@@ -562,6 +562,11 @@ def deploy_cmd(
     work_dir: Path = typer.Option(Path("runs/deploy"), "--work-dir",
                                   help="where bundles, the wheel cache and reports go"),
     bwlimit: int | None = typer.Option(None, "--bwlimit", help="copy at most this many KiB/s"),
+    policies: Path | None = typer.Option(
+        None, "--policies", help="policy switching: folder with <terrain>/policy.onnx for each "
+        "classifier label (e.g. models/); ships all of them, needs --classifier"),
+    classifier: Path | None = typer.Option(
+        None, "--classifier", help="terrain classifier (classifier.onnx) to ship with --policies"),
 ) -> None:
     """Ship a policy to the robot: bundle, copy, verify (sha256), switch atomically."""
     from hexpipe import options
@@ -587,7 +592,8 @@ def deploy_cmd(
                            dry_run=dry_run, runtime_config=runtime_config,
                            calibration=calibration, wheel=wheel, bwlimit_kbps=bwlimit,
                            setup=setup, robot_python=robot_python,
-                           robot_platform=robot_platform, robot_glibc=robot_glibc)
+                           robot_platform=robot_platform, robot_glibc=robot_glibc,
+                           policies=policies, classifier=classifier)
     typer.echo(stage.format_report(report))
 
 

@@ -8,6 +8,8 @@ Layout (all listed in MANIFEST.sha256, `sha256sum -c` format, sorted):
   runner.sh, runner.argv      the on-robot runner and the command it runs, one argument a line
   check_engine_parity.py      robot-side check of a TensorRT engine against parity/
   parity/                     seeded observations (raw float32) and the ONNX outputs for them
+  policies/<terrain>.onnx     with a classifier (policy switching): one policy per label
+  classifier.onnx             the terrain classifier; policy.onnx is then its first label's
   bundle.json                 what made it (versions, source names); no times, no host paths
   wheelhouse/                 with `deploy --setup`: every wheel of the base install for the
                               robot's Python/platform (hexpipe.deploy.wheelhouse)
@@ -44,6 +46,10 @@ ENGINE_ATOL = 2e-2  # fp16 engine vs fp32 ONNX on actions in [-1, 1]
 DEFAULT_RUNNER_COMMAND = ["hexpipe", "run", "--backend", "hiwonder",
                           "--policy", "{release}/policy.onnx",
                           "--record", "{logs}/run-{time}.mcap"]
+SWITCHING_RUNNER_COMMAND = ["hexpipe", "run", "--backend", "hiwonder",
+                            "--policies", "{release}/policies",
+                            "--classifier", "{release}/classifier.onnx",
+                            "--record", "{logs}/run-{time}.mcap"]
 # A PEM/OpenSSH private key block (header then key text) or a PuTTY key file.
 _SECRET_RE = re.compile(rb"-----BEGIN [A-Z0-9 ]*PRIVATE KEY-----\r?\n[A-Za-z0-9+/=:, \r\n-]{20}"
                         rb"|PuTTY-User-Key-File-\d: ")
@@ -208,8 +214,10 @@ def _spec_part(meta: dict, key: str):
         return meta.get(f"hexpipe.{key}")
 
 
-def runtime_config(info: dict, calibration_name: str | None, overrides: dict | None) -> dict:
-    """runtime.yaml: rates and gait from the policy's metadata, calibration, runner command."""
+def runtime_config(info: dict, calibration_name: str | None, overrides: dict | None,
+                   switching: dict | None = None) -> dict:
+    """runtime.yaml: rates and gait from the policy's metadata, calibration, runner command
+    (with `switching`: the policy set, the classifier and the switching runner command)."""
     meta = info["metadata"]
     config = {
         "hexpipe_version": __version__,
@@ -222,9 +230,12 @@ def runtime_config(info: dict, calibration_name: str | None, overrides: dict | N
         "servo_calibration": calibration_name,
         "runner": {
             # {release}: the live release dir, {logs}: DIR/logs, {time}: UTC start stamp.
-            "command": list(DEFAULT_RUNNER_COMMAND),
+            "command": list(DEFAULT_RUNNER_COMMAND if switching is None
+                            else SWITCHING_RUNNER_COMMAND),
         },
     }
+    if switching is not None:
+        config["switching"] = switching
     if overrides:
         check_config_has_no_secrets(overrides)
         config = deep_merge(config, overrides)
@@ -238,14 +249,22 @@ def runtime_config(info: dict, calibration_name: str | None, overrides: dict | N
 
 def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
                  calibration: Path | None = None, runtime_overrides: dict | None = None,
-                 wheel: Path | None = None, wheelhouse: Path | None = None) -> Bundle:
+                 wheel: Path | None = None, wheelhouse: Path | None = None,
+                 policies: Path | None = None, classifier: Path | None = None) -> Bundle:
     """Build the bundle for `policy` under `out_root/bundle-<name>/` and return it.
 
     `calibration` defaults to the hiwonder package's file when there is one; `wheel` to the
     cached build of this source tree. `wheelhouse` (hexpipe.deploy.wheelhouse) goes in as
     `wheelhouse/` for `deploy --setup`. An already built identical bundle is reused.
+    `policies` + `classifier`: policy switching; every label of the classifier needs
+    `policies/<label>/policy.onnx` (checked as `hexpipe run` on the robot will), and `policy`
+    is replaced by the first label's.
     """
     out_root = Path(out_root)
+    if (policies is None) != (classifier is None):
+        raise HexpipeError("policy switching needs both --policies DIR and --classifier FILE")
+    if classifier is not None:
+        policy = switching_policy(Path(policies), Path(classifier))
     out_root.mkdir(parents=True, exist_ok=True)
     calibration = calibration if calibration is not None else default_calibration_path()
     if calibration is not None and not Path(calibration).is_file():
@@ -262,12 +281,15 @@ def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
                               info["metadata"])
         shutil.copyfile(policy_path, stage / "policy.onnx")
         write_parity_samples(stage / "policy.onnx", info, stage / "parity")
+        switching = None
+        if classifier is not None:
+            switching = _stage_switching(stage, Path(policies), Path(classifier))
 
         cal_name = None
         if calibration is not None:
             cal_name = "servo_calibration.yaml"
             shutil.copyfile(calibration, stage / cal_name)
-        config = runtime_config(info, cal_name, runtime_overrides)
+        config = runtime_config(info, cal_name, runtime_overrides, switching)
         (stage / "runtime.yaml").write_text(
             "# Resolved runtime config of this release (written by hexpipe deploy).\n"
             + yaml.safe_dump(config, sort_keys=False))
@@ -296,6 +318,7 @@ def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
             "wheel": whl.name,
             "calibration_source": Path(calibration).name if calibration else None,
             "source_sha256": info["metadata"].get("hexpipe.source_sha256"),
+            **({"switching": switching} if switching else {}),
         }, indent=1, sort_keys=True) + "\n")
 
         check_no_secrets(stage)
@@ -307,6 +330,37 @@ def build_bundle(policy: Path, out_root: Path, wheel_cache: Path, *,
             shutil.rmtree(bundle.path)
         stage.rename(bundle.path)
     return bundle
+
+
+def switching_policy(policies: Path, classifier: Path) -> Path:
+    """The policy a switching bundle ships as policy.onnx: the classifier's first label's."""
+    from hexpipe.runtime.terrain import TerrainClassifier, policy_file
+
+    clf = TerrainClassifier(classifier)
+    first = policy_file(Path(policies), clf.labels[0])
+    if first is None:
+        raise HexpipeError(f"--policies {policies} has no policy for terrain {clf.labels[0]} "
+                           f"(the classifier can output {', '.join(clf.labels)})")
+    return first
+
+
+def _stage_switching(stage: Path, policies: Path, classifier: Path) -> dict:
+    """Copy the classifier and one policy per label (loaded and checked as on the robot)."""
+    from hexpipe.runtime.terrain import TerrainClassifier, load_policy_set
+
+    clf = TerrainClassifier(classifier)
+    loaded = load_policy_set(policies, clf.labels)  # one line if a label has none
+    (stage / "policies").mkdir()
+    files = {}
+    for label, pol in loaded.items():
+        shutil.copyfile(pol.path, stage / "policies" / f"{label}.onnx")
+        files[label] = {"file": f"policies/{label}.onnx", "source": str(pol.path.parent.name),
+                        "sha256": sha256_file(pol.path)}
+    shutil.copyfile(classifier, stage / "classifier.onnx")
+    return {"classifier": {"file": "classifier.onnx", "labels": list(clf.labels),
+                           "window": clf.window, "rate_hz": clf.rate_hz,
+                           "sha256": sha256_file(Path(classifier))},
+            "policies": files, "initial": clf.labels[0]}
 
 
 def verify_local(root: Path) -> bool:

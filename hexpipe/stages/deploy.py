@@ -44,13 +44,22 @@ def run(target: SshTarget, *, policy: Path | None, remote_dir: str = DEFAULT_REM
         calibration: Path | None = None, wheel: Path | None = None,
         bwlimit_kbps: int | None = None, setup: bool = False,
         robot_python: str = "3.8", robot_platform: str = "manylinux2014_aarch64",
-        robot_glibc: str = "2.27") -> dict:
+        robot_glibc: str = "2.27", policies: Path | None = None,
+        classifier: Path | None = None) -> dict:
     """Build the bundle for `policy` and deploy it to `target` (or print the plan).
 
     `setup`: also ship an offline wheelhouse for `robot_python` / `robot_platform` and make
     DIR/venv from it on the robot (hexpipe.deploy.wheelhouse, scripts/setup.sh)."""
     remote_dir = validate_remote_dir(remote_dir)
     console = _console()
+    if (policies is None) != (classifier is None):
+        raise HexpipeError("policy switching needs both --policies DIR and --classifier FILE")
+    if classifier is not None:  # policy switching: policy.onnx is the first label's
+        if policy is not None:
+            raise HexpipeError("--policies/--classifier ship the policy set; drop --policy")
+        from hexpipe.deploy.bundle import switching_policy
+
+        policy = switching_policy(Path(policies), Path(classifier))
     if policy is None:
         policy, why = default_policy()
         console.print(f"no --policy given: deploying {policy} ({why})")
@@ -77,7 +86,7 @@ def run(target: SshTarget, *, policy: Path | None, remote_dir: str = DEFAULT_REM
     with console.status("building the bundle (policy, runtime config, wheel, manifest)"):
         bundle = build_bundle(Path(policy), Path(work_dir), Path(work_dir) / "wheels",
                               calibration=calibration, runtime_overrides=overrides, wheel=wheel,
-                              wheelhouse=wheelhouse)
+                              wheelhouse=wheelhouse, policies=policies, classifier=classifier)
     console.print(f"bundle {bundle.name}: {len(bundle.files())} files in {bundle.path}")
     if dry_run:
         out = {"dry_run": True, "policy": str(policy), **release.plan(target, bundle, remote_dir)}
