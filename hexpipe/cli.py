@@ -1012,7 +1012,12 @@ def train_classifier_cmd(
                                   "config.yaml)."),
     episodes: int = typer.Option(16, "--episodes", help="Training episodes per terrain (the "
                                  "drivers, shipped policies and the open-loop CPG, take turns)."),
-    heldout: int = typer.Option(8, "--heldout", help="Held-out episodes per terrain."),
+    heldout: int = typer.Option(8, "--heldout", help="Held-out episodes per terrain and "
+                                "physics (randomized, nominal)."),
+    nominal: int = typer.Option(8, "--nominal", help="Extra training episodes per terrain with "
+                                "nominal physics (what eval runs)."),
+    data: Path | None = typer.Option(None, "--data", help="Cache of the rollouts (.npz): "
+                                     "reused when it holds the same collection settings."),
     seed: int = typer.Option(0, "--seed", help="Seed of rollouts, splicing and training."),
     episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
     window: int = typer.Option(50, "--window", help="Window length in policy ticks (50 = one "
@@ -1027,9 +1032,11 @@ def train_classifier_cmd(
     from hexpipe.stages import train_classifier as stage
 
     overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
+                 "nominal_episodes": nominal,
                  "episode_s": episode_s, "window": window, "epochs": epochs,
                  "policies_dir": str(policies), "torch_threads": torch_threads}
-    m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo)
+    m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,
+                  data=data)
     acc = ", ".join(f"{k} {v * 100:.1f}%" for k, v in m["heldout_accuracy_per_terrain"].items())
     d = m["detection_delay"]
     typer.echo(f"held-out accuracy: {acc}; detection delay mean {d['mean_s']} s, max "

@@ -15,6 +15,7 @@ delay is the time from the boundary to the switch of the active label (hysteresi
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hexpipe import jsonio
+from hexpipe.classify.dataset import spliced_windows, windows
 from hexpipe.config import bounded, dump_yaml, to_dict
 from hexpipe.errors import HexpipeError
 from hexpipe.runtime.terrain import (
@@ -40,7 +42,8 @@ HELDOUT_SEED_OFFSET = 1_000_000
 class ClassifierConfig:
     terrains: tuple[str, ...] = TERRAINS  # the labels, in output order
     episodes: int = bounded(16, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
-    heldout_episodes: int = bounded(8, ge=1, le=2000)  # held-out episodes per terrain
+    heldout_episodes: int = bounded(8, ge=1, le=2000)  # held-out episodes per terrain (each physics)
+    nominal_episodes: int = bounded(8, ge=0, le=2000)  # extra training episodes, nominal physics
     seed: int = bounded(0, ge=0, lt=2**31)
     episode_s: float = bounded(20.0, ge=2, le=600)  # [s] per episode
     window: int = bounded(50, ge=4, le=500)  # rows = policy ticks (50 = one gait cycle at 60 cpm)
@@ -70,8 +73,13 @@ def _drivers(cfg: ClassifierConfig, say) -> dict:
     return drivers
 
 
-def collect(cfg: ClassifierConfig, progress: bool = True, say=print):
-    """(train episodes, held-out episodes) of `Episode`s, every driver on every terrain."""
+SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal")
+
+
+def collect(cfg: ClassifierConfig, progress: bool = True, say=print) -> dict[str, list]:
+    """{split: [Episode]}, every driver on every terrain. Splits: train (randomized physics),
+    train-nominal (nominal physics, the eval's), heldout and heldout-nominal (other episode
+    seeds, the eval terrain seeds)."""
     from rich.progress import Progress
 
     from hexpipe.classify.dataset import Episode, env_config, rollout
@@ -80,27 +88,72 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print):
 
     drivers = _drivers(cfg, say)
     names = list(drivers)
-    total = len(cfg.terrains) * (cfg.episodes + cfg.heldout_episodes)
-    train, held = [], []
+    plan = [("train", cfg.episodes, True, 0),
+            ("train-nominal", cfg.nominal_episodes, False, 2 * HELDOUT_SEED_OFFSET),
+            ("heldout", cfg.heldout_episodes, True, HELDOUT_SEED_OFFSET),
+            ("heldout-nominal", cfg.heldout_episodes, False, 3 * HELDOUT_SEED_OFFSET)]
+    total = len(cfg.terrains) * sum(n for _, n, _, _ in plan)
+    out: dict[str, list] = {name: [] for name, *_ in plan}
     with Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("collecting rollouts", total=total)
         for li, terrain in enumerate(cfg.terrains):
-            env = HexapodCPGEnv(config=env_config(terrain, cfg.episode_s, cfg.sensors))
-            try:
-                for split, n, out in (("train", cfg.episodes, train),
-                                      ("heldout", cfg.heldout_episodes, held)):
+            for split, n, randomized, offset in plan:
+                if n == 0:
+                    continue
+                env = HexapodCPGEnv(config=env_config(terrain, cfg.episode_s, cfg.sensors,
+                                                      randomized))
+                try:
                     for k in range(n):
                         driver = names[k % len(names)]
-                        seed = cfg.seed + k + (HELDOUT_SEED_OFFSET if split == "heldout" else 0)
-                        tseed = EVAL_TERRAIN_SEED_BASE + cfg.seed + k if split == "heldout" else None
+                        seed = cfg.seed + k + offset
+                        held = split.startswith("heldout")
+                        tseed = EVAL_TERRAIN_SEED_BASE + cfg.seed + k if held else None
+                        if split == "train-nominal":  # nominal physics, still new heightfields
+                            tseed = 100_000 + cfg.seed + k
                         bar.update(task, description=f"{split} {terrain} ({driver})")
                         feats, labels, fell = rollout(env, drivers[driver], seed, li,
                                                       terrain_seed=tseed)
-                        out.append(Episode(terrain, driver, seed, feats, labels, fell))
+                        out[split].append(Episode(terrain, driver, seed, feats, labels, fell))
                         bar.advance(task)
-            finally:
-                env.close()
-    return train, held
+                finally:
+                    env.close()
+    return out
+
+
+def load_or_collect(cfg: ClassifierConfig, data: Path | None, progress: bool, say
+                    ) -> dict[str, list]:
+    """Collected episodes from `data` (an .npz this function wrote for the same collection
+    settings), or a fresh collection (saved to `data` when given)."""
+    key = {k: v for k, v in to_dict(cfg).items() if k in COLLECTION_KEYS}
+    if data is not None and Path(data).is_file():
+        with np.load(data, allow_pickle=False) as z:
+            saved = json.loads(str(z["meta"]))
+            if saved["key"] == key:
+                from hexpipe.classify.dataset import Episode
+
+                out: dict[str, list] = {name: [] for name in SPLITS}
+                for k, e in enumerate(saved["episodes"]):
+                    out[e["split"]].append(Episode(e["terrain"], e["driver"], e["seed"],
+                                                   z[f"f{k}"], z[f"l{k}"], e["fell"]))
+                say(f"using the rollouts in {data}")
+                return out
+            say(f"{data} holds rollouts of other settings; collecting again")
+    out = collect(cfg, progress, say)
+    if data is not None:
+        arrays, eps = {}, []
+        for split, episodes in out.items():
+            for e in episodes:
+                k = len(eps)
+                arrays[f"f{k}"], arrays[f"l{k}"] = e.features, e.labels
+                eps.append({"split": split, "terrain": e.terrain, "driver": e.driver,
+                            "seed": e.seed, "fell": bool(e.fell)})
+        Path(data).parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(data, meta=json.dumps({"key": key, "episodes": eps}), **arrays)
+    return out
+
+
+COLLECTION_KEYS = ("terrains", "episodes", "heldout_episodes", "nominal_episodes", "seed",
+                   "episode_s", "sensors", "policies_dir")
 
 
 def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.random.Generator,
@@ -228,9 +281,25 @@ def plot_confusion(conf: np.ndarray, labels: list[str], path: Path, title: str) 
     plt.close(fig)
 
 
-def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print) -> dict:
+def heldout_scores(clf: TerrainClassifier, episodes: list, window: int) -> dict:
+    """Accuracy per terrain and the confusion matrix over every window (stride 1) fully inside
+    one held-out episode."""
+    L = len(clf.labels)
+    conf = np.zeros((L, L), dtype=np.int64)
+    for ep in episodes:
+        xh, yh = windows(ep.features, ep.labels, window, 1)
+        if len(xh):
+            np.add.at(conf, (yh, predict(clf, xh)), 1)
+    per = {t: float(conf[i, i] / max(conf[i].sum(), 1)) for i, t in enumerate(clf.labels)}
+    return {"accuracy_per_terrain": per, "accuracy": float(np.trace(conf) / max(conf.sum(), 1)),
+            "windows": int(conf.sum()), "confusion": conf.tolist(),
+            "episodes": [{"terrain": e.terrain, "driver": e.driver, "seed": e.seed,
+                          "ticks": len(e.features), "fell": e.fell} for e in episodes]}
+
+
+def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
+        data: Path | None = None) -> dict:
     from hexpipe.atomic import write_text_atomic
-    from hexpipe.classify.dataset import spliced_windows, windows
     from hexpipe.classify.model import export_onnx
     from hexpipe.sim.env_config import EnvConfig
     from hexpipe.terrain.names import resolve_name
@@ -248,7 +317,9 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print) -> d
     dt_s = EnvConfig().control.policy_dt_s
     t0 = time.perf_counter()
     rng = np.random.default_rng(cfg.seed)
-    train_eps, held_eps = collect(cfg, progress, say)
+    splits = load_or_collect(cfg, data, progress, say)
+    train_eps = splits["train"] + splits["train-nominal"]
+    held_eps, held_nom = splits["heldout"], splits["heldout-nominal"]
     t_collect = time.perf_counter() - t0
     xs, ys = [], []
     for ep in train_eps:
@@ -282,16 +353,13 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print) -> d
     got = np.stack([clf(w[None]) for w in probe])
     parity = float(np.abs(ref - got).max())
     # held-out scores (pure windows, every tick: the runtime classifies every tick)
-    L = len(terrains)
-    conf = np.zeros((L, L), dtype=np.int64)
-    for ep in held_eps:
-        xh, yh = windows(ep.features, ep.labels, cfg.window, 1)
-        if len(xh):
-            pred = predict(clf, xh)
-            np.add.at(conf, (yh, pred), 1)
+    rand = heldout_scores(clf, held_eps, cfg.window)
+    nom = heldout_scores(clf, held_nom, cfg.window)
+    conf = np.array(nom["confusion"]) + np.array(rand["confusion"])
     per = {t: float(conf[i, i] / max(conf[i].sum(), 1)) for i, t in enumerate(terrains)}
     side_s = max(min(6.0, cfg.episode_s / 2 - 1.5), 2 * cfg.window * dt_s)
-    delays = detection_delays(clf, held_eps, cfg.hysteresis, dt_s, rng, side_s, side_s)
+    delays = detection_delays(clf, held_eps + held_nom, cfg.hysteresis, dt_s, rng, side_s,
+                              side_s)
     dvals = np.array([d["delay_s"] for d in delays if d["delay_s"] is not None])
     missed = sum(1 for d in delays if d["delay_s"] is None)
     metrics = {
@@ -301,7 +369,9 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print) -> d
         "heldout_windows": int(conf.sum()),
         "confusion": conf.tolist(),
         "confusion_note": "rows: true terrain, columns: predicted; every window of length "
-                          f"{cfg.window} fully inside one held-out episode, stride 1",
+                          f"{cfg.window} fully inside one held-out episode, stride 1; both "
+                          "held-out sets (randomized and nominal physics) together",
+        "heldout_randomized": rand, "heldout_nominal": nom,
         "detection_delay": {
             "source": "synthetic boundaries between held-out streams (phase-matched joins)",
             "hysteresis": cfg.hysteresis, "n": len(delays), "missed": missed,
@@ -309,8 +379,6 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print) -> d
             "p95_s": float(np.percentile(dvals, 95)) if len(dvals) else None,
             "max_s": float(dvals.max()) if len(dvals) else None,
             "per_boundary": delays},
-        "heldout_episodes": [{"terrain": e.terrain, "driver": e.driver, "seed": e.seed,
-                              "ticks": len(e.features), "fell": e.fell} for e in held_eps],
         "train_episodes": len(train_eps), "train_windows": int(len(x)),
         "falls_train": sum(e.fell for e in train_eps),
         "history": history, "onnx_parity_max_abs": parity, "export": export,

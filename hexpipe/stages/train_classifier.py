@@ -8,10 +8,10 @@ from hexpipe.atomic import check_output
 
 
 def run(out: Path, overrides: dict, force: bool = False, progress: bool = True,
-        say=print) -> dict:
+        say=print, data: Path | None = None) -> dict:
     from hexpipe.classify.train import ClassifierConfig, run as train_run
     from hexpipe.config import from_dict
 
     cfg = from_dict(ClassifierConfig, overrides, "train-classifier")
     check_output(out, force, "--out", kind="dir")
-    return train_run(cfg, Path(out), progress=progress, say=say)
+    return train_run(cfg, Path(out), progress=progress, say=say, data=data)
