@@ -88,12 +88,18 @@ def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, ter
 
 
 def score_episode(record: dict, labels: list[str], window: int, dt_s: float,
-                  pos_x: np.ndarray) -> dict:
-    """Classifier accuracy / confusion, switches and boundary delays of one episode."""
+                  pos_x: np.ndarray, boundaries_m: list[float] | None = None) -> dict:
+    """Classifier accuracy / confusion, switches and boundary delays of one episode.
+
+    A boundary counts once, at the first tick the torso's x is past it (a robot that wobbles
+    on the line does not make several); its delay runs from there to the first tick the active
+    policy is the new terrain's ((hit - crossing + 1) ticks: the decision of the crossing tick
+    acts on it), up to the next boundary's crossing."""
     truth, decided, active = record["truth"], record["decided"], record["active"]
     n = len(truth)
     index = {lab: i for i, lab in enumerate(labels)}
     conf = np.zeros((len(labels), len(labels)), dtype=np.int64)
+    pure_conf = np.zeros_like(conf)
     hits = total = pure_hits = pure_total = 0
     for k in range(n):
         if decided[k] is None or truth[k] not in index:
@@ -105,18 +111,25 @@ def score_episode(record: dict, labels: list[str], window: int, dt_s: float,
         lo = max(0, k - window + 1)
         if k - lo + 1 == window and all(t == truth[k] for t in truth[lo:k + 1]):
             pure_hits, pure_total = pure_hits + ok, pure_total + 1
+            pure_conf[index[truth[k]], index[decided[k]]] += 1
     boundaries = []
-    for k in range(1, n):
-        if truth[k] != truth[k - 1]:
-            end = next((j for j in range(k + 1, n) if truth[j] != truth[k]), n)
-            hit = next((j for j in range(k, end) if active[j] == truth[k]), None)
-            boundaries.append({"tick": k, "t_s": k * dt_s, "x_m": float(pos_x[min(k, len(pos_x)
-                                                                               - 1)]),
-                               "from": truth[k - 1], "to": truth[k],
-                               "delay_s": None if hit is None else (hit - k + 1) * dt_s})
+    firsts = []
+    for b in boundaries_m or []:  # the first tick the torso is past each boundary
+        hit = np.flatnonzero(pos_x[:n] >= b)
+        firsts.append((float(b), int(hit[0]) if len(hit) else None))
+    for i, (b, k) in enumerate(firsts):
+        if k is None:
+            continue
+        nxt = next((kk for _, kk in firsts[i + 1:] if kk is not None), n)
+        to = truth[k]
+        hit = next((j for j in range(k, nxt) if active[j] == to), None)
+        boundaries.append({"tick": k, "t_s": k * dt_s, "x_m": b,
+                           "from": truth[k - 1] if k > 0 else None, "to": to,
+                           "active_at_crossing": active[k],
+                           "delay_s": None if hit is None else (hit - k + 1) * dt_s})
     switches = [{**s, "t_s": s["tick"] * dt_s,
                  "x_m": float(pos_x[min(s["tick"], len(pos_x) - 1)])} for s in record["switches"]]
-    return {"confusion": conf, "hits": hits, "total": total, "pure_hits": pure_hits,
+    return {"confusion": conf, "pure_conf": pure_conf, "hits": hits, "total": total, "pure_hits": pure_hits,
             "pure_total": pure_total, "boundaries": boundaries, "switches": switches,
             "wrong_active_ticks": int(sum(a != t for a, t in zip(active, truth)))}
 
@@ -155,10 +168,127 @@ def plot_switched_paths(trajs, records, labels, path: Path, title: str, heightma
     return Path(path)
 
 
+class SwitchedSource:
+    """`hexpipe.analysis.course.ActionSource` face of a `PolicySwitcher` (course eval): acts,
+    names the active policy, and logs per step the terrain under the robot and the decision."""
+
+    def __init__(self, switcher, env) -> None:
+        from hexpipe.runtime.terrain import cpg_phase_rad
+
+        self.switcher, self.env = switcher, env
+        switcher.phase = lambda: cpg_phase_rad(env.unwrapped.cpg)
+        self.record: dict = {}
+
+    def reset(self, info: dict) -> None:
+        self.switcher.reset()
+        course = getattr(self.env.unwrapped.robot, "course", None)
+        self.record = {"truth": [], "decided": [], "active": [], "switches": [], "x": [],
+                       "boundaries_m": [] if course is None
+                       else [float(b) for b in course.boundaries_m]}
+
+    def act(self, obs: np.ndarray, info: dict) -> tuple[np.ndarray, str]:
+        self.record["truth"].append(step_label(info, "?"))
+        self.record["x"].append(float(self.env.unwrapped.data.qpos[0]))
+        action = self.switcher(obs)
+        self.record["decided"].append(self.switcher.decision["label"])
+        self.record["active"].append(self.switcher.active)
+        return action, self.switcher.active
+
+    def episode_log(self) -> dict:
+        return {**self.record, "switches": list(self.switcher.switches)}
+
+
+def _summarise(metrics: dict, scores: list[dict], labels: list[str], classifier: Path,
+               meta: dict) -> dict:
+    """The switching part of metrics.json (classifier scores, switches, boundary delays)."""
+    conf = sum(s["confusion"] for s in scores)
+    delays = [b["delay_s"] for s in scores for b in s["boundaries"]]
+    found = [d for d in delays if d is not None]
+    return {
+        "policy": "switched",
+        "policies": {lab: p["path"] for lab, p in meta["hexpipe.policies"].items()},
+        "classifier": {
+            "path": str(classifier), "labels": labels,
+            "accuracy": sum(s["hits"] for s in scores) / max(sum(s["total"] for s in scores), 1),
+            "accuracy_pure": (sum(s["pure_hits"] for s in scores)
+                              / max(sum(s["pure_total"] for s in scores), 1)),
+            "accuracy_pure_per_terrain": _per_terrain(scores, labels),
+            "pure_windows": sum(s["pure_total"] for s in scores),
+            "confusion": conf.tolist(),
+            "confusion_note": "rows: terrain under the robot, columns: decided label, every "
+                              "tick with a full window"},
+        "switching": meta["hexpipe.switching"],
+        "switches": [s["switches"] for s in scores],
+        "n_switches": sum(len(s["switches"]) for s in scores),
+        "boundaries": [s["boundaries"] for s in scores],
+        "boundary_delay_s": {"n": len(delays), "missed": len(delays) - len(found),
+                             "mean": float(np.mean(found)) if found else None,
+                             "max": float(np.max(found)) if found else None,
+                             "within_1s": int(sum(d <= 1.0 for d in found))},
+        "wrong_active_ticks": int(sum(s["wrong_active_ticks"] for s in scores)),
+    }
+
+
+def _per_terrain(scores: list[dict], labels: list[str]) -> dict:
+    out = {}
+    for i, lab in enumerate(labels):
+        hits = sum(s["pure_conf"][i, i] for s in scores)
+        tot = sum(s["pure_conf"][i].sum() for s in scores)
+        out[lab] = float(hits / tot) if tot else None
+    return out
+
+
+def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int, seed: int,
+               out: Path | None, episode_s: float | None, progress: bool, params, sensors,
+               hysteresis: int | None) -> dict:
+    """Switching on a course: 14a's course eval (segments, crossings, path by active policy)
+    with a `SwitchedSource`, plus the classifier / switching scores."""
+    from hexpipe.atomic import write_text_atomic
+    from hexpipe.stages.eval_course import evaluate, prepare
+    from hexpipe.stages.switching import open_switching
+
+    switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis)
+    labels = list(switcher.labels)
+    first = next(iter(meta["hexpipe.policies"].values()))
+    base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
+    ce = prepare(terrain, base_env, "cpg", episode_s, out, params, sensors)
+    source = SwitchedSource(switcher, ce.env)
+    dt_s = ce.env_cfg.control.policy_dt_s
+    m = evaluate(ce, source, episodes, seed, progress, describe={"policy": "switched"})
+    scores = []
+    for ep in m["per_episode"]:
+        rec = ep.pop("extra")
+        x = np.asarray(rec["x"] or [0.0])  # torso x when each tick's observation was taken
+        scores.append(score_episode(rec, labels, switcher.classifier.window, dt_s, x,
+                                    rec["boundaries_m"]))
+        ep["classifier_accuracy"] = scores[-1]["hits"] / max(scores[-1]["total"], 1)
+        ep["switches"] = scores[-1]["switches"]
+        ep["boundaries"] = scores[-1]["boundaries"]
+    m.update(_summarise(m, scores, labels, classifier, meta))
+    write_text_atomic(ce.out / "metrics.json", jsonio.dumps(m, indent=2, default=float))
+    return m
+
+
 def run(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5, seed: int = 0,
-        out: Path | None = None, episode_s: float = 20.0, progress: bool = True,
+        out: Path | None = None, episode_s: float | None = None, progress: bool = True,
         params: Path | None = None, sensors: str | None = None,
         hysteresis: int | None = None) -> dict:
+    from hexpipe.stages.eval_course import is_course_terrain
+
+    if episodes < 1:
+        raise HexpipeError(f"--episodes must be >= 1, got {episodes}")
+    if is_course_terrain(terrain):
+        return run_course(terrain, policies_dir, classifier, episodes, seed, out, episode_s,
+                          progress, params, sensors, hysteresis)
+    return run_single(terrain, policies_dir, classifier, episodes, seed, out,
+                      20.0 if episode_s is None else episode_s, progress, params, sensors,
+                      hysteresis)
+
+
+def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5,
+               seed: int = 0, out: Path | None = None, episode_s: float = 20.0,
+               progress: bool = True, params: Path | None = None, sensors: str | None = None,
+               hysteresis: int | None = None) -> dict:
     import gymnasium as gym
     from rich.progress import Progress
 
@@ -187,7 +317,7 @@ def run(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5, s
         fixed = load_params(params)
     terrain = resolve_name(terrain)
     first = next(iter(meta["hexpipe.policies"].values()))
-    base_env = dict(((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {}))
+    base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
     base_env.pop("terrain", None)
     overrides: dict = {"terrain": terrain, "episode_s": episode_s,
                        "randomization": {"enabled": False}}
@@ -221,28 +351,8 @@ def run(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5, s
             bar.advance(task)
     hm = heightmap(env.unwrapped.model)
     env.close()
-    conf = sum(s["confusion"] for s in scores)
-    delays = [b["delay_s"] for s in scores for b in s["boundaries"]]
-    found = [d for d in delays if d is not None]
-    metrics = {
-        **aggregate(per_episode), "terrain": terrain, "policy": "switched",
-        "policies": {lab: p["path"] for lab, p in meta["hexpipe.policies"].items()},
-        "classifier": {
-            "path": str(classifier), "labels": labels,
-            "accuracy": sum(s["hits"] for s in scores) / max(sum(s["total"] for s in scores), 1),
-            "accuracy_pure": (sum(s["pure_hits"] for s in scores)
-                              / max(sum(s["pure_total"] for s in scores), 1)),
-            "pure_windows": sum(s["pure_total"] for s in scores),
-            "confusion": conf.tolist(),
-            "confusion_note": "rows: terrain under the robot, columns: decided label, every "
-                              "tick with a full window"},
-        "switching": meta["hexpipe.switching"],
-        "switches": [s["switches"] for s in scores],
-        "n_switches": sum(len(s["switches"]) for s in scores),
-        "boundaries": [s["boundaries"] for s in scores],
-        "boundary_delay_s": {"n": len(delays), "missed": len(delays) - len(found),
-                             "mean": float(np.mean(found)) if found else None,
-                             "max": float(np.max(found)) if found else None},
+    metrics = {**aggregate(per_episode), "terrain": terrain,
+               **_summarise({}, scores, labels, classifier, meta),
         "controller": "cpg", "open_loop": False, "seed": seed, "per_episode": per_episode,
         "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
     from hexpipe.atomic import write_text_atomic
