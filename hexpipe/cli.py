@@ -1053,6 +1053,12 @@ def train_classifier_cmd(
                                 "physics (randomized, nominal)."),
     nominal: int = typer.Option(8, "--nominal", help="Extra training episodes per terrain with "
                                 "nominal physics (what eval runs)."),
+    course_episodes: int = typer.Option(4, "--course-episodes", help="Held-out course "
+                                        "episodes (detection delay after each boundary)."),
+    course: str = typer.Option("course", "--course", help="Course for the detection delay: "
+                               "course[:SEQUENCE[:SEGMENT_M]]."),
+    course_episode_s: float = typer.Option(0.0, "--course-episode-s", help="Course episode "
+                                           "length [s]; 0: long enough for the whole course."),
     data: Path | None = typer.Option(None, "--data", help="Cache of the rollouts (.npz): "
                                      "reused when it holds the same collection settings."),
     seed: int = typer.Option(0, "--seed", help="Seed of rollouts, splicing and training."),
@@ -1069,7 +1075,8 @@ def train_classifier_cmd(
     from hexpipe.stages import train_classifier as stage
 
     overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
-                 "nominal_episodes": nominal,
+                 "nominal_episodes": nominal, "course_episodes": course_episodes,
+                 "course": course, "course_episode_s": course_episode_s,
                  "episode_s": episode_s, "window": window, "epochs": epochs,
                  "policies_dir": str(policies), "torch_threads": torch_threads}
     m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,

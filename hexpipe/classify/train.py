@@ -44,6 +44,9 @@ class ClassifierConfig:
     episodes: int = bounded(16, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
     heldout_episodes: int = bounded(8, ge=1, le=2000)  # held-out episodes per terrain (each physics)
     nominal_episodes: int = bounded(8, ge=0, le=2000)  # extra training episodes, nominal physics
+    course_episodes: int = bounded(4, ge=0, le=1000)  # held-out course episodes (detection delay)
+    course: str = "course"  # the course spec (hexpipe.terrain.course): course[:SEQUENCE[:SEGMENT_M]]
+    course_episode_s: float = bounded(0.0, ge=0, le=3600)  # 0: long enough for the whole course
     seed: int = bounded(0, ge=0, lt=2**31)
     episode_s: float = bounded(20.0, ge=2, le=600)  # [s] per episode
     window: int = bounded(50, ge=4, le=500)  # rows = policy ticks (50 = one gait cycle at 60 cpm)
@@ -73,13 +76,14 @@ def _drivers(cfg: ClassifierConfig, say) -> dict:
     return drivers
 
 
-SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal")
+SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal", "heldout-course")
 
 
-def collect(cfg: ClassifierConfig, progress: bool = True, say=print) -> dict[str, list]:
+def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
+            parts: tuple[str, ...] = ("terrains", "course")) -> dict[str, list]:
     """{split: [Episode]}, every driver on every terrain. Splits: train (randomized physics),
     train-nominal (nominal physics, the eval's), heldout and heldout-nominal (other episode
-    seeds, the eval terrain seeds)."""
+    seeds, the eval terrain seeds): part "terrains"; heldout-course: part "course"."""
     from rich.progress import Progress
 
     from hexpipe.classify.dataset import Episode, env_config, rollout
@@ -92,11 +96,14 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print) -> dict[str
             ("train-nominal", cfg.nominal_episodes, False, 2 * HELDOUT_SEED_OFFSET),
             ("heldout", cfg.heldout_episodes, True, HELDOUT_SEED_OFFSET),
             ("heldout-nominal", cfg.heldout_episodes, False, 3 * HELDOUT_SEED_OFFSET)]
-    total = len(cfg.terrains) * sum(n for _, n, _, _ in plan)
-    out: dict[str, list] = {name: [] for name, *_ in plan}
+    if "terrains" not in parts:
+        plan = []
+    n_course = cfg.course_episodes if "course" in parts else 0
+    total = len(cfg.terrains) * sum(n for _, n, _, _ in plan) + n_course
+    out: dict[str, list] = {name: [] for name in SPLITS}
     with Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("collecting rollouts", total=total)
-        for li, terrain in enumerate(cfg.terrains):
+        for li, terrain in enumerate(cfg.terrains if plan else ()):
             for split, n, randomized, offset in plan:
                 if n == 0:
                     continue
@@ -117,43 +124,123 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print) -> dict[str
                         bar.advance(task)
                 finally:
                     env.close()
+        if n_course:
+            _collect_course(cfg, drivers, names, out["heldout-course"], bar, task)
+    return out
+
+
+def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list, bar,
+                    task) -> None:
+    """Held-out course episodes (nominal physics, the eval's terrain seeds), labelled per step
+    by the terrain under the torso (`info["terrain_label"]`)."""
+    from hexpipe.classify.dataset import Episode, env_config, rollout
+    from hexpipe.sim.env import HexapodCPGEnv
+    from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+    from hexpipe.stages.eval_course import default_episode_s
+
+    episode_s = cfg.course_episode_s or default_episode_s(cfg.course, 0.1)
+    labels = list(cfg.terrains)
+
+    def label_fn(info: dict) -> int:
+        name = info.get("terrain_label")
+        if name not in labels:
+            raise HexpipeError(f"course {cfg.course} has terrain {name!r}, which is not one of "
+                               f"the classifier's labels {labels}")
+        return labels.index(name)
+
+    env = HexapodCPGEnv(config=env_config(cfg.course, episode_s, cfg.sensors, False))
+    try:
+        for k in range(cfg.course_episodes):
+            driver = names[k % len(names)]
+            bar.update(task, description=f"heldout course ({driver})")
+            feats, lab, fell = rollout(env, drivers[driver], cfg.seed + k, -1,
+                                       terrain_seed=EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
+                                       label_fn=label_fn)
+            out.append(Episode(cfg.course, driver, cfg.seed + k, feats, lab, fell))
+            bar.advance(task)
+    finally:
+        env.close()
+
+
+def course_delays(clf: TerrainClassifier, episodes: list, hysteresis: int, dt_s: float
+                  ) -> list[dict]:
+    """Detection delay at each boundary of held-out course streams: from the first tick on a
+    new segment's terrain to the first tick the active label (hysteresis included) is it."""
+    out = []
+    for ep in episodes:
+        _, active = stream_active(clf, ep.features, hysteresis,
+                                  initial=clf.labels[int(ep.labels[0])])
+        seq = [int(ep.labels[0])]
+        k = 1
+        while k < len(ep.labels):
+            lab = int(ep.labels[k])
+            if lab != seq[-1] and (len(seq) < 2 or lab != seq[-2]):  # a new segment, not a wobble
+                seq.append(lab)
+                name = clf.labels[lab]
+                nxt = next((j for j in range(k + 1, len(ep.labels))
+                            if int(ep.labels[j]) not in (lab, seq[-2])), len(ep.labels))
+                hit = next((j for j in range(k, nxt) if active[j] == name), None)
+                out.append({"from": clf.labels[seq[-2]], "to": name, "tick": k,
+                            "delay_s": None if hit is None else (hit - k + 1) * dt_s,
+                            "driver": ep.driver, "seed": ep.seed})
+            k += 1
     return out
 
 
 def load_or_collect(cfg: ClassifierConfig, data: Path | None, progress: bool, say
                     ) -> dict[str, list]:
-    """Collected episodes from `data` (an .npz this function wrote for the same collection
-    settings), or a fresh collection (saved to `data` when given)."""
-    key = {k: v for k, v in to_dict(cfg).items() if k in COLLECTION_KEYS}
-    if data is not None and Path(data).is_file():
-        with np.load(data, allow_pickle=False) as z:
-            saved = json.loads(str(z["meta"]))
-            if saved["key"] == key:
-                from hexpipe.classify.dataset import Episode
-
-                out: dict[str, list] = {name: [] for name in SPLITS}
-                for k, e in enumerate(saved["episodes"]):
-                    out[e["split"]].append(Episode(e["terrain"], e["driver"], e["seed"],
-                                                   z[f"f{k}"], z[f"l{k}"], e["fell"]))
-                say(f"using the rollouts in {data}")
-                return out
-            say(f"{data} holds rollouts of other settings; collecting again")
-    out = collect(cfg, progress, say)
-    if data is not None:
-        arrays, eps = {}, []
-        for split, episodes in out.items():
-            for e in episodes:
-                k = len(eps)
-                arrays[f"f{k}"], arrays[f"l{k}"] = e.features, e.labels
-                eps.append({"split": split, "terrain": e.terrain, "driver": e.driver,
-                            "seed": e.seed, "fell": bool(e.fell)})
-        Path(data).parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(data, meta=json.dumps({"key": key, "episodes": eps}), **arrays)
+    """Collected episodes: each part (the single terrains; the course) from its cache file
+    (`data`, and `data` with suffix .course.npz) when that holds the same collection settings,
+    else collected now (and saved there when `data` is given)."""
+    out: dict[str, list] = {name: [] for name in SPLITS}
+    for part, keys in PART_KEYS.items():
+        path = None if data is None else (Path(data) if part == "terrains" else
+                                          Path(data).with_suffix(".course.npz"))
+        key = {k: v for k, v in to_dict(cfg).items() if k in keys}
+        got = _load_part(path, key, say)
+        if got is None:
+            got = collect(cfg, progress, say, parts=(part,))
+            if path is not None:
+                _save_part(path, key, got)
+        for split, eps in got.items():
+            out[split].extend(eps)
     return out
 
 
-COLLECTION_KEYS = ("terrains", "episodes", "heldout_episodes", "nominal_episodes", "seed",
-                   "episode_s", "sensors", "policies_dir")
+def _load_part(path: Path | None, key: dict, say) -> dict[str, list] | None:
+    if path is None or not path.is_file():
+        return None
+    from hexpipe.classify.dataset import Episode
+
+    with np.load(path, allow_pickle=False) as z:
+        saved = json.loads(str(z["meta"]))
+        if saved["key"] != key:
+            say(f"{path} holds rollouts of other settings; collecting again")
+            return None
+        out: dict[str, list] = {name: [] for name in SPLITS}
+        for k, e in enumerate(saved["episodes"]):
+            out[e["split"]].append(Episode(e["terrain"], e["driver"], e["seed"], z[f"f{k}"],
+                                           z[f"l{k}"], e["fell"]))
+    say(f"using the rollouts in {path}")
+    return out
+
+
+def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
+    arrays, eps = {}, []
+    for split, episodes in got.items():
+        for e in episodes:
+            k = len(eps)
+            arrays[f"f{k}"], arrays[f"l{k}"] = e.features, e.labels
+            eps.append({"split": split, "terrain": e.terrain, "driver": e.driver,
+                        "seed": e.seed, "fell": bool(e.fell)})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, meta=json.dumps({"key": key, "episodes": eps}), **arrays)
+
+
+_COMMON_KEYS = ("terrains", "seed", "sensors", "policies_dir")
+PART_KEYS = {"terrains": (*_COMMON_KEYS, "episodes", "heldout_episodes", "nominal_episodes",
+                          "episode_s"),
+             "course": (*_COMMON_KEYS, "course_episodes", "course", "course_episode_s")}
 
 
 def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.random.Generator,
@@ -360,8 +447,23 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
     side_s = max(min(6.0, cfg.episode_s / 2 - 1.5), 2 * cfg.window * dt_s)
     delays = detection_delays(clf, held_eps + held_nom, cfg.hysteresis, dt_s, rng, side_s,
                               side_s)
-    dvals = np.array([d["delay_s"] for d in delays if d["delay_s"] is not None])
-    missed = sum(1 for d in delays if d["delay_s"] is None)
+    course = splits["heldout-course"]
+    course_scores = heldout_scores(clf, course, cfg.window) if course else None
+    cdelays = course_delays(clf, course, cfg.hysteresis, dt_s) if course else []
+
+    def delay_summary(rows: list[dict], source: str) -> dict:
+        vals = np.array([d["delay_s"] for d in rows if d["delay_s"] is not None])
+        return {"source": source, "hysteresis": cfg.hysteresis, "n": len(rows),
+                "missed": sum(1 for d in rows if d["delay_s"] is None),
+                "mean_s": float(vals.mean()) if len(vals) else None,
+                "p95_s": float(np.percentile(vals, 95)) if len(vals) else None,
+                "max_s": float(vals.max()) if len(vals) else None,
+                "within_1s": int((vals <= 1.0).sum()), "per_boundary": rows}
+
+    synthetic = delay_summary(delays, "synthetic boundaries between held-out single-terrain "
+                                      "streams (phase-matched joins)")
+    on_course = delay_summary(cdelays, f"held-out {cfg.course} episodes (nominal physics, "
+                                       "eval terrain seeds), drivers taking turns")
     metrics = {
         "labels": list(terrains),
         "heldout_accuracy_per_terrain": per,
@@ -372,13 +474,9 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
                           f"{cfg.window} fully inside one held-out episode, stride 1; both "
                           "held-out sets (randomized and nominal physics) together",
         "heldout_randomized": rand, "heldout_nominal": nom,
-        "detection_delay": {
-            "source": "synthetic boundaries between held-out streams (phase-matched joins)",
-            "hysteresis": cfg.hysteresis, "n": len(delays), "missed": missed,
-            "mean_s": float(dvals.mean()) if len(dvals) else None,
-            "p95_s": float(np.percentile(dvals, 95)) if len(dvals) else None,
-            "max_s": float(dvals.max()) if len(dvals) else None,
-            "per_boundary": delays},
+        "heldout_course": course_scores,
+        "detection_delay": on_course if cdelays else synthetic,
+        "detection_delay_synthetic": synthetic,
         "train_episodes": len(train_eps), "train_windows": int(len(x)),
         "falls_train": sum(e.fell for e in train_eps),
         "history": history, "onnx_parity_max_abs": parity, "export": export,
