@@ -225,3 +225,46 @@ def test_run_refusals_are_one_line(tmp_path):
     assert len(res.output.strip().splitlines()) == 1
     res = _cli("run", "--policies", str(MODELS), "--fast", "--duration", "1")
     assert res.exit_code == 2 and "needs both --policies" in res.output
+
+
+def test_score_episode_counts_each_boundary_once_and_its_delay():
+    from hexpipe.stages.switching_eval import score_episode
+
+    # the torso wobbles over the boundary at x = 1.0 (ticks 10..12), the classifier's window
+    # is 3 ticks, the active policy follows 4 ticks after the first crossing
+    x = np.array([0.1 * k for k in range(10)] + [1.0, 0.99, 1.01] + [1.1 + 0.1 * k
+                                                                      for k in range(7)])
+    truth = ["low-grass" if xi < 1.0 else "rocky" for xi in x]
+    active = ["low-grass"] * 13 + ["rocky"] * 7
+    decided = [None, None] + ["low-grass"] * 10 + ["rocky"] * 8
+    rec = {"truth": truth, "decided": decided, "active": active,
+           "switches": [{"tick": 13, "from": "low-grass", "to": "rocky"}]}
+    sc = score_episode(rec, LABELS, 3, 0.02, x, boundaries_m=[1.0])
+    assert len(sc["boundaries"]) == 1
+    b = sc["boundaries"][0]
+    assert b["tick"] == 10 and b["from"] == "low-grass" and b["to"] == "rocky"
+    assert b["delay_s"] == pytest.approx(4 * 0.02)
+    assert sc["switches"][0]["x_m"] == pytest.approx(1.1)  # the switch's tick 13
+    assert sc["total"] == 18  # ticks 2..19 have a decision
+    assert sc["hits"] == sum(d == t for d, t in zip(decided, truth) if d is not None)
+    # pure windows: all 3 rows on one terrain
+    assert sc["pure_conf"].sum() == sc["pure_total"] < sc["total"]
+
+
+def test_course_delays_from_a_labelled_stream(tmp_path):
+    from hexpipe.classify.dataset import Episode
+    from hexpipe.classify.train import course_delays
+
+    # the classifier answers from the phase feature: sin > 0 -> low-grass, cos > 0 -> rocky
+    w = np.zeros((N_FEATURES, 3), np.float32)
+    w[46, 0] = 50.0
+    w[47, 1] = 50.0
+    clf = TerrainClassifier(tiny_classifier(tmp_path / "c.onnx", window=4, weights=w))
+    rows = np.zeros((60, N_FEATURES), np.float32)
+    rows[:30, 46] = 1.0  # low-grass rows, then rocky rows
+    rows[30:, 47] = 1.0
+    labels = np.array([0] * 30 + [1] * 30)
+    d = course_delays(clf, [Episode("course", "x", 0, rows, labels)], hysteresis=3, dt_s=0.02)
+    assert len(d) == 1 and d[0]["from"] == "low-grass" and d[0]["to"] == "rocky"
+    # window 4: the argmax turns rocky once 3 of 4 rows are rocky (tick 32); 3 decisions -> 34
+    assert d[0]["delay_s"] == pytest.approx((34 - 30 + 1) * 0.02)

@@ -2,7 +2,9 @@
 
 A small 1-D CNN over the window's time axis: per-feature standardisation (the training set's
 mean and std live inside the graph, so the runtime feeds raw feature rows), three strided
-convolutions (W -> W/2 -> W/4 -> W/8 time steps), flatten (keeps *where* in the window a
+convolutions (W -> W/2 -> W/4 -> W/8 time steps), optionally after removing each window's own
+mean (`demean`: per-episode offsets such as the heading, the gyro bias or joint zeros then cannot
+be memorised), flatten (keeps *where* in the window a
 pattern sits: the newest rows decide a terrain change), one linear layer, softmax.
 """
 
@@ -21,7 +23,7 @@ OPSET = 13
 
 
 def build_net(n_features: int, window: int, n_labels: int, mean: np.ndarray, std: np.ndarray,
-              width: int = 32):
+              width: int = 32, demean: bool = False, dropout: float = 0.0):
     import torch
     from torch import nn
 
@@ -36,11 +38,14 @@ def build_net(n_features: int, window: int, n_labels: int, mean: np.ndarray, std
                 nn.Conv1d(width, width, 3, stride=2, padding=1), nn.ReLU())
             with torch.no_grad():
                 steps = self.convs(torch.zeros(1, n_features, window)).shape[-1]
+            self.drop = nn.Dropout(dropout)
             self.head = nn.Linear(width * steps, n_labels)
 
         def logits(self, x):  # x: (B, W, F) raw feature rows
-            z = ((x - self.mean) * self.inv_std).transpose(1, 2)
-            return self.head(self.convs(z).flatten(1))
+            z = (x - self.mean) * self.inv_std
+            if demean:  # per-window offsets (heading, gyro bias, joint zeros) carry no terrain
+                z = z - z.mean(dim=1, keepdim=True)
+            return self.head(self.drop(self.convs(z.transpose(1, 2)).flatten(1)))
 
         def forward(self, x):
             return torch.softmax(self.logits(x), dim=-1)

@@ -57,6 +57,8 @@ class ClassifierConfig:
     batch_size: int = bounded(256, ge=1, le=65536)
     lr: float = bounded(2e-3, gt=0, le=1)
     width: int = bounded(32, ge=4, le=512)  # conv channels
+    demean: bool = False  # subtract each window's mean inside the graph
+    dropout: float = bounded(0.0, ge=0, lt=1)
     torch_threads: int = bounded(1, ge=1, le=64)
     hysteresis: int = bounded(5, ge=1, le=500)  # consistent windows before a switch (runtime default)
     sensors: str = "robot"  # sensor preset of the simulated robot (robot | train)
@@ -255,7 +257,8 @@ def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.rand
     flat = x.reshape(-1, N_FEATURES)
     mean = flat.mean(axis=0)
     std = np.maximum(flat.std(axis=0), 1e-3)
-    net = build_net(N_FEATURES, cfg.window, len(cfg.terrains), mean, std, cfg.width)
+    net = build_net(N_FEATURES, cfg.window, len(cfg.terrains), mean, std, cfg.width,
+                    demean=cfg.demean, dropout=cfg.dropout)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
     xt, yt = torch.from_numpy(x), torch.from_numpy(y)
@@ -426,7 +429,8 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
             "window_s": cfg.window * dt_s, "hysteresis": cfg.hysteresis,
             "input": "window [1, W, F] float32, oldest row first (raw features; the graph "
                      "standardises them)",
-            "output": "probs [1, L] (softmax), labels order", "model": "cnn1d",
+            "output": "probs [1, L] (softmax), labels order",
+            "model": "cnn1d" + ("-demean" if cfg.demean else ""),
             "sensors": cfg.sensors}
     onnx_path = out / "classifier.onnx"
     export = export_onnx(net, onnx_path, cfg.window, N_FEATURES, meta)
