@@ -26,42 +26,55 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--terrain", action="append", default=None)
     ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--episode-s", type=float, default=20.0)
+    ap.add_argument("--episode-s", type=float, default=None,
+                    help="default: 20 s, or on a course long enough to reach its last segment")
+    ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
     ap.add_argument("--policies", type=Path, default=ROOT / "models")
     ap.add_argument("--classifier", type=Path,
                     default=ROOT / "models" / "classifier" / "classifier.onnx")
     ap.add_argument("--sensors", default="robot")
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
-    ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args()
     terrains = args.terrain or ["course"]
+    jobs = [(t, row) for t in terrains for row in ["switched", *LABELS, "open-loop"]]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        results = list(pool.map(_run_row, [(args, t, r) for t, r in jobs]))
+    rows: dict[str, list[dict]] = {t: [] for t in terrains}
+    plots = {}
+    for (terrain, row), res in zip(jobs, results):
+        rows[terrain].append(res)
+        if row == "switched":
+            plots[terrain] = args.runs / terrain.replace(":", "_") / "switched" / (
+                "path_active.png" if (args.runs / terrain.replace(":", "_") / "switched"
+                                      / "path_active.png").is_file() else "path.png")
+    args.out.mkdir(parents=True, exist_ok=True)
+    for terrain, src in plots.items():
+        shutil.copyfile(src, args.out / f"switching_path_{_slug(terrain)}.png")
+    (args.out / "switching_results.json").write_text(json.dumps(rows, indent=1) + "\n")
+    _write_md(args, rows, terrains)
+
+
+def _run_row(job) -> dict:
+    args, terrain, row = job
     from hexpipe.stages import eval as eval_stage
     from hexpipe.stages import switching_eval
 
-    rows: dict[str, list[dict]] = {}
-    plots = {}
-    for terrain in terrains:
-        rows[terrain] = []
-        runs = args.runs / terrain
-        m = switching_eval.run(terrain, args.policies, args.classifier, args.episodes, 0,
-                               runs / "switched", args.episode_s, progress=not args.no_progress,
-                               sensors=args.sensors)
-        rows[terrain].append(_row("switched (classifier)", m, m["classifier"]))
-        plots[terrain] = runs / "switched" / "path.png"
-        for label in LABELS:
-            m = eval_stage.run(terrain, args.policies / label / "policy.onnx", False,
-                               args.episodes, 0, runs / f"single-{label}", args.episode_s,
-                               progress=not args.no_progress, sensors=args.sensors)
-            rows[terrain].append(_row(f"single: {label} policy", m))
-        m = eval_stage.run(terrain, None, True, args.episodes, 0, runs / "open-loop",
-                           args.episode_s, progress=not args.no_progress, sensors=args.sensors)
-        rows[terrain].append(_row("open-loop CPG", m))
-    args.out.mkdir(parents=True, exist_ok=True)
-    for terrain, src in plots.items():
-        shutil.copyfile(src, args.out / f"switching_path_{terrain}.png")
-    (args.out / "switching_results.json").write_text(json.dumps(rows, indent=1) + "\n")
-    _write_md(args, rows, terrains)
+    runs = args.runs / terrain.replace(":", "_")
+    common = dict(episodes=args.episodes, seed=0, episode_s=args.episode_s, progress=False,
+                  sensors=args.sensors)
+    if row == "switched":
+        m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / "switched",
+                               **common)
+        return _row("switched (classifier)", m, m["classifier"])
+    if row == "open-loop":
+        m = eval_stage.run(terrain, None, True, out=runs / "open-loop", **common)
+        return _row("open-loop CPG", m)
+    m = eval_stage.run(terrain, args.policies / row / "policy.onnx", False,
+                       out=runs / f"single-{row}", **common)
+    return _row(f"single: {row} policy", m)
 
 
 def _row(name: str, m: dict, clf: dict | None = None) -> dict:
@@ -73,6 +86,41 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
         row.update(accuracy=clf["accuracy"], accuracy_pure=clf["accuracy_pure"],
                    switches=m["n_switches"], delay=m["boundary_delay_s"])
     return row
+
+
+HOW = """## How it works
+
+- **Features** (`hexpipe/runtime/terrain.py`, the same code in training and on the robot): each
+  policy tick one row of 50 numbers: the policy's 46-number observation (after the robot's
+  sensing: bus round-robin joint reads, IMU through its DLPF, the attitude filter, the
+  leg-odometry estimator), sin/cos of the CPG's gait phase (LF hip) and the previous action.
+  A ring buffer keeps the last `window` rows contiguous (oldest first), so the classifier's
+  input is a view, not a copy.
+- **Classifier** (`hexpipe train-classifier`, `hexpipe/classify/`): a 1-D CNN over the window
+  (3 strided convolutions, flatten, linear, softmax; the training set's feature mean/std inside
+  the graph), ONNX opset 13 with metadata `hexpipe.classifier` (labels, window, rate, feature
+  layout, hysteresis). Data: sim rollouts on low-grass / rocky / tall-grass, randomized and
+  nominal physics, the robot's sensor preset; drivers: every shipped policy and the open-loop
+  CPG on every terrain (so the classifier cannot learn "who drives" instead of "which ground"),
+  plus synthetic terrain changes (the tail of one terrain's stream joined phase-matched to the
+  head of another's, labelled by the new terrain once it fills 40 % of the window).
+  Scores in `models/classifier/metrics.json` come from the exported ONNX through the runtime
+  classes.
+- **Switching** (`PolicySwitcher`): classify every tick; the active policy changes after
+  `hysteresis` consecutive decisions for another terrain (default from the classifier's
+  metadata); the action cross-fades linearly from the old policy to the new over `blend_ticks`
+  (10 = 0.2 s). The CPG is never reset: only the action source changes. Every decision is on
+  `/hexpipe/terrain` (label, probabilities, active policy, switched, blend weight).
+- **Policy set**: `--policies DIR` needs `DIR/<label>/policy.onnx` (or `DIR/<label>.onnx`, the
+  bundle layout) for every label the classifier can output, all with one CPG, loop rate and
+  action mapping; anything else is refused in one line. `hexpipe deploy --policies DIR
+  --classifier FILE` ships `policies/<label>.onnx` + `classifier.onnx` in one bundle (manifest,
+  `runtime.yaml` `switching:` section, runner command with `--policies/--classifier`).
+"""
+
+
+def _slug(terrain: str) -> str:
+    return terrain.replace(":", "_").replace(",", "-")
 
 
 def _commit(path: Path) -> str:
@@ -87,13 +135,20 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
     lines = ["# Policy switching: a blind terrain classifier picks the per-terrain policy", "",
              "Generated by `PYTHONPATH=. python scripts/switching_report.py "
              + " ".join(f"--terrain {t}" for t in terrains)
-             + f" --episodes {args.episodes} --episode-s {args.episode_s:g}` "
+             + f" --episodes {args.episodes}"
+             + (f" --episode-s {args.episode_s:g}" if args.episode_s else "") + "` "
              "(do not edit by hand).", "",
              f"Policies: `models/<terrain>/policy.onnx` at commit {_commit(args.policies)}; "
              f"classifier: `models/classifier/classifier.onnx` at commit "
              f"{_commit(args.classifier)}. Every row: the same {args.episodes} held-out "
              "terrain seeds, nominal physics, the robot's sensor preset "
-             f"(`--sensors {args.sensors}`), {args.episode_s:g} s episodes.", ""]
+             f"(`--sensors {args.sensors}`), "
+             + (f"{args.episode_s:g} s episodes." if args.episode_s else
+                "episodes long enough to reach the last segment (`hexpipe eval` default).")
+             + " Rows: `hexpipe eval --terrain T --policies models --classifier "
+               "models/classifier/classifier.onnx`, `hexpipe eval --terrain T --policy "
+               "models/<terrain>/policy.onnx`, `hexpipe eval --terrain T --open-loop`.", ""]
+    lines += HOW.splitlines() + [""]
     for terrain in terrains:
         base = max((r["mean_reward"] for r in rows[terrain][1:]), default=float("nan"))
         lines += [f"## {terrain}", "",
@@ -114,7 +169,7 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
                          f"{r['speed']:.3f} | {r['falls']}/{r['episodes']} | {acc} | {sw} | "
                          f"{dl} |")
         lines += ["", f"![paths on {terrain} coloured by the active policy]"
-                      f"(switching_path_{terrain}.png)", ""]
+                      f"(switching_path_{_slug(terrain)}.png)", ""]
     lines += ["Raw numbers: `docs/switching_results.json`; per run: "
               "`runs/switching-report/<terrain>/<row>/metrics.json`.", ""]
     (args.out / "switching.md").write_text("\n".join(lines))

@@ -268,3 +268,26 @@ def test_course_delays_from_a_labelled_stream(tmp_path):
     assert len(d) == 1 and d[0]["from"] == "low-grass" and d[0]["to"] == "rocky"
     # window 4: the argmax turns rocky once 3 of 4 rows are rocky (tick 32); 3 decisions -> 34
     assert d[0]["delay_s"] == pytest.approx((34 - 30 + 1) * 0.02)
+
+
+@pytest.mark.slow
+def test_eval_switched_on_a_course(tmp_path):
+    """`hexpipe eval --terrain course:... --policies --classifier`: the course eval's outputs
+    plus the classifier / switching scores (slow: builds a course and runs it)."""
+    w = np.zeros((N_FEATURES, 3), np.float32)
+    w[46, 0] = 50.0  # phase: the tiny classifier flips between low-grass and rocky each cycle
+    w[47, 1] = 50.0
+    clf = tiny_classifier(tmp_path / "c.onnx", window=10, weights=w)
+    out = tmp_path / "ev"
+    res = _cli("eval", "--terrain", "course:low-grass,rocky:0.3", "--policies", str(MODELS),
+               "--classifier", str(clf), "--episodes", "1", "--episode-s", "6", "--out",
+               str(out))
+    assert res.exit_code == 0, res.output
+    m = json.loads((out / "metrics.json").read_text())
+    c = m["classifier"]
+    assert c["labels"] == LABELS and np.array(c["confusion"]).sum() > 200
+    assert 0 <= c["accuracy"] <= 1 and m["n_switches"] == len(m["switches"][0]) > 0
+    assert m["per_segment"][0]["label"] == "low-grass" and m["course"]["boundaries_m"]
+    assert (out / "path_active.png").is_file()
+    for b in m["boundaries"][0]:
+        assert b["to"] == "rocky" and b["x_m"] == pytest.approx(0.3)
