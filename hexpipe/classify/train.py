@@ -138,9 +138,14 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
     from hexpipe.classify.dataset import Episode, env_config, rollout
     from hexpipe.sim.env import HexapodCPGEnv
     from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
-    from hexpipe.stages.eval_course import default_episode_s
+    from hexpipe.terrain.course import layout, parse_course_spec
 
-    episode_s = cfg.course_episode_s or default_episode_s(cfg.course, 0.1)
+    if cfg.course_episode_s:
+        episode_s = cfg.course_episode_s
+    else:  # as `hexpipe eval` on a course: reach the middle of the last segment at 0.1 m/s, x 1.25
+        lay = layout(parse_course_spec(cfg.course))
+        episode_s = float(round(1.25 * (lay.begin_m[-1] + (lay.end_m[-1] - lay.begin_m[-1]) / 2)
+                                / 0.1))
     labels = list(cfg.terrains)
 
     def label_fn(info: dict) -> int:
