@@ -291,3 +291,17 @@ def test_eval_switched_on_a_course(tmp_path):
     assert (out / "path_active.png").is_file()
     for b in m["boundaries"][0]:
         assert b["to"] == "rocky" and b["x_m"] == pytest.approx(0.3)
+
+
+def test_runtime_terrain_imports_no_heavy_packages():
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, hexpipe.runtime.terrain, hexpipe.stages.switching\n"
+            "print(','.join(m for m in ('gymnasium', 'torch', 'mujoco', 'stable_baselines3') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                         timeout=60, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == ""

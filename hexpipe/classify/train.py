@@ -201,6 +201,8 @@ def load_or_collect(cfg: ClassifierConfig, data: Path | None, progress: bool, sa
     else collected now (and saved there when `data` is given)."""
     out: dict[str, list] = {name: [] for name in SPLITS}
     for part, keys in PART_KEYS.items():
+        if part == "course" and cfg.course_episodes == 0:
+            continue
         path = None if data is None else (Path(data) if part == "terrains" else
                                           Path(data).with_suffix(".course.npz"))
         key = {k: v for k, v in to_dict(cfg).items() if k in keys}
