@@ -1049,7 +1049,7 @@ def train_classifier_cmd(
                                   "config.yaml)."),
     episodes: int = typer.Option(16, "--episodes", help="Training episodes per terrain (the "
                                  "drivers, shipped policies and the open-loop CPG, take turns)."),
-    heldout: int = typer.Option(8, "--heldout", help="Held-out episodes per terrain and "
+    heldout: int = typer.Option(6, "--heldout", help="Held-out episodes per terrain and "
                                 "physics (randomized, nominal)."),
     nominal: int = typer.Option(8, "--nominal", help="Extra training episodes per terrain with "
                                 "nominal physics (what eval runs)."),
@@ -1065,10 +1065,13 @@ def train_classifier_cmd(
     episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
     window: int = typer.Option(50, "--window", help="Window length in policy ticks (50 = one "
                                "gait cycle at 60 cycles/min)."),
-    epochs: int = typer.Option(15, "--epochs"),
+    epochs: int = typer.Option(20, "--epochs"),
     policies: Path = typer.Option(Path("models"), "--policies",
                                   help="Driver policies: DIR/<terrain>/policy.onnx."),
     torch_threads: int = typer.Option(1, "--torch-threads"),
+    demean: bool = typer.Option(True, "--demean/--no-demean", help="Remove each window's own "
+                                "mean inside the graph (per-episode offsets carry no terrain)."),
+    dropout: float = typer.Option(0.3, "--dropout", help="Dropout before the last layer."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out."),
 ) -> None:
     """Train the blind terrain classifier (sim rollouts -> 1-D CNN -> ONNX) and score it."""
@@ -1078,7 +1081,8 @@ def train_classifier_cmd(
                  "nominal_episodes": nominal, "course_episodes": course_episodes,
                  "course": course, "course_episode_s": course_episode_s,
                  "episode_s": episode_s, "window": window, "epochs": epochs,
-                 "policies_dir": str(policies), "torch_threads": torch_threads}
+                 "policies_dir": str(policies), "torch_threads": torch_threads,
+                 "demean": demean, "dropout": dropout}
     m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,
                   data=data)
     acc = ", ".join(f"{k} {v * 100:.1f}%" for k, v in m["heldout_accuracy_per_terrain"].items())

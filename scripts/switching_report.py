@@ -29,6 +29,9 @@ def main() -> None:
     ap.add_argument("--episode-s", type=float, default=None,
                     help="default: 20 s, or on a course long enough to reach its last segment")
     ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
+    ap.add_argument("--rows", default=None, help="evaluate only these rows (comma-separated: "
+                    "switched, low-grass, rocky, tall-grass, open-loop); the others are read "
+                    "from their earlier runs")
     ap.add_argument("--policies", type=Path, default=ROOT / "models")
     ap.add_argument("--classifier", type=Path,
                     default=ROOT / "models" / "classifier" / "classifier.onnx")
@@ -37,11 +40,21 @@ def main() -> None:
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
     args = ap.parse_args()
     terrains = args.terrain or ["course"]
-    jobs = [(t, row) for t in terrains for row in ["switched", *LABELS, "open-loop"]]
+    all_rows = ["switched", *LABELS, "open-loop"]
+    wanted = args.rows.split(",") if args.rows else all_rows
+    jobs = [(t, row) for t in terrains for row in all_rows]
+    todo = [(t, r) for t, r in jobs if r in wanted]
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(_run_row, [(args, t, r) for t, r in jobs]))
+        list(pool.map(_run_row, [(args, t, r) for t, r in todo]))
+    # every row's result is saved beside its run: rows evaluated earlier are reused
+    results = []
+    for t, r in jobs:
+        saved = args.runs / t.replace(":", "_") / _dir(r) / "row.json"
+        if not saved.is_file():
+            raise SystemExit(f"row {r} on {t} has not been evaluated; run with --rows {r}")
+        results.append(json.loads(saved.read_text()))
     rows: dict[str, list[dict]] = {t: [] for t in terrains}
     plots = {}
     for (terrain, row), res in zip(jobs, results):
@@ -57,8 +70,19 @@ def main() -> None:
     _write_md(args, rows, terrains)
 
 
+def _dir(row: str) -> str:
+    return row if row in ("switched", "open-loop") else f"single-{row}"
+
+
 def _run_row(job) -> dict:
     args, terrain, row = job
+    res = _eval_row(args, terrain, row)
+    out = args.runs / terrain.replace(":", "_") / _dir(row) / "row.json"
+    out.write_text(json.dumps(res, indent=1) + "\n")
+    return res
+
+
+def _eval_row(args, terrain: str, row: str) -> dict:
     from hexpipe.stages import eval as eval_stage
     from hexpipe.stages import switching_eval
 

@@ -42,7 +42,7 @@ HELDOUT_SEED_OFFSET = 1_000_000
 class ClassifierConfig:
     terrains: tuple[str, ...] = TERRAINS  # the labels, in output order
     episodes: int = bounded(16, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
-    heldout_episodes: int = bounded(8, ge=1, le=2000)  # held-out episodes per terrain (each physics)
+    heldout_episodes: int = bounded(6, ge=1, le=2000)  # held-out episodes per terrain (each physics)
     nominal_episodes: int = bounded(8, ge=0, le=2000)  # extra training episodes, nominal physics
     course_episodes: int = bounded(4, ge=0, le=1000)  # held-out course episodes (detection delay)
     course: str = "course"  # the course spec (hexpipe.terrain.course): course[:SEQUENCE[:SEGMENT_M]]
@@ -53,12 +53,12 @@ class ClassifierConfig:
     stride: int = bounded(5, ge=1, le=500)  # training windows every `stride` ticks
     splice_ratio: float = bounded(0.5, ge=0, le=10)  # synthetic terrain changes per pure window
     splice_min_new_frac: float = bounded(0.4, gt=0, lt=1)  # new terrain share that flips the label
-    epochs: int = bounded(15, ge=1, le=1000)
+    epochs: int = bounded(20, ge=1, le=1000)
     batch_size: int = bounded(256, ge=1, le=65536)
     lr: float = bounded(2e-3, gt=0, le=1)
     width: int = bounded(32, ge=4, le=512)  # conv channels
-    demean: bool = False  # subtract each window's mean inside the graph
-    dropout: float = bounded(0.0, ge=0, lt=1)
+    demean: bool = True  # subtract each window's mean inside the graph
+    dropout: float = bounded(0.3, ge=0, lt=1)
     torch_threads: int = bounded(1, ge=1, le=64)
     hysteresis: int = bounded(5, ge=1, le=500)  # consistent windows before a switch (runtime default)
     sensors: str = "robot"  # sensor preset of the simulated robot (robot | train)
