@@ -18,6 +18,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 LABELS = ("low-grass", "rocky", "tall-grass")
 
@@ -29,6 +31,8 @@ def main() -> None:
     ap.add_argument("--episode-s", type=float, default=None,
                     help="default: 20 s, or on a course long enough to reach its last segment")
     ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
+    ap.add_argument("--chunks", type=int, default=1, help="split the switched row's seeds over "
+                    "this many processes (merged into one row)")
     ap.add_argument("--rows", default=None, help="evaluate only these rows (comma-separated: "
                     "switched, low-grass, rocky, tall-grass, open-loop); the others are read "
                     "from their earlier runs")
@@ -43,11 +47,23 @@ def main() -> None:
     all_rows = ["switched", *LABELS, "open-loop"]
     wanted = args.rows.split(",") if args.rows else all_rows
     jobs = [(t, row) for t in terrains for row in all_rows]
-    todo = [(t, r) for t, r in jobs if r in wanted]
+    todo = []
+    for t, r in jobs:
+        if r not in wanted:
+            continue
+        if r == "switched" and args.chunks > 1:  # seeds split over processes, merged below
+            size = -(-args.episodes // args.chunks)
+            todo += [(t, r, s0, min(size, args.episodes - s0))
+                     for s0 in range(0, args.episodes, size)]
+        else:
+            todo.append((t, r, 0, args.episodes))
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        list(pool.map(_run_row, [(args, t, r) for t, r in todo]))
+        list(pool.map(_run_row, [(args, *job) for job in todo]))
+    for t in terrains:
+        if "switched" in wanted and args.chunks > 1:
+            _merge_switched_chunks(args, t)
     # every row's result is saved beside its run: rows evaluated earlier are reused
     results = []
     for t, r in jobs:
@@ -75,14 +91,56 @@ def _dir(row: str) -> str:
 
 
 def _run_row(job) -> dict:
-    args, terrain, row = job
-    res = _eval_row(args, terrain, row)
+    args, terrain, row, seed, episodes = job
+    res = _eval_row(args, terrain, row, seed, episodes)
+    if row == "switched" and args.chunks > 1:
+        return res  # merged by _merge_switched_chunks
     out = args.runs / terrain.replace(":", "_") / _dir(row) / "row.json"
     out.write_text(json.dumps(res, indent=1) + "\n")
     return res
 
 
-def _eval_row(args, terrain: str, row: str) -> dict:
+def _merge_switched_chunks(args, terrain: str) -> None:
+    """One switched row from the chunks' metrics.json (episodes of seeds 0.. in order)."""
+    base = args.runs / terrain.replace(":", "_") / "switched"
+    chunks = sorted(base.glob("chunk-*/metrics.json"), key=lambda p: int(p.parent.name[6:]))
+    ms = [json.loads(p.read_text()) for p in chunks]
+    per = [e for m in ms for e in m["per_episode"]]
+    conf = sum(np.array(m["classifier"]["confusion"]) for m in ms)
+    pure_n = sum(m["classifier"]["pure_windows"] for m in ms)
+    pure_hits = sum(m["classifier"]["accuracy_pure"] * m["classifier"]["pure_windows"]
+                    for m in ms)
+    per_terrain = {}
+    for lab in LABELS:  # pure-window accuracy per terrain, weighted by each chunk's windows
+        vals = [(m["classifier"]["accuracy_pure_per_terrain"].get(lab),
+                 m["classifier"].get("pure_windows_per_terrain", {}).get(lab, 0)) for m in ms]
+        tot = sum(w for v, w in vals if v is not None)
+        per_terrain[lab] = (sum(v * w for v, w in vals if v is not None) / tot) if tot else None
+    delays = [b["delay_s"] for m in ms for eb in m["boundaries"] for b in eb]
+    found = [d for d in delays if d is not None]
+    row = {"name": "switched (classifier)",
+           "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
+           "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
+           "falls": int(sum(e["falls"] for e in per)), "episodes": len(per),
+           "accuracy": float(np.trace(conf) / max(conf.sum(), 1)),
+           "accuracy_pure": float(pure_hits / max(pure_n, 1)),
+           "accuracy_pure_per_terrain": per_terrain, "confusion": conf.tolist(),
+           "switches": int(sum(m["n_switches"] for m in ms)),
+           "delay": {"n": len(delays), "missed": len(delays) - len(found),
+                     "mean": float(np.mean(found)) if found else None,
+                     "max": float(np.max(found)) if found else None,
+                     "within_1s": int(sum(d <= 1.0 for d in found))},
+           "chunks": [str(p.parent) for p in chunks]}
+    (base / "row.json").write_text(json.dumps(row, indent=1) + "\n")
+    last = chunks[-1].parent
+    for name in ("path_active.png", "path.png"):
+        if (last / name).is_file():
+            shutil.copyfile(last / name, base / name)
+            break
+
+
+def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None = None
+              ) -> dict:
     from hexpipe.stages import eval as eval_stage
     from hexpipe.stages import switching_eval
 
@@ -90,8 +148,11 @@ def _eval_row(args, terrain: str, row: str) -> dict:
     common = dict(episodes=args.episodes, seed=0, episode_s=args.episode_s, progress=False,
                   sensors=args.sensors)
     if row == "switched":
-        m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / "switched",
-                               **common)
+        out = runs / "switched"
+        if args.chunks > 1:
+            out = out / f"chunk-{seed}"
+            common.update(seed=seed, episodes=episodes)
+        m = switching_eval.run(terrain, args.policies, args.classifier, out=out, **common)
         return _row("switched (classifier)", m, m["classifier"])
     if row == "open-loop":
         m = eval_stage.run(terrain, None, True, out=runs / "open-loop", **common)
@@ -108,7 +169,9 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
            "episodes": len(per)}
     if clf is not None:
         row.update(accuracy=clf["accuracy"], accuracy_pure=clf["accuracy_pure"],
-                   switches=m["n_switches"], delay=m["boundary_delay_s"])
+                   accuracy_pure_per_terrain=clf.get("accuracy_pure_per_terrain"),
+                   confusion=clf["confusion"], switches=m["n_switches"],
+                   delay=m["boundary_delay_s"])
     return row
 
 

@@ -214,6 +214,8 @@ def _summarise(metrics: dict, scores: list[dict], labels: list[str], classifier:
                               / max(sum(s["pure_total"] for s in scores), 1)),
             "accuracy_pure_per_terrain": _per_terrain(scores, labels),
             "pure_windows": sum(s["pure_total"] for s in scores),
+            "pure_windows_per_terrain": {lab: int(sum(s["pure_conf"][i].sum() for s in scores))
+                                         for i, lab in enumerate(labels)},
             "confusion": conf.tolist(),
             "confusion_note": "rows: terrain under the robot, columns: decided label, every "
                               "tick with a full window"},
