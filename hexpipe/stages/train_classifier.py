@@ -9,7 +9,8 @@ from hexpipe.atomic import check_output
 
 def run(out: Path, overrides: dict, force: bool = False, progress: bool = True,
         say=print, data: Path | None = None) -> dict:
-    from hexpipe.classify.train import ClassifierConfig, run as train_run
+    from hexpipe.classify.train import ClassifierConfig
+    from hexpipe.classify.train import run as train_run
     from hexpipe.config import from_dict
 
     cfg = from_dict(ClassifierConfig, overrides, "train-classifier")
