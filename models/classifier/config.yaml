@@ -4,17 +4,23 @@ classifier:
   - rocky
   - tall-grass
   episodes: 16
-  heldout_episodes: 8
+  heldout_episodes: 6
+  nominal_episodes: 8
+  course_episodes: 4
+  course: course
+  course_episode_s: 0.0
   seed: 0
   episode_s: 20.0
   window: 50
   stride: 5
   splice_ratio: 0.5
   splice_min_new_frac: 0.4
-  epochs: 15
+  epochs: 20
   batch_size: 256
   lr: 0.002
   width: 32
+  demean: true
+  dropout: 0.3
   torch_threads: 1
   hysteresis: 5
   sensors: robot
@@ -83,5 +89,5 @@ metadata:
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order
-  model: cnn1d
+  model: cnn1d-demean
   sensors: robot
