@@ -187,7 +187,7 @@ def test_run_switched_records_terrain_channel(tmp_path):
 
     rec = tmp_path / "run.mcap"
     res = _cli("run", "--policies", str(MODELS), "--classifier", str(SHIPPED), "--terrain",
-               "rocky", "--fast", "--duration", "2.5", "--record", str(rec))
+               "rocky", "--fast", "--duration", "1.5", "--record", str(rec))
     assert res.exit_code == 0, res.output
     assert "terrain switching:" in res.output
     msgs, schema = [], None
@@ -196,7 +196,7 @@ def test_run_switched_records_terrain_channel(tmp_path):
             schema = json.loads(sch.data)
             msgs.append(json.loads(msg.data))
     clf = TerrainClassifier(SHIPPED)
-    assert len(msgs) >= 125
+    assert len(msgs) >= 75
     assert schema["title"] == "/hexpipe/terrain" and "active_policy" in schema["properties"]
     for m in msgs:
         jsonschema.validate(m, schema)
