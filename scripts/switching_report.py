@@ -31,6 +31,8 @@ def main() -> None:
     ap.add_argument("--episode-s", type=float, default=None,
                     help="default: 20 s, or on a course long enough to reach its last segment")
     ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
+    ap.add_argument("--table-episodes", type=int, default=None, help="the table over each row's "
+                    "first N episodes (seeds 0..N-1) only")
     ap.add_argument("--chunks", type=int, default=1, help="split the switched row's seeds over "
                     "this many processes (merged into one row)")
     ap.add_argument("--rows", default=None, help="evaluate only these rows (comma-separated: "
@@ -71,6 +73,9 @@ def main() -> None:
         if not saved.is_file():
             raise SystemExit(f"row {r} on {t} has not been evaluated; run with --rows {r}")
         results.append(json.loads(saved.read_text()))
+    if args.table_episodes:  # every row on the same first N seeds
+        results = [_first_episodes(args, t, r, res, args.table_episodes)
+                   for (t, r), res in zip(jobs, results)]
     rows: dict[str, list[dict]] = {t: [] for t in terrains}
     plots = {}
     for (terrain, row), res in zip(jobs, results):
@@ -84,6 +89,20 @@ def main() -> None:
         shutil.copyfile(src, args.out / f"switching_path_{_slug(terrain)}.png")
     (args.out / "switching_results.json").write_text(json.dumps(rows, indent=1) + "\n")
     _write_md(args, rows, terrains)
+
+
+def _first_episodes(args, terrain: str, row: str, res: dict, n: int) -> dict:
+    """`res` with reward / speed / falls recomputed over the row's first `n` episodes."""
+    base = args.runs / terrain.replace(":", "_") / _dir(row)
+    files = sorted(base.glob("chunk-*/metrics.json"), key=lambda p: int(p.parent.name[6:])) \
+        if row == "switched" and (base / "chunk-0").is_dir() else [base / "metrics.json"]
+    per = [e for f in files for e in json.loads(f.read_text())["per_episode"]][:n]
+    if len(per) < n:
+        raise SystemExit(f"row {row} on {terrain} has only {len(per)} episodes (< {n})")
+    return {**res, "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
+            "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
+            "falls": int(sum(e["falls"] for e in per)), "episodes": n,
+            "terrain_seeds": [e["terrain_seed"] for e in per]}
 
 
 def _dir(row: str) -> str:
@@ -227,7 +246,8 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              "(do not edit by hand).", "",
              f"Policies: `models/<terrain>/policy.onnx` at commit {_commit(args.policies)}; "
              f"classifier: `models/classifier/classifier.onnx` at commit "
-             f"{_commit(args.classifier)}. Every row: the same {args.episodes} held-out "
+             f"{_commit(args.classifier)}. Every row: the same "
+             f"{args.table_episodes or args.episodes} held-out "
              "terrain seeds, nominal physics, the robot's sensor preset "
              f"(`--sensors {args.sensors}`), "
              + (f"{args.episode_s:g} s episodes." if args.episode_s else
