@@ -171,6 +171,9 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
         if args.chunks > 1:
             out = out / f"chunk-{seed}"
             common.update(seed=seed, episodes=episodes)
+            done = out / "metrics.json"
+            if done.is_file() and len(json.loads(done.read_text())["per_episode"]) == episodes:
+                return {}  # this chunk ran before (same seeds): reused by the merge
         m = switching_eval.run(terrain, args.policies, args.classifier, out=out, **common)
         return _row("switched (classifier)", m, m["classifier"])
     if row == "open-loop":
