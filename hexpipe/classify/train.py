@@ -243,7 +243,7 @@ def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
             eps.append({"split": split, "terrain": e.terrain, "driver": e.driver,
                         "seed": e.seed, "fell": bool(e.fell)})
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, meta=json.dumps({"key": key, "episodes": eps}), **arrays)
+    np.savez_compressed(path, meta=jsonio.dumps({"key": key, "episodes": eps}), **arrays)
 
 
 _COMMON_KEYS = ("terrains", "seed", "sensors", "policies_dir")
