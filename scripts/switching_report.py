@@ -232,9 +232,10 @@ def _slug(terrain: str) -> str:
     return terrain.replace(":", "_").replace(",", "-")
 
 
-def _commit(path: Path) -> str:
+def _commit(*paths: Path) -> str:
     try:
-        return subprocess.run(["git", "log", "-1", "--format=%h", "--", str(path)], cwd=ROOT,
+        return subprocess.run(["git", "log", "-1", "--format=%h", "--", *map(str, paths)],
+                              cwd=ROOT,
                               capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "?"
@@ -247,7 +248,8 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              + f" --episodes {args.episodes}"
              + (f" --episode-s {args.episode_s:g}" if args.episode_s else "") + "` "
              "(do not edit by hand).", "",
-             f"Policies: `models/<terrain>/policy.onnx` at commit {_commit(args.policies)}; "
+             f"Policies: `models/<terrain>/policy.onnx` at commit "
+             f"{_commit(*(args.policies / lab for lab in LABELS))}; "
              f"classifier: `models/classifier/classifier.onnx` at commit "
              f"{_commit(args.classifier)}. Every row: the same "
              f"{args.table_episodes or args.episodes} held-out "
