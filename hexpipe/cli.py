@@ -1055,6 +1055,8 @@ def train_classifier_cmd(
                                 "nominal physics (what eval runs)."),
     course_episodes: int = typer.Option(4, "--course-episodes", help="Held-out course "
                                         "episodes (detection delay after each boundary)."),
+    course_train_episodes: int = typer.Option(0, "--course-train-episodes", help="Training "
+                                              "course episodes (randomized physics)."),
     course: str = typer.Option("course", "--course", help="Course for the detection delay: "
                                "course[:SEQUENCE[:SEGMENT_M]]."),
     course_episode_s: float = typer.Option(0.0, "--course-episode-s", help="Course episode "
@@ -1079,6 +1081,7 @@ def train_classifier_cmd(
 
     overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
                  "nominal_episodes": nominal, "course_episodes": course_episodes,
+                 "course_train_episodes": course_train_episodes,
                  "course": course, "course_episode_s": course_episode_s,
                  "episode_s": episode_s, "window": window, "epochs": epochs,
                  "policies_dir": str(policies), "torch_threads": torch_threads,

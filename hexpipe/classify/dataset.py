@@ -98,7 +98,7 @@ def spliced_windows(episodes: list[Episode], window: int, count: int,
     """
     by_label: dict[int, list[Episode]] = {}
     for ep in episodes:
-        if len(ep.features) > 2 * window:
+        if len(ep.features) > 2 * window and (ep.labels == ep.labels[0]).all():
             by_label.setdefault(int(ep.labels[0]), []).append(ep)
     keys = sorted(by_label)
     if len(keys) < 2 or count <= 0:

@@ -45,6 +45,7 @@ class ClassifierConfig:
     heldout_episodes: int = bounded(6, ge=1, le=2000)  # held-out episodes per terrain (each physics)
     nominal_episodes: int = bounded(8, ge=0, le=2000)  # extra training episodes, nominal physics
     course_episodes: int = bounded(4, ge=0, le=1000)  # held-out course episodes (detection delay)
+    course_train_episodes: int = bounded(0, ge=0, le=1000)  # training course episodes (randomized)
     course: str = "course"  # the course spec (hexpipe.terrain.course): course[:SEQUENCE[:SEGMENT_M]]
     course_episode_s: float = bounded(0.0, ge=0, le=3600)  # 0: long enough for the whole course
     seed: int = bounded(0, ge=0, lt=2**31)
@@ -78,7 +79,8 @@ def _drivers(cfg: ClassifierConfig, say) -> dict:
     return drivers
 
 
-SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal", "heldout-course")
+SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal", "heldout-course",
+          "train-course")
 
 
 def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
@@ -101,7 +103,8 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
     if "terrains" not in parts:
         plan = []
     n_course = cfg.course_episodes if "course" in parts else 0
-    total = len(cfg.terrains) * sum(n for _, n, _, _ in plan) + n_course
+    n_course_train = cfg.course_train_episodes if "course-train" in parts else 0
+    total = len(cfg.terrains) * sum(n for _, n, _, _ in plan) + n_course + n_course_train
     out: dict[str, list] = {name: [] for name in SPLITS}
     with Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("collecting rollouts", total=total)
@@ -128,11 +131,13 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                     env.close()
         if n_course:
             _collect_course(cfg, drivers, names, out["heldout-course"], bar, task)
+        if n_course_train:
+            _collect_course(cfg, drivers, names, out["train-course"], bar, task, train=True)
     return out
 
 
 def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list, bar,
-                    task) -> None:
+                    task, train: bool = False) -> None:
     """Held-out course episodes (nominal physics, the eval's terrain seeds), labelled per step
     by the terrain under the torso (`info["terrain_label"]`)."""
     from hexpipe.classify.dataset import Episode, env_config, rollout
@@ -155,15 +160,18 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
                                f"the classifier's labels {labels}")
         return labels.index(name)
 
-    env = HexapodCPGEnv(config=env_config(cfg.course, episode_s, cfg.sensors, False))
+    env = HexapodCPGEnv(config=env_config(cfg.course, episode_s, cfg.sensors, train))
+    n = cfg.course_train_episodes if train else cfg.course_episodes
     try:
-        for k in range(cfg.course_episodes):
+        for k in range(n):
             driver = names[k % len(names)]
-            bar.update(task, description=f"heldout course ({driver})")
-            feats, lab, fell = rollout(env, drivers[driver], cfg.seed + k, -1,
-                                       terrain_seed=EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
+            bar.update(task, description=f"{'train' if train else 'heldout'} course ({driver})")
+            seed = cfg.seed + k + (4 * HELDOUT_SEED_OFFSET if train else 0)
+            feats, lab, fell = rollout(env, drivers[driver], seed, -1,
+                                       terrain_seed=None if train
+                                       else EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
                                        label_fn=label_fn)
-            out.append(Episode(cfg.course, driver, cfg.seed + k, feats, lab, fell))
+            out.append(Episode(cfg.course, driver, seed, feats, lab, fell))
             bar.advance(task)
     finally:
         env.close()
@@ -201,10 +209,11 @@ def load_or_collect(cfg: ClassifierConfig, data: Path | None, progress: bool, sa
     else collected now (and saved there when `data` is given)."""
     out: dict[str, list] = {name: [] for name in SPLITS}
     for part, keys in PART_KEYS.items():
-        if part == "course" and cfg.course_episodes == 0:
+        if (part == "course" and cfg.course_episodes == 0) or (
+                part == "course-train" and cfg.course_train_episodes == 0):
             continue
         path = None if data is None else (Path(data) if part == "terrains" else
-                                          Path(data).with_suffix(".course.npz"))
+                                          Path(data).with_suffix(f".{part}.npz"))
         key = {k: v for k, v in to_dict(cfg).items() if k in keys}
         got = _load_part(path, key, say)
         if got is None:
@@ -249,7 +258,9 @@ def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
 _COMMON_KEYS = ("terrains", "seed", "sensors", "policies_dir")
 PART_KEYS = {"terrains": (*_COMMON_KEYS, "episodes", "heldout_episodes", "nominal_episodes",
                           "episode_s"),
-             "course": (*_COMMON_KEYS, "course_episodes", "course", "course_episode_s")}
+             "course": (*_COMMON_KEYS, "course_episodes", "course", "course_episode_s"),
+             "course-train": (*_COMMON_KEYS, "course_train_episodes", "course",
+                              "course_episode_s")}
 
 
 def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.random.Generator,
@@ -415,7 +426,7 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
     t0 = time.perf_counter()
     rng = np.random.default_rng(cfg.seed)
     splits = load_or_collect(cfg, data, progress, say)
-    train_eps = splits["train"] + splits["train-nominal"]
+    train_eps = splits["train"] + splits["train-nominal"] + splits["train-course"]
     held_eps, held_nom = splits["heldout"], splits["heldout-nominal"]
     t_collect = time.perf_counter() - t0
     xs, ys = [], []
