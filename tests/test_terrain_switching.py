@@ -279,8 +279,8 @@ def test_eval_switched_on_a_course(tmp_path):
     w[47, 1] = 50.0
     clf = tiny_classifier(tmp_path / "c.onnx", window=10, weights=w)
     out = tmp_path / "ev"
-    res = _cli("eval", "--terrain", "course:low-grass,rocky:0.3", "--policies", str(MODELS),
-               "--classifier", str(clf), "--episodes", "1", "--episode-s", "6", "--out",
+    res = _cli("eval", "--terrain", "course:low-grass,rocky:0.5", "--policies", str(MODELS),
+               "--classifier", str(clf), "--episodes", "1", "--episode-s", "8", "--out",
                str(out))
     assert res.exit_code == 0, res.output
     m = json.loads((out / "metrics.json").read_text())
@@ -290,7 +290,7 @@ def test_eval_switched_on_a_course(tmp_path):
     assert m["per_segment"][0]["label"] == "low-grass" and m["course"]["boundaries_m"]
     assert (out / "path_active.png").is_file()
     for b in m["boundaries"][0]:
-        assert b["to"] == "rocky" and b["x_m"] == pytest.approx(0.3)
+        assert b["to"] == "rocky" and b["x_m"] == pytest.approx(0.5)
 
 
 def test_runtime_terrain_imports_no_heavy_packages():
