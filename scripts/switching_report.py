@@ -149,7 +149,8 @@ def _merge_switched_chunks(args, terrain: str) -> None:
                      "mean": float(np.mean(found)) if found else None,
                      "max": float(np.max(found)) if found else None,
                      "within_1s": int(sum(d <= 1.0 for d in found))},
-           "chunks": [str(p.parent) for p in chunks]}
+           "chunks": [str(p.parent.relative_to(ROOT)) if p.parent.is_relative_to(ROOT)
+                      else p.parent.name for p in chunks]}
     (base / "row.json").write_text(json.dumps(row, indent=1) + "\n")
     last = chunks[-1].parent
     for name in ("path_active.png", "path.png"):
