@@ -274,7 +274,8 @@ def eval_cmd(
     from hexpipe import guards, options
     from hexpipe.stages import eval as stage
 
-    options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s})
+    options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s,
+                           "--hysteresis": hysteresis})
     if out is not None:
         from hexpipe.atomic import check_writable_parent
 
@@ -451,7 +452,7 @@ def run_cmd(
 
     options.check("run", {"--duration": duration, "--rate": rate, "--seed": seed,
                           "--i2c-bus": i2c_bus, "--max-tilt-deg": max_tilt_deg,
-                          "--rt-priority": rt_priority})
+                          "--rt-priority": rt_priority, "--hysteresis": hysteresis})
     if record is not None:
         from hexpipe.atomic import check_output
 
@@ -1077,8 +1078,15 @@ def train_classifier_cmd(
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out."),
 ) -> None:
     """Train the blind terrain classifier (sim rollouts -> 1-D CNN -> ONNX) and score it."""
+    from hexpipe import options
     from hexpipe.stages import train_classifier as stage
 
+    options.check("train-classifier", {
+        "--episodes": episodes, "--heldout": heldout, "--nominal": nominal, "--seed": seed,
+        "--episode-s": episode_s, "--window": window, "--epochs": epochs,
+        "--torch-threads": torch_threads, "--dropout": dropout,
+        "--course-episodes": course_episodes, "--course-train-episodes": course_train_episodes,
+        "--course-episode-s": course_episode_s})
     overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
                  "nominal_episodes": nominal, "course_episodes": course_episodes,
                  "course_train_episodes": course_train_episodes,
