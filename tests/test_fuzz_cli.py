@@ -379,6 +379,7 @@ BASE_ARGS = {  # the least each command needs to get to its option checks
     "run": ["--open-loop", "--fast"], "compare": ["{fx:good}", "--out", "c"],
     "demo": ["--out", "d"], "deploy": ["--host", "nowhere", "--dry-run", "--policy", str(POLICY)],
     "logs pull": ["--host", "nowhere", "--out", "pulled"],
+    "train-classifier": ["--out", "clf"],
 }
 
 
