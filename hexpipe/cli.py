@@ -269,12 +269,21 @@ def eval_cmd(
     config: Path | None = typer.Option(None, "--config", help="Training config (a model's "
                                        "config.yaml or a --config file) whose env section to "
                                        "use, e.g. open loop under a policy's reward weights."),
+    policies: Path | None = typer.Option(
+        None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
+                                 "classifier label (e.g. models/); needs --classifier."),
+    classifier: Path | None = typer.Option(
+        None, "--classifier", help="Terrain classifier (classifier.onnx) that picks the policy."),
+    hysteresis: int | None = typer.Option(
+        None, "--hysteresis", min=1, max=500,
+        help="Consistent decisions before a switch (default: the classifier's)."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
     from hexpipe.stages import eval as stage
 
-    options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s})
+    options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s,
+                           "--hysteresis": hysteresis})
     if out is not None:
         from hexpipe.atomic import check_writable_parent
 
@@ -286,6 +295,21 @@ def eval_cmd(
     wall_s = episode_s if episode_s is not None else default_episode_s(terrain, 0.1)
     guards.set_wall_limit(60 + 6.0 * episodes * wall_s,
                           f"eval of {episodes} x {wall_s:g} s episodes ran past its limit")
+    if policies is not None or classifier is not None:  # policy switching (issue 14b)
+        if policies is None or classifier is None or policy is not None or open_loop:
+            fail("policy switching needs --policies DIR and --classifier FILE, without "
+                 "--policy / --open-loop")
+        from hexpipe.stages import switching_eval
+
+        m = switching_eval.run(terrain, policies, classifier, episodes, seed, out, episode_s,
+                               params=params, sensors=sensors, hysteresis=hysteresis)
+        c = m["classifier"]
+        typer.echo(f"{m['terrain']} (switched): reward {m['mean_episode_reward']:.1f}, speed "
+                   f"{m['mean_forward_speed']:.3f} m/s, falls {m['falls']}; classifier "
+                   f"accuracy {c['accuracy'] * 100:.1f}% (pure windows "
+                   f"{c['accuracy_pure'] * 100:.1f}%), {m['n_switches']} switches, boundary "
+                   f"delay mean {m['boundary_delay_s']['mean']} s")
+        return
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
                   sensors=sensors, start=start, sensing=sensing, config=config)
     ttt = m.get("time_to_target_speed_s")
@@ -426,6 +450,14 @@ def run_cmd(
     bus: str = typer.Option("lx115200", "--bus",
                             help="sim: servo bus model, lx115200 (round-robin reads, as the "
                                  "robot) or ideal (every joint every tick)."),
+    policies: Path | None = typer.Option(
+        None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
+                                 "classifier label (e.g. models/); needs --classifier."),
+    classifier: Path | None = typer.Option(
+        None, "--classifier", help="Terrain classifier (classifier.onnx) that picks the policy."),
+    hysteresis: int | None = typer.Option(
+        None, "--hysteresis", min=1, max=500,
+        help="Consistent decisions before a switch (default: the classifier's)."),
 ) -> None:
     """Run the fixed-rate control loop (sensors -> estimator -> policy -> CPG -> safety)."""
     import dataclasses
@@ -434,7 +466,7 @@ def run_cmd(
 
     options.check("run", {"--duration": duration, "--rate": rate, "--seed": seed,
                           "--i2c-bus": i2c_bus, "--max-tilt-deg": max_tilt_deg,
-                          "--rt-priority": rt_priority})
+                          "--rt-priority": rt_priority, "--hysteresis": hysteresis})
     if record is not None:
         from hexpipe.atomic import check_output
 
@@ -448,6 +480,8 @@ def run_cmd(
 
     cfg = RunConfig(
         backend=backend, policy=str(policy) if policy else None, open_loop=open_loop,
+        policies=str(policies) if policies else None,
+        classifier=str(classifier) if classifier else None, hysteresis=hysteresis,
         terrain=terrain, duration_s=duration, record=str(record) if record else None,
         rate_hz=rate, params=str(params) if params else None, realtime=realtime, seed=seed,
         rt_priority=rt_priority,
@@ -580,6 +614,11 @@ def deploy_cmd(
     work_dir: Path = typer.Option(Path("runs/deploy"), "--work-dir",
                                   help="where bundles, the wheel cache and reports go"),
     bwlimit: int | None = typer.Option(None, "--bwlimit", help="copy at most this many KiB/s"),
+    policies: Path | None = typer.Option(
+        None, "--policies", help="policy switching: folder with <terrain>/policy.onnx for each "
+        "classifier label (e.g. models/); ships all of them, needs --classifier"),
+    classifier: Path | None = typer.Option(
+        None, "--classifier", help="terrain classifier (classifier.onnx) to ship with --policies"),
 ) -> None:
     """Ship a policy to the robot: bundle, copy, verify (sha256), switch atomically."""
     from hexpipe import options
@@ -605,7 +644,8 @@ def deploy_cmd(
                            dry_run=dry_run, runtime_config=runtime_config,
                            calibration=calibration, wheel=wheel, bwlimit_kbps=bwlimit,
                            setup=setup, robot_python=robot_python,
-                           robot_platform=robot_platform, robot_glibc=robot_glibc)
+                           robot_platform=robot_platform, robot_glibc=robot_glibc,
+                           policies=policies, classifier=classifier)
     typer.echo(stage.format_report(report))
 
 
@@ -1013,6 +1053,68 @@ def export_log_cmd(
     typer.echo(f"wrote {result['out']} ({to}): {total} messages on "
                f"{len(result['messages'])} topics")
 # ---- end section: recordings for ROS tools ---------------------------------------------------
+
+
+# ---- section: terrain classifier + policy switching (issue 14b) -----------------------------
+@app.command("train-classifier")
+@user_errors
+def train_classifier_cmd(
+    out: Path = typer.Option(Path("models/classifier"), "--out",
+                             help="Output folder (classifier.onnx, metrics.json, confusion.png, "
+                                  "config.yaml)."),
+    episodes: int = typer.Option(16, "--episodes", help="Training episodes per terrain (the "
+                                 "drivers, shipped policies and the open-loop CPG, take turns)."),
+    heldout: int = typer.Option(6, "--heldout", help="Held-out episodes per terrain and "
+                                "physics (randomized, nominal)."),
+    nominal: int = typer.Option(8, "--nominal", help="Extra training episodes per terrain with "
+                                "nominal physics (what eval runs)."),
+    course_episodes: int = typer.Option(4, "--course-episodes", help="Held-out course "
+                                        "episodes (detection delay after each boundary)."),
+    course_train_episodes: int = typer.Option(0, "--course-train-episodes", help="Training "
+                                              "course episodes (randomized physics)."),
+    course: str = typer.Option("course", "--course", help="Course for the detection delay: "
+                               "course[:SEQUENCE[:SEGMENT_M]]."),
+    course_episode_s: float = typer.Option(0.0, "--course-episode-s", help="Course episode "
+                                           "length [s]; 0: long enough for the whole course."),
+    data: Path | None = typer.Option(None, "--data", help="Cache of the rollouts (.npz): "
+                                     "reused when it holds the same collection settings."),
+    seed: int = typer.Option(0, "--seed", help="Seed of rollouts, splicing and training."),
+    episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
+    window: int = typer.Option(50, "--window", help="Window length in policy ticks (50 = one "
+                               "gait cycle at 60 cycles/min)."),
+    epochs: int = typer.Option(20, "--epochs"),
+    policies: Path = typer.Option(Path("models"), "--policies",
+                                  help="Driver policies: DIR/<terrain>/policy.onnx."),
+    torch_threads: int = typer.Option(1, "--torch-threads"),
+    demean: bool = typer.Option(True, "--demean/--no-demean", help="Remove each window's own "
+                                "mean inside the graph (per-episode offsets carry no terrain)."),
+    dropout: float = typer.Option(0.3, "--dropout", help="Dropout before the last layer."),
+    force: bool = typer.Option(False, "--force", help="Write into a non-empty --out."),
+) -> None:
+    """Train the blind terrain classifier (sim rollouts -> 1-D CNN -> ONNX) and score it."""
+    from hexpipe import options
+    from hexpipe.stages import train_classifier as stage
+
+    options.check("train-classifier", {
+        "--episodes": episodes, "--heldout": heldout, "--nominal": nominal, "--seed": seed,
+        "--episode-s": episode_s, "--window": window, "--epochs": epochs,
+        "--torch-threads": torch_threads, "--dropout": dropout,
+        "--course-episodes": course_episodes, "--course-train-episodes": course_train_episodes,
+        "--course-episode-s": course_episode_s})
+    overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
+                 "nominal_episodes": nominal, "course_episodes": course_episodes,
+                 "course_train_episodes": course_train_episodes,
+                 "course": course, "course_episode_s": course_episode_s,
+                 "episode_s": episode_s, "window": window, "epochs": epochs,
+                 "policies_dir": str(policies), "torch_threads": torch_threads,
+                 "demean": demean, "dropout": dropout}
+    m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,
+                  data=data)
+    acc = ", ".join(f"{k} {v * 100:.1f}%" for k, v in m["heldout_accuracy_per_terrain"].items())
+    d = m["detection_delay"]
+    typer.echo(f"held-out accuracy: {acc}; detection delay mean {d['mean_s']} s, max "
+               f"{d['max_s']} s ({d['missed']} missed of {d['n']}); wrote {out}")
+# ---- end section: terrain classifier + policy switching --------------------------------------
 
 
 # ---- section: packaging (issue 15) -----------------------------------------------------------

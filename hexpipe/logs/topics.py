@@ -17,6 +17,7 @@ GROUND_TRUTH = "/hexpipe/ground_truth"  # JSON, sim only: world position/velocit
 # JSON, one per /joint_states message (same stamp): when each joint's reading was taken, as
 # offsets from that message's header stamp (the oldest reading). Round-robin bus reads.
 JOINT_READ_STAMPS = "/hexpipe/joint_read_stamps"
+TERRAIN = "/hexpipe/terrain"  # JSON: classifier decision (label, probabilities, active policy)
 
 HEXPIPE_JSON_TOPICS: tuple[str, ...] = (OBSERVATION, ACTION, CPG_STATE, SAFETY, GROUND_TRUTH,
-                                         JOINT_READ_STAMPS)
+                                         JOINT_READ_STAMPS, TERRAIN)

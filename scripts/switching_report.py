@@ -1,0 +1,292 @@
+"""Write docs/switching.md: switched per-terrain policies vs each single shipped policy vs the
+open-loop CPG, on held-out terrain seeds, with the path plot coloured by the active policy.
+
+    PYTHONPATH=. python scripts/switching_report.py [--terrain course] [--episodes 10]
+        [--episode-s 20] [--out docs] [--runs runs/switching-report]
+
+Every row is `hexpipe eval` (stages.eval / stages.switching_eval) on the same seeds (episode
+seeds 0..N-1, terrain seeds EVAL_TERRAIN_SEED_BASE + k), nominal physics, the robot's sensor
+preset for every row (the classifier was trained on it). `--terrain` may be given several times
+(e.g. the three single terrains when there is no course).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+LABELS = ("low-grass", "rocky", "tall-grass")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--terrain", action="append", default=None)
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--episode-s", type=float, default=None,
+                    help="default: 20 s, or on a course long enough to reach its last segment")
+    ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
+    ap.add_argument("--table-episodes", type=int, default=None, help="the table over each row's "
+                    "first N episodes (seeds 0..N-1) only")
+    ap.add_argument("--chunks", type=int, default=1, help="split the switched row's seeds over "
+                    "this many processes (merged into one row)")
+    ap.add_argument("--rows", default=None, help="evaluate only these rows (comma-separated: "
+                    "switched, low-grass, rocky, tall-grass, open-loop); the others are read "
+                    "from their earlier runs")
+    ap.add_argument("--policies", type=Path, default=ROOT / "models")
+    ap.add_argument("--classifier", type=Path,
+                    default=ROOT / "models" / "classifier" / "classifier.onnx")
+    ap.add_argument("--sensors", default="robot")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs")
+    ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
+    args = ap.parse_args()
+    terrains = args.terrain or ["course"]
+    all_rows = ["switched", *LABELS, "open-loop"]
+    wanted = args.rows.split(",") if args.rows else all_rows
+    jobs = [(t, row) for t in terrains for row in all_rows]
+    todo = []
+    for t, r in jobs:
+        if r not in wanted:
+            continue
+        if r == "switched" and args.chunks > 1:  # seeds split over processes, merged below
+            size = -(-args.episodes // args.chunks)
+            todo += [(t, r, s0, min(size, args.episodes - s0))
+                     for s0 in range(0, args.episodes, size)]
+        else:
+            todo.append((t, r, 0, args.episodes))
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        list(pool.map(_run_row, [(args, *job) for job in todo]))
+    for t in terrains:
+        if "switched" in wanted and args.chunks > 1:
+            _merge_switched_chunks(args, t)
+    # every row's result is saved beside its run: rows evaluated earlier are reused
+    results = []
+    for t, r in jobs:
+        saved = args.runs / t.replace(":", "_") / _dir(r) / "row.json"
+        if not saved.is_file():
+            raise SystemExit(f"row {r} on {t} has not been evaluated; run with --rows {r}")
+        results.append(json.loads(saved.read_text()))
+    if args.table_episodes:  # every row on the same first N seeds
+        results = [_first_episodes(args, t, r, res, args.table_episodes)
+                   for (t, r), res in zip(jobs, results)]
+    rows: dict[str, list[dict]] = {t: [] for t in terrains}
+    plots = {}
+    for (terrain, row), res in zip(jobs, results):
+        rows[terrain].append(res)
+        if row == "switched":
+            plots[terrain] = args.runs / terrain.replace(":", "_") / "switched" / (
+                "path_active.png" if (args.runs / terrain.replace(":", "_") / "switched"
+                                      / "path_active.png").is_file() else "path.png")
+    args.out.mkdir(parents=True, exist_ok=True)
+    for terrain, src in plots.items():
+        shutil.copyfile(src, args.out / f"switching_path_{_slug(terrain)}.png")
+    (args.out / "switching_results.json").write_text(json.dumps(rows, indent=1) + "\n")
+    _write_md(args, rows, terrains)
+
+
+def _first_episodes(args, terrain: str, row: str, res: dict, n: int) -> dict:
+    """`res` with reward / speed / falls recomputed over the row's first `n` episodes."""
+    base = args.runs / terrain.replace(":", "_") / _dir(row)
+    files = sorted(base.glob("chunk-*/metrics.json"), key=lambda p: int(p.parent.name[6:])) \
+        if row == "switched" and (base / "chunk-0").is_dir() else [base / "metrics.json"]
+    per = [e for f in files for e in json.loads(f.read_text())["per_episode"]][:n]
+    if len(per) < n:
+        raise SystemExit(f"row {row} on {terrain} has only {len(per)} episodes (< {n})")
+    return {**res, "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
+            "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
+            "falls": int(sum(e["falls"] for e in per)), "episodes": n,
+            "terrain_seeds": [e["terrain_seed"] for e in per]}
+
+
+def _dir(row: str) -> str:
+    return row if row in ("switched", "open-loop") else f"single-{row}"
+
+
+def _run_row(job) -> dict:
+    args, terrain, row, seed, episodes = job
+    res = _eval_row(args, terrain, row, seed, episodes)
+    if row == "switched" and args.chunks > 1:
+        return res  # merged by _merge_switched_chunks
+    out = args.runs / terrain.replace(":", "_") / _dir(row) / "row.json"
+    out.write_text(json.dumps(res, indent=1) + "\n")
+    return res
+
+
+def _merge_switched_chunks(args, terrain: str) -> None:
+    """One switched row from the chunks' metrics.json (episodes of seeds 0.. in order)."""
+    base = args.runs / terrain.replace(":", "_") / "switched"
+    chunks = sorted(base.glob("chunk-*/metrics.json"), key=lambda p: int(p.parent.name[6:]))
+    ms = [json.loads(p.read_text()) for p in chunks]
+    per = [e for m in ms for e in m["per_episode"]]
+    conf = sum(np.array(m["classifier"]["confusion"]) for m in ms)
+    pure_n = sum(m["classifier"]["pure_windows"] for m in ms)
+    pure_hits = sum(m["classifier"]["accuracy_pure"] * m["classifier"]["pure_windows"]
+                    for m in ms)
+    per_terrain = {}
+    for lab in LABELS:  # pure-window accuracy per terrain, weighted by each chunk's windows
+        vals = [(m["classifier"]["accuracy_pure_per_terrain"].get(lab),
+                 m["classifier"].get("pure_windows_per_terrain", {}).get(lab, 0)) for m in ms]
+        tot = sum(w for v, w in vals if v is not None)
+        per_terrain[lab] = (sum(v * w for v, w in vals if v is not None) / tot) if tot else None
+    delays = [b["delay_s"] for m in ms for eb in m["boundaries"] for b in eb]
+    found = [d for d in delays if d is not None]
+    row = {"name": "switched (classifier)",
+           "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
+           "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
+           "falls": int(sum(e["falls"] for e in per)), "episodes": len(per),
+           "accuracy": float(np.trace(conf) / max(conf.sum(), 1)),
+           "accuracy_pure": float(pure_hits / max(pure_n, 1)),
+           "accuracy_pure_per_terrain": per_terrain, "confusion": conf.tolist(),
+           "switches": int(sum(m["n_switches"] for m in ms)),
+           "delay": {"n": len(delays), "missed": len(delays) - len(found),
+                     "mean": float(np.mean(found)) if found else None,
+                     "max": float(np.max(found)) if found else None,
+                     "within_1s": int(sum(d <= 1.0 for d in found))},
+           "chunks": [str(p.parent.relative_to(ROOT)) if p.parent.is_relative_to(ROOT)
+                      else p.parent.name for p in chunks]}
+    (base / "row.json").write_text(json.dumps(row, indent=1) + "\n")
+    last = chunks[-1].parent
+    for name in ("path_active.png", "path.png"):
+        if (last / name).is_file():
+            shutil.copyfile(last / name, base / name)
+            break
+
+
+def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None = None
+              ) -> dict:
+    from hexpipe.stages import eval as eval_stage
+    from hexpipe.stages import switching_eval
+
+    runs = args.runs / terrain.replace(":", "_")
+    common = dict(episodes=args.episodes, seed=0, episode_s=args.episode_s, progress=False,
+                  sensors=args.sensors)
+    if row == "switched":
+        out = runs / "switched"
+        if args.chunks > 1:
+            out = out / f"chunk-{seed}"
+            common.update(seed=seed, episodes=episodes)
+            done = out / "metrics.json"
+            if done.is_file() and len(json.loads(done.read_text())["per_episode"]) == episodes:
+                return {}  # this chunk ran before (same seeds): reused by the merge
+        m = switching_eval.run(terrain, args.policies, args.classifier, out=out, **common)
+        return _row("switched (classifier)", m, m["classifier"])
+    if row == "open-loop":
+        m = eval_stage.run(terrain, None, True, out=runs / "open-loop", **common)
+        return _row("open-loop CPG", m)
+    m = eval_stage.run(terrain, args.policies / row / "policy.onnx", False,
+                       out=runs / f"single-{row}", **common)
+    return _row(f"single: {row} policy", m)
+
+
+def _row(name: str, m: dict, clf: dict | None = None) -> dict:
+    per = m["per_episode"]
+    row = {"name": name, "mean_reward": m["mean_episode_reward"],
+           "speed": m["mean_forward_speed"], "falls": int(sum(e["falls"] for e in per)),
+           "episodes": len(per)}
+    if clf is not None:
+        row.update(accuracy=clf["accuracy"], accuracy_pure=clf["accuracy_pure"],
+                   accuracy_pure_per_terrain=clf.get("accuracy_pure_per_terrain"),
+                   confusion=clf["confusion"], switches=m["n_switches"],
+                   delay=m["boundary_delay_s"])
+    return row
+
+
+HOW = """## How it works
+
+- **Features** (`hexpipe/runtime/terrain.py`, the same code in training and on the robot): each
+  policy tick one row of 50 numbers: the policy's 46-number observation (after the robot's
+  sensing: bus round-robin joint reads, IMU through its DLPF, the attitude filter, the
+  leg-odometry estimator), sin/cos of the CPG's gait phase (LF hip) and the previous action.
+  A ring buffer keeps the last `window` rows contiguous (oldest first), so the classifier's
+  input is a view, not a copy.
+- **Classifier** (`hexpipe train-classifier`, `hexpipe/classify/`): a 1-D CNN over the window
+  (3 strided convolutions, flatten, linear, softmax; the training set's feature mean/std inside
+  the graph), ONNX opset 13 with metadata `hexpipe.classifier` (labels, window, rate, feature
+  layout, hysteresis). Data: sim rollouts on low-grass / rocky / tall-grass, randomized and
+  nominal physics, the robot's sensor preset; drivers: every shipped policy and the open-loop
+  CPG on every terrain (so the classifier cannot learn "who drives" instead of "which ground"),
+  plus synthetic terrain changes (the tail of one terrain's stream joined phase-matched to the
+  head of another's, labelled by the new terrain once it fills 40 % of the window).
+  Scores in `models/classifier/metrics.json` come from the exported ONNX through the runtime
+  classes.
+- **Switching** (`PolicySwitcher`): classify every tick; the active policy changes after
+  `hysteresis` consecutive decisions for another terrain (default from the classifier's
+  metadata); the action cross-fades linearly from the old policy to the new over `blend_ticks`
+  (10 = 0.2 s). The CPG is never reset: only the action source changes. Every decision is on
+  `/hexpipe/terrain` (label, probabilities, active policy, switched, blend weight).
+- **Policy set**: `--policies DIR` needs `DIR/<label>/policy.onnx` (or `DIR/<label>.onnx`, the
+  bundle layout) for every label the classifier can output, all with one CPG, loop rate and
+  action mapping; anything else is refused in one line. `hexpipe deploy --policies DIR
+  --classifier FILE` ships `policies/<label>.onnx` + `classifier.onnx` in one bundle (manifest,
+  `runtime.yaml` `switching:` section, runner command with `--policies/--classifier`).
+"""
+
+
+def _slug(terrain: str) -> str:
+    return terrain.replace(":", "_").replace(",", "-")
+
+
+def _commit(*paths: Path) -> str:
+    try:
+        return subprocess.run(["git", "log", "-1", "--format=%h", "--", *map(str, paths)],
+                              cwd=ROOT,
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "?"
+
+
+def _write_md(args, rows: dict, terrains: list[str]) -> None:
+    lines = ["# Policy switching: a blind terrain classifier picks the per-terrain policy", "",
+             "Generated by `PYTHONPATH=. python scripts/switching_report.py "
+             + " ".join(f"--terrain {t}" for t in terrains)
+             + f" --episodes {args.episodes}"
+             + (f" --episode-s {args.episode_s:g}" if args.episode_s else "") + "` "
+             "(do not edit by hand).", "",
+             f"Policies: `models/<terrain>/policy.onnx` at commit "
+             f"{_commit(*(args.policies / lab for lab in LABELS))}; "
+             f"classifier: `models/classifier/classifier.onnx` at commit "
+             f"{_commit(args.classifier)}. Every row: the same "
+             f"{args.table_episodes or args.episodes} held-out "
+             "terrain seeds, nominal physics, the robot's sensor preset "
+             f"(`--sensors {args.sensors}`), "
+             + (f"{args.episode_s:g} s episodes." if args.episode_s else
+                "episodes long enough to reach the last segment (`hexpipe eval` default).")
+             + " Rows: `hexpipe eval --terrain T --policies models --classifier "
+               "models/classifier/classifier.onnx`, `hexpipe eval --terrain T --policy "
+               "models/<terrain>/policy.onnx`, `hexpipe eval --terrain T --open-loop`.", ""]
+    lines += HOW.splitlines() + [""]
+    for terrain in terrains:
+        base = max((r["mean_reward"] for r in rows[terrain][1:]), default=float("nan"))
+        lines += [f"## {terrain}", "",
+                  "| controller | mean reward | vs best single | speed [m/s] | falls | "
+                  "classifier accuracy (pure windows) | switches | boundary delay mean / max [s] |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in rows[terrain]:
+            rel = (r["mean_reward"] / base - 1) * 100 if base and base == base else float("nan")
+            acc = sw = dl = ""
+            if "accuracy" in r:
+                acc = f"{r['accuracy'] * 100:.1f}% ({r['accuracy_pure'] * 100:.1f}%)"
+                sw = str(r["switches"])
+                d = r["delay"]
+                dl = ("-" if not d["n"] else
+                      f"{d['mean']:.2f} / {d['max']:.2f} ({d['missed']} missed of {d['n']})"
+                      if d["mean"] is not None else f"all {d['n']} missed")
+            lines.append(f"| {r['name']} | {r['mean_reward']:.1f} | {rel:+.1f}% | "
+                         f"{r['speed']:.3f} | {r['falls']}/{r['episodes']} | {acc} | {sw} | "
+                         f"{dl} |")
+        lines += ["", f"![paths on {terrain} coloured by the active policy]"
+                      f"(switching_path_{_slug(terrain)}.png)", ""]
+    lines += ["Raw numbers: `docs/switching_results.json`; per run: "
+              "`runs/switching-report/<terrain>/<row>/metrics.json`.", ""]
+    (args.out / "switching.md").write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
