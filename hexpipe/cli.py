@@ -458,6 +458,16 @@ def run_cmd(
     hysteresis: int | None = typer.Option(
         None, "--hysteresis", min=1, max=500,
         help="Consistent decisions before a switch (default: the classifier's)."),
+    excite: str | None = typer.Option(
+        None, "--excite", help="Excitation recording for calibrate: chirp or multisine on "
+                               "--joints instead of policy/CPG (robot on a stand; "
+                               "docs/calibrate.md)."),
+    joints: str = typer.Option("*", "--joints",
+                               help="--excite: joints to drive (glob/regex over joint names, "
+                                    "e.g. 'knee', 'RF_*', 'LF_hip,RR_knee'); others hold."),
+    amplitude_rad: float = typer.Option(0.2, "--amplitude-rad",
+                                        help="--excite: amplitude around the stand pose [rad]."),
+    seconds: float = typer.Option(20.0, "--seconds", help="--excite: length of the signal [s]."),
 ) -> None:
     """Run the fixed-rate control loop (sensors -> estimator -> policy -> CPG -> safety)."""
     import dataclasses
@@ -466,7 +476,8 @@ def run_cmd(
 
     options.check("run", {"--duration": duration, "--rate": rate, "--seed": seed,
                           "--i2c-bus": i2c_bus, "--max-tilt-deg": max_tilt_deg,
-                          "--rt-priority": rt_priority, "--hysteresis": hysteresis})
+                          "--rt-priority": rt_priority, "--hysteresis": hysteresis,
+                          "--amplitude-rad": amplitude_rad, "--seconds": seconds})
     if record is not None:
         from hexpipe.atomic import check_output
 
@@ -488,7 +499,9 @@ def run_cmd(
         safety=dataclasses.replace(SafetyConfig(), max_tilt_deg=max_tilt_deg),
         sensors=from_dict(SensorConfig, {"preset": sensors, "bus": bus}, "run options"),
         hiwonder=HiwonderConfig(serial_port=serial_port, i2c_bus=i2c_bus,
-                                calibration=str(calibration) if calibration else None))
+                                calibration=str(calibration) if calibration else None),
+        excite=excite, excite_joints=joints, excite_amplitude_rad=amplitude_rad,
+        excite_seconds=seconds)
     summary = run(cfg, progress=sys.stderr.isatty())
     for line in format_summary(summary):
         typer.echo(line)

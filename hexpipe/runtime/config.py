@@ -64,12 +64,20 @@ class RunConfig:
     sensors: SensorConfig = field(default_factory=lambda: SensorConfig(preset="robot"))
     faults: SimFaults = field(default_factory=SimFaults)
     hiwonder: HiwonderConfig = field(default_factory=HiwonderConfig)
+    # Excitation recordings (`--excite`): joints PATTERN follow stand pose + A * signal(t)
+    # (hexpipe.control.excitation) instead of the CPG; the run lasts excite_seconds.
+    excite: str | None = None  # chirp | multisine
+    excite_joints: str = "*"
+    excite_amplitude_rad: float = 0.2
+    excite_seconds: float = 20.0
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @property
     def resolved_duration_s(self) -> float | None:
+        if self.excite:
+            return self.excite_seconds
         if self.duration_s is not None:
             return self.duration_s
         return 10.0 if self.backend == "sim" else None

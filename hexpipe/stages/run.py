@@ -92,7 +92,14 @@ def _validate(cfg: RunConfig) -> None:
                            "classifier.onnx")
     if cfg.policies and (cfg.policy or cfg.open_loop):
         raise HexpipeError("--policies/--classifier pick the policy; drop --policy/--open-loop")
-    if not cfg.open_loop and not cfg.policy and not cfg.policies:
+    if cfg.excite and (cfg.policy or cfg.policies or cfg.open_loop):
+        raise HexpipeError("--excite drives the joints itself; drop --policy/--policies/"
+                           "--open-loop")
+    if cfg.excite and cfg.duration_s is not None:
+        raise HexpipeError("--excite runs for --seconds; drop --duration")
+    if cfg.excite:
+        _excitation_spec(cfg)  # pattern / kind errors before the backend opens
+    elif not cfg.open_loop and not cfg.policy and not cfg.policies:
         raise HexpipeError("give --policy policy.onnx (from `hexpipe export`), or --open-loop "
                            "to run the CPG alone")
     if cfg.backend != "sim" and not cfg.realtime:
@@ -109,6 +116,14 @@ def _validate(cfg: RunConfig) -> None:
         parent = Path(cfg.record).resolve().parent
         if not parent.is_dir():
             raise HexpipeError(f"folder '{parent}' for --record does not exist; create it first")
+
+
+def _excitation_spec(cfg: RunConfig):
+    from hexpipe.control.excitation import make_spec
+    from hexpipe.robot.names import JOINT_NAMES
+
+    return make_spec(cfg.excite, cfg.excite_joints, cfg.excite_amplitude_rad,
+                     cfg.excite_seconds, JOINT_NAMES, cfg.safety.max_joint_speed_radps)
 
 
 def summary_path(record: str | Path) -> Path:
@@ -155,6 +170,18 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
         spec = _env_defaults()
         source, estimator = "env defaults (open loop)", cfg.estimator
     cpg = spec.make_cpg()
+    excitation = None
+    if cfg.excite:
+        # Excitation recording: the driver stands in for the CPG; same loop, same safety path.
+        from hexpipe.control.excitation import ExcitationDriver
+        from hexpipe.robot.names import JOINT_NAMES
+
+        excitation = _excitation_spec(cfg)
+        nominal_rate_cpm = cpg.gait.rate_cpm
+        cpg = ExcitationDriver(excitation, JETHEXA.home_joint_rad, JOINT_NAMES)
+        source = "excitation (no policy, no CPG)"
+    else:
+        nominal_rate_cpm = cpg.gait.rate_cpm
     if switcher is not None:
         from hexpipe.runtime.terrain import cpg_phase_rad
 
@@ -175,6 +202,8 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
                 "policy_spec": spec.to_dict(), "cpg": cpg.to_config(),
                 "action_mapping": spec.action_mapping.to_dict(), "backend": describe,
                 "policy_path": cfg.policy}
+    if excitation is not None:
+        run_meta["excitation"] = excitation.to_dict()
     recorder = None
     if cfg.record:
         from hexpipe.logs.recorder import McapRecorder
@@ -189,8 +218,10 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
         recorder = McapRecorder(cfg.record, metadata=run_meta, time_offset_ns=offset_ns)
         if policy_meta:
             recorder.add_metadata("hexpipe.policy", policy_meta)
+        if excitation is not None:
+            recorder.add_metadata("hexpipe.excitation", excitation.to_dict())
     loop = ControlLoop(backend, cpg, safety, pipeline, rate_hz=rate_hz,
-                       nominal_rate_cpm=cpg.gait.rate_cpm, policy=policy,
+                       nominal_rate_cpm=nominal_rate_cpm, policy=policy,
                        mapping=spec.action_mapping,
                        duration_s=cfg.resolved_duration_s, realtime=cfg.realtime,
                        recorder=recorder, rng=np.random.default_rng(cfg.seed))
