@@ -139,3 +139,36 @@ def test_cli_excite_errors(tmp_path):
         res = CliRunner().invoke(app, base + extra)
         assert res.exit_code == 2, (extra, res.output)
         assert msg in res.output and len(res.output.strip().splitlines()) == 1
+
+
+def test_excitation_drives_the_hiwonder_backend_on_the_emulated_bus():
+    """The robot path: the driver's targets reach the emulated servos through the safety
+    layer; only the three RF servos move, the others hold (2 s, real time)."""
+    from hexpipe.control.estimator import BodyVelocityEstimator
+    from hexpipe.runtime.emulators.fake_mpu6050 import FakeMPU6050
+    from hexpipe.runtime.emulators.servo_bus_emulator import ServoBusEmulator
+    from hexpipe.runtime.hiwonder.backend import open_hiwonder
+    from hexpipe.runtime.loop import ControlLoop
+    from hexpipe.runtime.safety import SafetyConfig, SafetyLayer
+
+    spec = make_spec("chirp", "RF_*", 0.2, 2.0, JOINT_NAMES)
+    driver = ExcitationDriver(spec, JETHEXA.home_joint_rad, JOINT_NAMES)
+    with ServoBusEmulator(n=18) as emu:
+        backend = open_hiwonder(emu.port, FakeMPU6050(accel_noise_g=0.002, gyro_noise_dps=0.05,
+                                                     seed=1))
+        ids = sorted(emu.servos)
+        targets: list[list[float]] = []
+        safety = SafetyConfig(stand_down_s=0.5, stale_timeout_s=0.5)
+        loop = ControlLoop(backend, driver, SafetyLayer(safety, JETHEXA.home_joint_rad),
+                           BodyVelocityEstimator(0.02), rate_hz=50.0, nominal_rate_cpm=0.0,
+                           duration_s=2.0, realtime=True,
+                           on_tick=lambda *_: targets.append([emu.target(i) for i in ids]))
+        result = loop.run()
+    assert result.end_reason == "duration" and not result.safety["trips"]
+    # The emulated servos start at centre: the rate clamp brings them to the stand pose in
+    # ~0.35 s (the fade-in is 0.5 s); from then on only the RF servos move.
+    t = np.array(targets)
+    assert len(t) >= 90
+    moved = np.ptp(t[40:], axis=0) > 1.0  # servo units (0.24 deg)
+    assert moved.sum() == 3, moved
+    assert np.ptp(t[40:], axis=0).max() > 20  # 0.2 rad is ~48 units
