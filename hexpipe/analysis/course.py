@@ -18,7 +18,7 @@ from typing import Protocol
 
 import numpy as np
 
-from hexpipe.analysis.trajectory import Trajectory
+from hexpipe.analysis.trajectory import Trajectory, from_truth_samples
 
 
 class ActionSource(Protocol):
@@ -82,20 +82,8 @@ def run_course_episode(env, source: ActionSource, seed: int, terrain_seed: int |
         done = term or trunc
     active.insert(0, active[0] if active else "")
 
-    def stack(key: str) -> np.ndarray:
-        return np.array([s[key] for s in samples])
-
-    traj = Trajectory(t_s=stack("t_s"), quat_wxyz=stack("quat_wxyz"),
-                      ang_vel_body_radps=stack("ang_vel_body_radps"),
-                      pos_world_m=stack("pos_world_m"),
-                      lin_vel_world_mps=stack("lin_vel_world_mps"),
-                      lin_acc_world_mps2=stack("lin_acc_world_mps2"),
-                      joint_pos_rad=stack("joint_pos_rad"),
-                      joint_vel_radps=stack("joint_vel_radps"),
-                      joint_torque_nm=stack("joint_torque_nm"),
-                      joint_cmd_rad=stack("joint_targets_rad"), fell=fell,
-                      mass_kg=float(u.model.body_subtreemass[1]), reward=np.array(rewards),
-                      meta={"seed": seed, "terrain_seed": terrain_seed})
+    traj = from_truth_samples(samples, rewards, fell, u.model,
+                              {"seed": seed, "terrain_seed": terrain_seed})
     log = getattr(source, "episode_log", None)
     return CourseEpisode(traj=traj, labels=labels,
                          segments=np.array([-1 if s is None else s for s in segments]),

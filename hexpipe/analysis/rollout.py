@@ -103,7 +103,7 @@ def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, 
     """One deterministic episode; returns an analysis.Trajectory at the policy rate.
     `params`: a fixed physical parameter set for the episode (None: the env's own);
     `start`: "walking" | "standing" (None: the env's own choice)."""
-    from hexpipe.analysis.trajectory import Trajectory
+    from hexpipe.analysis.trajectory import from_truth_samples
     from hexpipe.guards import check_physics
 
     options = {"terrain_seed": terrain_seed}
@@ -125,19 +125,8 @@ def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, 
         rewards.append(float(reward))
         done = term or trunc
 
-    def stack(key: str) -> np.ndarray:
-        return np.array([s[key] for s in samples])
-
-    return Trajectory(t_s=stack("t_s"), quat_wxyz=stack("quat_wxyz"),
-                      ang_vel_body_radps=stack("ang_vel_body_radps"),
-                      pos_world_m=stack("pos_world_m"),
-                      lin_vel_world_mps=stack("lin_vel_world_mps"),
-                      lin_acc_world_mps2=stack("lin_acc_world_mps2"),
-                      joint_pos_rad=stack("joint_pos_rad"), joint_vel_radps=stack("joint_vel_radps"),
-                      joint_torque_nm=stack("joint_torque_nm"),
-                      joint_cmd_rad=stack("joint_targets_rad"), fell=bool(info["fell"]),
-                      mass_kg=float(u.model.body_subtreemass[1]), reward=np.array(rewards),
-                      meta={"seed": seed, "terrain_seed": terrain_seed})
+    return from_truth_samples(samples, rewards, info["fell"], u.model,
+                              {"seed": seed, "terrain_seed": terrain_seed})
 
 
 def heightmap(model) -> tuple[np.ndarray, tuple[float, float, float, float]] | None:

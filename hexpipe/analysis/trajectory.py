@@ -101,3 +101,24 @@ class Trajectory:
             else:
                 kwargs[f.name] = dict(value) if isinstance(value, dict) else value
         return Trajectory(**kwargs)
+
+
+def from_truth_samples(samples: list[dict], rewards: list[float], fell: bool, model,
+                       meta: dict) -> Trajectory:
+    """A Trajectory from a sim episode's per-step ground truth (`env.unwrapped.truth()` at
+    reset and after each step) and its rewards; `model` gives the robot's mass."""
+
+    def stack(key: str) -> np.ndarray:
+        return np.array([s[key] for s in samples])
+
+    return Trajectory(t_s=stack("t_s"), quat_wxyz=stack("quat_wxyz"),
+                      ang_vel_body_radps=stack("ang_vel_body_radps"),
+                      pos_world_m=stack("pos_world_m"),
+                      lin_vel_world_mps=stack("lin_vel_world_mps"),
+                      lin_acc_world_mps2=stack("lin_acc_world_mps2"),
+                      joint_pos_rad=stack("joint_pos_rad"),
+                      joint_vel_radps=stack("joint_vel_radps"),
+                      joint_torque_nm=stack("joint_torque_nm"),
+                      joint_cmd_rad=stack("joint_targets_rad"), fell=bool(fell),
+                      mass_kg=float(model.body_subtreemass[1]), reward=np.array(rewards),
+                      meta=meta)

@@ -66,6 +66,26 @@ def check_policy_contract(path: str | Path, input_shape: list, output_shape: lis
     return spec
 
 
+
+def open_onnx_session(path: Path, intra_op_threads: int, what: str, remedy: str):
+    """An onnxruntime CPU session tuned for one small call per control tick (sequential, the
+    given intra-op threads); a file onnxruntime cannot load is one line: `{what}{path} is not a
+    loadable ONNX model (...); {remedy}`."""
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = intra_op_threads
+    opts.inter_op_num_threads = 1
+    opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    try:
+        return ort.InferenceSession(str(path), sess_options=opts,
+                                    providers=["CPUExecutionProvider"])
+    except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own exception types
+        first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise HexpipeError(f"{what}{path} is not a loadable ONNX model ({first}); "
+                           f"{remedy}") from None
+
 class OnnxPolicy:
     """An exported deterministic actor. Call it with one observation, get one action.
 
@@ -87,18 +107,8 @@ class OnnxPolicy:
             raise HexpipeError(f"policy {self.path} does not exist; run `hexpipe export` first")
         import onnxruntime as ort
 
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = intra_op_threads
-        opts.inter_op_num_threads = 1
-        opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        try:
-            self._session = ort.InferenceSession(str(self.path), sess_options=opts,
-                                                 providers=["CPUExecutionProvider"])
-        except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own exception types
-            first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
-            raise HexpipeError(f"{self.path} is not a loadable ONNX model ({first}); "
-                               "re-export it with `hexpipe export`") from None
+        self._session = open_onnx_session(self.path, intra_op_threads, "",
+                                          "re-export it with `hexpipe export`")
         self.metadata = decode_metadata(dict(self._session.get_modelmeta().custom_metadata_map))
         inputs, outputs = self._session.get_inputs(), self._session.get_outputs()
         if [i.name for i in inputs] != [INPUT_NAME] or OUTPUT_NAME not in [o.name for o in outputs]:

@@ -102,20 +102,10 @@ class TerrainClassifier:
         if not self.path.is_file():
             raise HexpipeError(f"classifier {self.path} does not exist; train one with "
                                "`hexpipe train-classifier --out models/classifier`")
-        import onnxruntime as ort
+        from hexpipe.runtime.policy import open_onnx_session
 
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = intra_op_threads
-        opts.inter_op_num_threads = 1
-        opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        try:
-            self._session = ort.InferenceSession(str(self.path), sess_options=opts,
-                                                 providers=["CPUExecutionProvider"])
-        except Exception as exc:  # noqa: BLE001 - onnxruntime raises its own exception types
-            first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
-            raise HexpipeError(f"classifier {self.path} is not a loadable ONNX model ({first});"
-                               " re-export it with `hexpipe train-classifier`") from None
+        self._session = open_onnx_session(self.path, intra_op_threads, "classifier ",
+                                          "re-export it with `hexpipe train-classifier`")
         props = dict(self._session.get_modelmeta().custom_metadata_map)
         self.metadata = check_classifier_contract(
             self.path, props, [(i.name, i.shape) for i in self._session.get_inputs()],

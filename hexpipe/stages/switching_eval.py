@@ -41,7 +41,7 @@ def step_label(info: dict, default: str) -> str:
 def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, terrain: str,
                          params=None):
     """One episode with `switcher` acting; (Trajectory, per-tick record dict)."""
-    from hexpipe.analysis.trajectory import Trajectory
+    from hexpipe.analysis.trajectory import from_truth_samples
     from hexpipe.guards import check_physics
     from hexpipe.runtime.terrain import cpg_phase_rad
 
@@ -68,20 +68,8 @@ def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, ter
         rewards.append(float(reward))
         done = term or trunc
 
-    def stack(key: str) -> np.ndarray:
-        return np.array([s[key] for s in samples])
-
-    traj = Trajectory(t_s=stack("t_s"), quat_wxyz=stack("quat_wxyz"),
-                      ang_vel_body_radps=stack("ang_vel_body_radps"),
-                      pos_world_m=stack("pos_world_m"),
-                      lin_vel_world_mps=stack("lin_vel_world_mps"),
-                      lin_acc_world_mps2=stack("lin_acc_world_mps2"),
-                      joint_pos_rad=stack("joint_pos_rad"),
-                      joint_vel_radps=stack("joint_vel_radps"),
-                      joint_torque_nm=stack("joint_torque_nm"),
-                      joint_cmd_rad=stack("joint_targets_rad"), fell=bool(info["fell"]),
-                      mass_kg=float(u.model.body_subtreemass[1]), reward=np.array(rewards),
-                      meta={"seed": seed, "terrain_seed": terrain_seed})
+    traj = from_truth_samples(samples, rewards, info["fell"], u.model,
+                              {"seed": seed, "terrain_seed": terrain_seed})
     record = {"truth": truth, "decided": decided, "active": active,
               "switches": list(switcher.switches)}
     return traj, record
