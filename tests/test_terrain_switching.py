@@ -305,3 +305,31 @@ def test_runtime_terrain_imports_no_heavy_packages():
                          timeout=60, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == ""
+
+
+def test_mixed_attitude_inputs_share_the_full_quaternion_and_each_policy_sees_its_own():
+    """The shipped set mixes attitude inputs (rocky: the filter's quaternion; the grasses: its
+    heading-free part). The shared pipeline must observe the full quaternion and a heading-free
+    policy must act exactly as on its own pipeline's observation."""
+    from hexpipe.control.quaternion import remove_yaw
+    from hexpipe.runtime.policy import OnnxPolicy
+    from hexpipe.stages.switching import open_switching
+
+    modes = {lab: OnnxPolicy(MODELS / lab / "policy.onnx").spec.sensors.attitude_obs
+             for lab in ("low-grass", "rocky", "tall-grass")}
+    if len(set(modes.values())) == 1:
+        pytest.skip(f"the shipped policies share one attitude input ({modes})")
+    switcher, spec, _ = open_switching(MODELS, MODELS / "classifier" / "classifier.onnx")
+    assert spec.sensors.attitude_obs == "quat"
+    rng = np.random.default_rng(0)
+    for lab, mode in modes.items():
+        own = OnnxPolicy(MODELS / lab / "policy.onnx")
+        for _ in range(5):
+            obs = rng.normal(0.0, 0.3, 46).astype(np.float32)
+            q = rng.normal(size=4)
+            q *= np.sign(q[0]) / np.linalg.norm(q)  # w >= 0, as the observation builder gives
+            obs[0:4] = q
+            seen = obs.copy()
+            if mode == "heading_free":
+                seen[0:4] = remove_yaw(q)
+            np.testing.assert_allclose(switcher.policies[lab](obs), own(seen), atol=1e-6)

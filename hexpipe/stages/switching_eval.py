@@ -241,6 +241,7 @@ def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     labels = list(switcher.labels)
     first = next(iter(meta["hexpipe.policies"].values()))
     base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
+    base_env = _shared_attitude(base_env, spec)
     ce = prepare(terrain, base_env, "cpg", episode_s, out, params, sensors)
     source = SwitchedSource(switcher, ce.env)
     dt_s = ce.env_cfg.control.policy_dt_s
@@ -308,6 +309,7 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     terrain = resolve_name(terrain)
     first = next(iter(meta["hexpipe.policies"].values()))
     base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
+    base_env = _shared_attitude(base_env, spec)
     base_env.pop("terrain", None)
     overrides: dict = {"terrain": terrain, "episode_s": episode_s,
                        "randomization": {"enabled": False}}
@@ -353,3 +355,11 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
                         f"{terrain}: paths coloured by the active policy ({episodes} seeds)",
                         heightmap=None if hm is None else (hm[0], hm[1]), boundaries_x=bx)
     return metrics
+
+
+def _shared_attitude(base_env: dict, spec) -> dict:
+    """The env observes what the switched set shares (`open_switching`'s spec): with mixed
+    attitude inputs the full quaternion, each heading-free policy seeing its own view."""
+    sensors = dict(base_env.get("sensors") or {})
+    sensors["attitude_obs"] = spec.sensors.attitude_obs
+    return {**base_env, "sensors": sensors}
