@@ -18,23 +18,13 @@ import argparse
 import json
 import os
 import platform
-import time
 from pathlib import Path
 
 import numpy as np
+from bench_policy_latency import _time_calls  # the same per-call timer (no torch at import)
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL_US = 100.0
-
-
-def _time_calls(fn, inputs) -> np.ndarray:
-    out = np.empty(len(inputs), dtype=np.int64)
-    clock = time.perf_counter_ns
-    for k, x in enumerate(inputs):
-        t0 = clock()
-        fn(x)
-        out[k] = clock() - t0
-    return out
 
 
 def main() -> None:

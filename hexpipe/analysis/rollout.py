@@ -130,16 +130,10 @@ def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, 
 
 
 def heightmap(model) -> tuple[np.ndarray, tuple[float, float, float, float]] | None:
-    """Heights [m] (rows along y from ymin) and extent of the scene's heightfield, if any."""
-    import mujoco
+    """Heights [m] (rows along y from ymin) and extent of the scene's heightfield, if any
+    (the first one: a single terrain has one; a course has one per segment, see
+    `analysis.course.hfield_pieces`)."""
+    from hexpipe.analysis.course import hfield_pieces
 
-    for g in range(model.ngeom):
-        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_HFIELD:
-            h = model.geom_dataid[g]
-            nrow, ncol = model.hfield_nrow[h], model.hfield_ncol[h]
-            adr = model.hfield_adr[h]
-            sx, sy, sz, _ = model.hfield_size[h]
-            data = model.hfield_data[adr: adr + nrow * ncol].reshape(nrow, ncol)
-            cx, cy, cz = model.geom_pos[g]
-            return data * sz + cz, (cx - sx, cx + sx, cy - sy, cy + sy)
-    return None
+    pieces = hfield_pieces(model)
+    return pieces[0] if pieces else None

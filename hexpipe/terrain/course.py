@@ -42,6 +42,7 @@ from hexpipe.terrain.config import (
     default_params,
 )
 from hexpipe.terrain.names import LOW_GRASS, ROCKY, TALL_GRASS, resolve_name
+from hexpipe.terrain.scene_xml import scene_tail
 
 COURSE = "course"
 DEFAULT_SEQUENCE: tuple[str, ...] = (LOW_GRASS, ROCKY, TALL_GRASS)
@@ -510,14 +511,7 @@ def course_scene_xml(cfg: CourseConfig, lay: CourseLayout, params: list[TerrainP
          "hexpipe.sim.robot.SimRobot; no global viscosity -->"),
         *custom,
         f'  <statistic center="{mid:g} 0 0.1" extent="{max(2.0, lay.end_m[-1] / 2):g}"/>',
-        '  <visual>',
-        '    <headlight diffuse="0.5 0.5 0.5" ambient="0.35 0.35 0.35" specular="0 0 0"/>',
-        '    <global azimuth="150" elevation="-25" offwidth="960" offheight="600"/>',
-        '  </visual>',
-        "  <asset>", *assets, "  </asset>",
-        "  <worldbody>", *world, "  </worldbody>",
-        "</mujoco>",
-        "",
+        *scene_tail(assets, world),
     ])
 
 

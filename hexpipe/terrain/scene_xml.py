@@ -88,14 +88,7 @@ def scene_xml(p: TerrainParams, grid: Grid | None, quant: Quantized | None,
         option.rstrip("\n") if option else "  <!-- no vegetation drag -->",
         f'  <custom><text name="hexpipe_terrain" data="{p.name}"/></custom>',
         f'  <statistic center="{p.length_m / 4:g} 0 0.1" extent="2"/>',
-        '  <visual>',
-        '    <headlight diffuse="0.5 0.5 0.5" ambient="0.35 0.35 0.35" specular="0 0 0"/>',
-        '    <global azimuth="150" elevation="-25" offwidth="960" offheight="600"/>',
-        '  </visual>',
-        "  <asset>", *assets, "  </asset>",
-        "  <worldbody>", *world, "  </worldbody>",
-        "</mujoco>",
-        "",
+        *scene_tail(assets, world),
     ])
 
 
@@ -134,3 +127,18 @@ def stalks_stl(p: TerrainParams, ground_height, rng: np.random.Generator) -> byt
     record["normal"] = n
     header = b"hexpipe visual stalks".ljust(80, b" ")
     return header + struct.pack("<I", len(tri)) + record.tobytes()
+
+
+def scene_tail(assets: list[str], world: list[str]) -> list[str]:
+    """The lines every generated scene ends with: the viewer's light and camera, the assets,
+    the world body and the closing tag (single terrains and courses alike)."""
+    return [
+        '  <visual>',
+        '    <headlight diffuse="0.5 0.5 0.5" ambient="0.35 0.35 0.35" specular="0 0 0"/>',
+        '    <global azimuth="150" elevation="-25" offwidth="960" offheight="600"/>',
+        '  </visual>',
+        "  <asset>", *assets, "  </asset>",
+        "  <worldbody>", *world, "  </worldbody>",
+        "</mujoco>",
+        "",
+    ]
