@@ -505,16 +505,26 @@ def test_setup_makes_the_robot_venv_offline(target, policies, work, wheel, tmp_p
     assert "onnxruntime" in names and "torch" not in names and "mujoco" not in names
 
 
+def _onnx_with_steps(path: Path, steps: int) -> None:
+    """A minimal ONNX graph (identity) carrying hexpipe.config with `steps`."""
+    import onnx
+    from onnx import TensorProto, helper
+
+    x = helper.make_tensor_value_info("obs", TensorProto.FLOAT, [1, 46])
+    y = helper.make_tensor_value_info("out", TensorProto.FLOAT, [1, 46])
+    model = helper.make_model(helper.make_graph([helper.make_node("Identity", ["obs"], ["out"])],
+                                                "g", [x], [y]))
+    onnx.helper.set_model_props(model, {"hexpipe.config": json.dumps({"steps": steps})})
+    onnx.save(model, str(path))
+
+
 def test_deploy_without_policy_uses_the_pipeline_policy_and_says_which(tmp_path):
     from hexpipe.stages.deploy import default_policy
 
     root = Path(__file__).resolve().parents[1]
     path, why = default_policy(root)
-    dvc_out = root / "runs" / "dvc" / "policy.onnx"
-    if dvc_out.is_file():
-        assert path == dvc_out and "DVC" in why
-    else:
-        assert path == root / "models" / "rocky" / "policy.onnx" and "shipped" in why
+    # the checkout's own pipeline output (if `make pipeline` ran) is a 400-step smoke policy
+    assert path == root / "models" / "rocky" / "policy.onnx" and "shipped" in why
     # a pipeline with its own output: that one wins
     (tmp_path / "dvc.yaml").write_text((root / "dvc.yaml").read_text())
     (tmp_path / "params.yaml").write_text("terrain: {name: tall-grass}\n")
@@ -522,9 +532,15 @@ def test_deploy_without_policy_uses_the_pipeline_policy_and_says_which(tmp_path)
     (tmp_path / "models" / "tall-grass" / "policy.onnx").write_bytes(b"x")
     assert default_policy(tmp_path)[0] == tmp_path / "models" / "tall-grass" / "policy.onnx"
     (tmp_path / "runs" / "dvc").mkdir(parents=True)
-    (tmp_path / "runs" / "dvc" / "policy.onnx").write_bytes(b"y")
+    dvc_policy = tmp_path / "runs" / "dvc" / "policy.onnx"
+    _onnx_with_steps(dvc_policy, 40_000)
     path, why = default_policy(tmp_path)
-    assert path == tmp_path / "runs" / "dvc" / "policy.onnx" and "DVC" in why
+    assert path == dvc_policy and "DVC" in why
+    # a smoke-test training (the pipeline's default params) is skipped, and the reason given
+    _onnx_with_steps(dvc_policy, 400)
+    path, why = default_policy(tmp_path)
+    assert path == tmp_path / "models" / "tall-grass" / "policy.onnx"
+    assert "trained 400 steps" in why and "--policy" in why
     with pytest.raises(HexpipeError, match="no policy found"):
         default_policy(tmp_path / "empty")
 

@@ -147,11 +147,46 @@ def default_policy(root: Path = Path("."), terrain: str | None = None) -> tuple[
                   for out in _dvc_policy_outputs(root)]
     candidates.append((root / "models" / terrain / "policy.onnx",
                        f"the shipped model for the default terrain {terrain}"))
+    skipped = []
     for path, why in candidates:
-        if path.is_file():
-            return path, why
+        if not path.is_file():
+            continue
+        steps = trained_steps(path)
+        if steps is not None and steps < MIN_DEFAULT_STEPS and path != candidates[-1][0]:
+            # The pipeline's own params_train.yaml trains a few hundred steps (a smoke test of
+            # the stages); such a policy only stumbles, so it is never deployed by default.
+            skipped.append(f"skipped {path}: trained {steps} steps (< {MIN_DEFAULT_STEPS}; "
+                           "pass --policy to deploy it anyway)")
+            continue
+        return path, "; ".join([why, *skipped])
     raise HexpipeError(f"no policy found ({', '.join(str(p) for p, _ in candidates)}); pass "
                        "--policy policy.onnx or a model dir")
+
+
+# Fewest training steps of a policy `deploy` picks without --policy (the shipped models train
+# 45k-60k; the DVC pipeline's smoke-test params_train.yaml 400).
+MIN_DEFAULT_STEPS = 10_000
+
+
+def trained_steps(path: Path) -> int | None:
+    """Training steps recorded in an exported policy's metadata (hexpipe.config.steps), or
+    None when the file has none (not a hexpipe export, or unreadable)."""
+    import json
+
+    import onnx
+
+    try:
+        model = onnx.load(str(path), load_external_data=False)
+    except Exception:  # noqa: BLE001 -- any unreadable file: no step count
+        return None
+    for prop in model.metadata_props:
+        if prop.key == "hexpipe.config":
+            try:
+                steps = json.loads(prop.value).get("steps")
+            except (ValueError, AttributeError):
+                return None
+            return int(steps) if isinstance(steps, (int, float)) else None
+    return None
 
 
 def _default_terrain(params: dict) -> str:
