@@ -438,3 +438,36 @@ def test_ctrl_c_then_resume_keeps_the_optuna_search(tmp_path):
         [again] = [r for r in rows if r["trial_id"] == row["trial_id"]]
         if row["status"] == "TERMINATED":
             assert again["best_eval_reward"] == row["best_eval_reward"]
+
+
+class _RayThatTimesOut:
+    """Stands in for `ray` where the real failure cannot be produced on demand: Ray's node
+    registration timeout (a fixed 30 s, hit on an overloaded machine) raises a bare Exception."""
+
+    def __init__(self, failures: int):
+        self.failures, self.inits, self.shutdowns = failures, 0, 0
+
+    def init(self, **kwargs):
+        self.inits += 1
+        if self.inits <= self.failures:
+            raise Exception("The current node timed out during startup. This could happen "
+                            "because some of the raylet failed to startup or the GCS has "
+                            "become overloaded.")
+
+    def shutdown(self):
+        self.shutdowns += 1
+
+
+def test_local_ray_start_timeout_retries_once_then_fails_in_one_line():
+    from hexpipe.errors import HexpipeError
+    from hexpipe.sweep.tune_run import _start_local
+
+    flaky = _RayThatTimesOut(failures=1)
+    _start_local(flaky, {})
+    assert (flaky.inits, flaky.shutdowns) == (2, 1)
+    dead = _RayThatTimesOut(failures=5)
+    with pytest.raises(HexpipeError) as err:
+        _start_local(dead, {})
+    msg = str(err.value)
+    assert "\n" not in msg and "timed out during startup" in msg and "--address" in msg
+    assert dead.inits == 2

@@ -94,13 +94,31 @@ def connect(address: str | None) -> None:
     if ray.is_initialized():  # an embedding program (or a test) already started Ray
         return
     if address is None:
-        ray.init(address="local", include_dashboard=False, **kwargs)
+        _start_local(ray, kwargs)
         return
     try:
         ray.init(address=address, **kwargs)
     except (ConnectionError, RuntimeError, ValueError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise HexpipeError(f"cannot join the Ray cluster at {address}: {first}") from None
+
+
+def _start_local(ray, kwargs: dict, attempts: int = 2) -> None:
+    """Start a private local Ray. Ray gives its node a fixed 30 s to register and then raises a
+    bare Exception with a long traceback (seen on this 2-core machine under a load of ~20): try
+    once more, then fail in one line."""
+    for attempt in range(attempts):
+        try:
+            ray.init(address="local", include_dashboard=False, **kwargs)
+            return
+        except Exception as exc:  # noqa: BLE001 -- Ray raises a bare Exception here
+            ray.shutdown()
+            if attempt + 1 == attempts:
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc)
+                raise HexpipeError(
+                    f"local Ray did not start ({first}); the machine may be overloaded: retry "
+                    "when the load is lower, or start Ray yourself (`ray start --head`) and pass "
+                    "--address auto") from None
 
 
 def _grid_cross_searcher(spec: SweepConfig):
