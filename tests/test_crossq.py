@@ -29,7 +29,7 @@ def test_crossq_config_builds_learns_and_round_trips(tmp_path):
     cfg = from_dict(TrainConfig, {**TINY, "terrain": "flat", "steps": 150}, "test")
     assert cfg.crossq.critic_net_arch == (32, 32) and cfg.crossq.policy_delay == 3
     vec = DummyVecEnv([lambda: make_env(cfg)])
-    model = _build_model(cfg, vec, tmp_path / "tb")
+    model = _build_model(cfg, vec)
     assert isinstance(model, CrossQ)
     from torch import nn
 

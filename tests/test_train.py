@@ -46,7 +46,16 @@ def test_short_training_writes_config_and_loadable_model(tmp_path, tiny_config):
     header = (out / "progress.csv").read_text().splitlines()[0]
     assert header.startswith("env_steps,wall_s,episode_reward,episode_length,forward_speed")
     assert (out / "evaluations.csv").is_file() and (out / "best_model.zip").is_file()
-    assert any((out / "tb").rglob("events.out.tfevents.*"))
+    # SB3's logger (configure(["csv", "tensorboard"])): its own CSV and the events, per session.
+    assert any((out / "tb" / "run_1").glob("events.out.tfevents.*"))
+    sb3_header = (out / "tb" / "run_1" / "progress.csv").read_text().splitlines()[0].split(",")
+    for key in ("train/critic_loss", "rollout/ep_rew_mean", "eval/eval_reward",
+                "reward/velocity", "time/total_timesteps"):
+        assert key in sb3_header, key
+    # progress.csv rows come from SB3's Monitor (episode length 4 s / 0.02 s = 200 steps).
+    rows = (out / "progress.csv").read_text().splitlines()[1:]
+    assert rows and all(row.split(",")[3] == "200" for row in rows)
+    assert all(float(row.split(",")[4]) > 0 for row in rows)  # the forward-speed info keyword
     # Without a terminal: one plain line per evaluation (eval_every 400 -> at 400 and 800).
     lines = [x for x in r.stdout.splitlines() if x.startswith("eval ")]
     assert [x.split()[1] for x in lines] == ["400/1000", "800/1000"], r.stdout
@@ -54,7 +63,10 @@ def test_short_training_writes_config_and_loadable_model(tmp_path, tiny_config):
 
 
 def test_same_seed_same_first_actions():
+    import torch
     from stable_baselines3 import SAC
+
+    torch.set_num_threads(1)  # as the trainer: two threads on a loaded 2-core machine crawl
 
     from hexpipe.learn.config import TrainConfig
     from hexpipe.learn.trainer import make_env
@@ -101,6 +113,12 @@ def test_ctrl_c_saves_checkpoint_and_resume_finishes_exactly(tmp_path, tiny_conf
     rows = (out / "progress.csv").read_text().splitlines()[1:]
     steps = [int(row.split(",")[0]) for row in rows]
     assert steps == sorted(steps)
+    # Evaluations stay on multiples of eval_every of the total step count across the resume
+    # (SB3's stock EvalCallback counts the calls of each learn(): it would shift them).
+    evals = [int(row.split(",")[0]) for row in
+             (out / "evaluations.csv").read_text().splitlines()[1:]]
+    assert evals and all(s % 400 == 0 for s in evals) and evals[-1] == 1200, evals
+    assert (out / "tb" / "run_2" / "progress.csv").is_file()  # the resumed session's log
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -152,3 +170,30 @@ def test_checkpoint_step_count_matches_the_replay_buffer_inside_a_callback():
         assert counted == stored + 1  # inside the callback the last step is not stored yet
         assert pos == stored % 8
     assert stored_timesteps(model) == model.num_timesteps == 20  # after learn: all stored
+
+
+def test_callbacks_leave_training_bit_identical(tmp_path):
+    """The trainer's callbacks (Monitor rows, held-out evaluations, best model, checkpoints,
+    SB3's logger) do not touch what is learned: the same weights as a bare `model.learn`."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from hexpipe.config import from_dict
+    from hexpipe.learn.config import TrainConfig
+    from hexpipe.learn.trainer import Trainer, _build_model, make_env
+
+    cfg = from_dict(TrainConfig, {**TINY, "terrain": "flat", "steps": 300, "seed": 7,
+                                  "eval_every": 140, "checkpoint_every": 100,
+                                  "env": {**TINY["env"], "episode_s": 1.0}}, "test")
+    Trainer(cfg, tmp_path / "run").run(progress=False)
+    from stable_baselines3 import SAC
+
+    trained = SAC.load(tmp_path / "run" / "model.zip", device="cpu").policy.state_dict()
+    vec = DummyVecEnv([lambda: make_env(cfg)])
+    vec.seed(cfg.seed)
+    bare = _build_model(cfg, vec)
+    bare.learn(total_timesteps=cfg.steps)
+    plain = bare.policy.state_dict()
+    assert trained.keys() == plain.keys()
+    assert all(np.array_equal(trained[k].numpy(), plain[k].numpy()) for k in trained)
+    evals = (tmp_path / "run" / "evaluations.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in evals] == [140, 280]

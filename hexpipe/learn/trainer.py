@@ -3,9 +3,13 @@
 Run directory layout:
     config.yaml              resolved TrainConfig (+ env config) that produced everything here
     progress.csv             one row per training episode (env_steps, wall_s, episode_reward,
-                             episode_length, forward_speed, eval_reward = latest eval)
+                             episode_length, forward_speed, eval_reward = latest eval), from
+                             SB3's Monitor episode info
     evaluations.csv          one row per evaluation (held-out terrain seeds, deterministic)
-    tb/                      TensorBoard events (SB3 logger + reward terms)
+    tb/run_<n>/              SB3's logger, `configure(..., ["csv", "tensorboard"])`, one folder
+                             per training session (run_1; each --resume the next: SB3's CSV
+                             writer cannot append): TensorBoard events and SB3's own
+                             progress.csv (train/*, rollout/*, time/*, eval/*, reward/<term>)
     checkpoint/model.zip     latest checkpoint; checkpoint/replay_buffer.npz (SAC, CrossQ);
     checkpoint/state.json    num_timesteps, wall time, best eval, first success step
     best_model.zip           best deterministic eval reward so far
@@ -43,6 +47,7 @@ def env_config_dict(cfg: TrainConfig, evaluation: bool = False) -> dict:
 
 def make_env(cfg: TrainConfig, evaluation: bool = False):
     import gymnasium as gym
+    from stable_baselines3.common.monitor import Monitor
 
     import hexpipe.sim  # noqa: F401  (registers the env ids)
     from hexpipe.learn.wrappers import EpisodeSpeed
@@ -51,10 +56,24 @@ def make_env(cfg: TrainConfig, evaluation: bool = False):
     env_cfg = env_config_dict(cfg, evaluation)
     resolved = resolve_config(env_cfg)
     steps = int(round(resolved.episode_s / resolved.control.policy_dt_s))
-    return EpisodeSpeed(gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps))
+    env = EpisodeSpeed(gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps))
+    # SB3's Monitor: info["episode"] = {r, l, t, episode_forward_speed} at each episode's end
+    # (progress.csv and SB3's rollout/ep_rew_mean read it).
+    return Monitor(env, info_keywords=EPISODE_INFO_KEYWORDS)
 
 
-def _build_model(cfg: TrainConfig, vec_env, tb_dir: Path):
+EPISODE_INFO_KEYWORDS = ("episode_forward_speed",)
+
+
+def session_log_dir(tb_root: Path) -> Path:
+    """tb/run_<n>: the next free run number (SB3's numbering of tensorboard runs)."""
+    from stable_baselines3.common.utils import get_latest_run_id
+
+    return Path(tb_root) / f"run_{get_latest_run_id(str(tb_root), 'run') + 1}"
+
+
+def _build_model(cfg: TrainConfig, vec_env):
+    # No tensorboard_log: the trainer sets SB3's logger itself (Trainer.run).
     from stable_baselines3 import PPO, SAC
 
     if cfg.algo == "sac":
@@ -64,7 +83,7 @@ def _build_model(cfg: TrainConfig, vec_env, tb_dir: Path):
                    ent_coef=s.ent_coef, learning_starts=s.learning_starts,
                    train_freq=s.train_freq, gradient_steps=s.gradient_steps,
                    policy_kwargs={"net_arch": list(s.net_arch)}, seed=cfg.seed, verbose=0,
-                   tensorboard_log=str(tb_dir), device="cpu")
+                   device="cpu")
     if cfg.algo == "crossq":
         from sb3_contrib import CrossQ
 
@@ -76,13 +95,13 @@ def _build_model(cfg: TrainConfig, vec_env, tb_dir: Path):
                       gradient_steps=c.gradient_steps,
                       policy_kwargs={"net_arch": {"pi": list(c.actor_net_arch),
                                                   "qf": list(c.critic_net_arch)}},
-                      seed=cfg.seed, verbose=0, tensorboard_log=str(tb_dir), device="cpu")
+                      seed=cfg.seed, verbose=0, device="cpu")
     p = cfg.ppo
     return PPO("MlpPolicy", vec_env, learning_rate=p.learning_rate, n_steps=p.n_steps,
                batch_size=p.batch_size, n_epochs=p.n_epochs, gamma=p.gamma,
                gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef,
                policy_kwargs={"net_arch": list(p.net_arch)}, seed=cfg.seed, verbose=0,
-               tensorboard_log=str(tb_dir), device="cpu")
+               device="cpu")
 
 
 def _load_model(cfg: TrainConfig, path: Path, vec_env):
@@ -212,9 +231,10 @@ class Trainer:
     # ---- the run -------------------------------------------------------------------------
     def run(self, progress: bool = True) -> dict:
         import torch
+        from stable_baselines3.common.logger import configure
         from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-        from hexpipe.learn.callbacks import TrainCallback
+        from hexpipe.learn.callbacks import TrainClock, training_callbacks
 
         torch.set_num_threads(self.cfg.torch_threads)
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -234,12 +254,15 @@ class Trainer:
 
                 load_buffer(model.replay_buffer, buffer_path)
         else:
-            model = _build_model(cfg, vec_env, self.run_dir / "tb")
+            model = _build_model(cfg, vec_env)
         if self.state.get("open_loop_eval") is None:
             self.state["open_loop_eval"] = open_loop_baseline(cfg)
+        model.set_logger(configure(str(session_log_dir(self.run_dir / "tb")),
+                                   ["csv", "tensorboard"]))
         done_steps = int(model.num_timesteps)
         remaining = cfg.steps - done_steps
-        callback = TrainCallback(self, eval_env, progress=progress)
+        clock = TrainClock(self.state.get("wall_s") or 0.0, done_steps)
+        callback, bar = training_callbacks(self, eval_env, clock, progress=progress)
         from hexpipe import guards
 
         guards.route_mujoco_warnings()
@@ -251,13 +274,14 @@ class Trainer:
                                    "+ 0.25 s per step); the checkpoint was saved"):
                 if remaining > 0:
                     model.learn(total_timesteps=remaining, callback=callback,
-                                reset_num_timesteps=not self.resume, tb_log_name="run",
+                                reset_num_timesteps=not self.resume,
                                 progress_bar=False)
         except KeyboardInterrupt:
             interrupted = True
         finally:
-            callback.close_progress()
-            self.state["wall_s"] = callback.wall_s()
+            if bar is not None:
+                bar.close()
+            self.state["wall_s"] = clock.wall_s()
             self.save_checkpoint(model)
             vec_env.close()
             eval_env.close()
