@@ -383,12 +383,13 @@ def test_eval_course_bad_input_is_one_line(tmp_path):
     assert r.exit_code == 2 and "does not exist" in r.output
 
 
-def test_open_loop_replay_refuses_a_course(small_course, tmp_path):
-    """The open-loop replay (mujoco.rollout) does not run SimRobot, so it would lose the
-    course's drag: it says so in one line instead."""
+def test_open_loop_replay_loads_a_course_with_its_drag(small_course, tmp_path):
+    """The open-loop replay runs on SimRobot (tests/test_replay_robot.py), which applies the
+    course's drag: the course loads by spec or scene file, drag profile and all."""
     from hexpipe.analysis.replay import load_replay_model
+    from hexpipe.sim.drag import DragField
 
     _, out, _ = small_course
-    for terrain in ("course", str(out / "scene.xml")):
-        with pytest.raises(HexpipeError, match="--closed-loop"):
-            load_replay_model(terrain, 0, tmp_path)
+    for terrain in ("course:low-grass,rocky,tall-grass:1", str(out / "scene.xml")):
+        model, _ = load_replay_model(terrain, 7, tmp_path)
+        assert DragField.from_model(model) is not None

@@ -1,16 +1,21 @@
 """Replay a cleaned log through MuJoCo: the recorded joint targets drive the sim open loop.
 
-- Scene: `load_replay_model` builds it like the sim env (`hexpipe.terrain.build(name, seed)`,
-  a scene .xml as is, or the robot package's flat scene), physics nominal or
-  `params` applied with `hexpipe.sim.randomization.apply_params`.
+The robot is the one simulated robot, `hexpipe.sim.robot.SimRobot` (the training env's and the
+`sim` backend's): its model binding, parameter set, servo law and course drag.
+- Scene: `load_replay_model` loads it as the sim env does (`hexpipe.sim.scene`: a terrain name
+  or a course spec is built with its seed, a scene .xml is loaded as is, `flat` without the
+  terrain package is the robot's flat scene), physics nominal or `params` applied with
+  `hexpipe.sim.randomization.apply_params`.
 - Start: the log's first joint angles and orientation; with ground truth (sim recordings) the
   exact world pose and velocities, otherwise the robot is set down at its standing height and
   settles for `settle_s` holding the first target (not part of the output).
 - Drive: at the model timestep; recorded commands are held (zero-order hold) from their stamp,
-  or ramped linearly over `move_time_s` like SERVO_MOVE_TIME_WRITE (the runtime's sim backend
-  does the same); recorded positions used as targets are interpolated linearly.
-- Speed: `mujoco.rollout` in chunks (C++ loop, no Python per step); the state is kept only at
-  the analysis grid, so a 10-minute log needs little memory.
+  or ramped over `move_time_s` like SERVO_MOVE_TIME_WRITE with the robot's own servo law
+  (`sim.robot.servo_ramp`, what `SimRobot.command` runs); recorded positions used as targets
+  are interpolated linearly.
+- Speed: `SimRobot.run` in chunks: `mujoco.rollout` (C++ loop, no Python per step), or a
+  Python step loop on a course (its drag is applied per step). The state is kept only at the
+  analysis grid, so a 10-minute log needs little memory.
 The output is a `Trajectory` on the same grid as the real one, processed like the real IMU
 (accelerometer -> gravity removed) so both sides go through identical code.
 """
@@ -31,69 +36,29 @@ from hexpipe.robot.names import JOINT_NAMES, SENSOR_ACC, SENSOR_GYRO, SENSOR_QUA
 FALL_TILT_RAD = 1.0  # roll or pitch beyond this (57 deg) counts as a fall
 
 
-def load_replay_model(terrain: str, seed: int, work_dir: Path, params: dict | None = None):
-    """Compile the scene for `terrain` (as the sim env does: a name is built with
-    `hexpipe.terrain.build(name, seed)`, a .xml path is loaded as is, `flat` without the
+def load_replay_model(terrain: str, seed: int, work_dir: Path | None = None,
+                      params: dict | None = None):
+    """Compile the scene for `terrain` as the sim env does (`hexpipe.sim.scene.load_scene`: a
+    name or a course spec is built with `seed`, a .xml path is loaded as is, `flat` without the
     terrain package is the robot's flat scene) and apply a parameter set (None: nominal).
+    `work_dir` is not used any more (the scene builds in a temporary folder of its own).
 
     Returns (model, heightmap) with heightmap = (heights (rows, cols) [m], extent (xmin, xmax,
-    ymin, ymax) [m]) of a built heightfield terrain, else None.
+    ymin, ymax) [m]) of the scene's (first) heightfield, else None.
     """
-    import mujoco
+    from hexpipe.analysis.rollout import heightmap
+    from hexpipe.sim.scene import load_scene
 
-    heightmap = None
-    from hexpipe.terrain.course import is_course
-
-    if is_course(terrain):
-        raise HexpipeError(f"'{terrain}' is a course whose vegetation drag is applied by the "
-                           "simulated robot, which this open-loop replay does not run; compare "
-                           "it with --closed-loop --policy policy.onnx")
-    if str(terrain).endswith(".xml"):
-        scene = Path(terrain)
-        if not scene.is_file():
-            raise HexpipeError(f"scene file '{scene}' does not exist; build it with "
-                               "`hexpipe build-terrain` or pass a terrain name")
-    else:
-        from hexpipe.terrain.names import resolve_name
-
-        name = resolve_name(terrain)
-        try:
-            from hexpipe.terrain import build, load_height_map
-        except ImportError:
-            if name != "flat":
-                raise HexpipeError(f"terrain '{name}' needs the hexpipe.terrain package; "
-                                   "use --terrain flat or a scene .xml") from None
-            build = None
-        if build is None:
-            scene = None
-        else:
-            scene = build(name, seed=seed, out_dir=Path(work_dir) / "terrain", preview=False)
-            hm = load_height_map(scene.parent)
-            if hm.heights_m is not None:
-                heightmap = (hm.heights_m, hm.extent_m)
-    if scene is None:
-        from hexpipe.robot.mjcf import load_model
-
-        model = load_model()
-    else:
-        try:
-            model = mujoco.MjModel.from_xml_path(str(scene))
-        except ValueError as exc:
-            detail = " ".join(str(exc).split())[:300]
-            raise HexpipeError(f"cannot load scene '{scene}' ({detail}); rebuild it with "
-                               "`hexpipe build-terrain`") from None
-    from hexpipe.terrain.course import drag_profile_of
-
-    drag = drag_profile_of(model)
-    if drag is not None and drag[1].max() > 0:  # a course (issue 14): drag lives in SimRobot
-        raise HexpipeError(f"'{terrain}' is a course whose vegetation drag is applied by the "
-                           "simulated robot, which this open-loop replay does not run; compare "
-                           "it with --closed-loop --policy policy.onnx")
+    scene = load_scene(str(terrain), seed=seed)
+    try:
+        model = scene.model
+    finally:
+        scene.close()
     if params:
         from hexpipe.sim.randomization import apply_params
 
         apply_params(model, params)
-    return model, heightmap
+    return model, heightmap(model)
 
 
 class _ModelIndex:
@@ -127,6 +92,8 @@ class _ModelIndex:
 def control_schedule(step_t_s: np.ndarray, dt_s: float, sched: CommandSchedule,
                      ctrl0: np.ndarray, move_time_s: float = 0.0) -> np.ndarray:
     """Joint targets (nstep, 18) for steps starting at `step_t_s` (see module docstring)."""
+    from hexpipe.sim.robot import ramp_steps, servo_ramp
+
     nstep = len(step_t_s)
     if sched.source == "positions":
         # The target a step should reach is the recorded position at the step's end.
@@ -145,38 +112,38 @@ def control_schedule(step_t_s: np.ndarray, dt_s: float, sched: CommandSchedule,
     active = np.flatnonzero((first_step > 0) & (first_step < nstep))
     bounds = np.append(first_step[active], nstep)
     out[:bounds[0]] = current
+    steps = ramp_steps(move_time_s, dt_s)  # 1: held from the command's step (no ramp)
     for n, k in enumerate(active):
         a, b = bounds[n], bounds[n + 1]
         if b <= a:  # a later command lands on the same step and wins
             continue
-        if move_time_s > 0:
-            start_value = out[a - 1]
-            alpha = np.clip((step_t_s[a:b] + dt_s - step_t_s[a]) / move_time_s, 0.0, 1.0)
-            out[a:b] = start_value + alpha[:, None] * (sched.q_rad[k] - start_value)
-        else:
-            out[a:b] = sched.q_rad[k]
+        # the move starts from the target in force (mid-move when the last one is not done)
+        servo_ramp(out[a - 1], sched.q_rad[k], steps, out[a:b])
     return out
 
 
 def replay(model, t_grid: np.ndarray, sched: CommandSchedule, init: InitialPose,
            move_time_s: float = 0.0, settle_s: float = 1.0, chunk_steps: int = 25_000,
            progress: Callable[[int, int], None] | None = None) -> Trajectory:
-    """Run the sim over the grid's time span; returns the sim `Trajectory` on `t_grid`."""
+    """Run the sim robot over the grid's time span; returns the sim `Trajectory` on `t_grid`.
+
+    `model` carries its physics (nominal, or a parameter set applied by `load_replay_model`);
+    the robot runs it with the nominal parameter set on top (no latencies, noise or pushes:
+    the log's own stamps carry the timing)."""
     import mujoco
-    from mujoco import rollout
+
+    from hexpipe.control.sensor_model import SensorConfig
+    from hexpipe.sim.robot import STATE_SPEC, SimRobot
 
     ix = _ModelIndex(model)
     dt = float(model.opt.timestep)
     k = round((t_grid[1] - t_grid[0]) / dt)
     if k < 1 or abs(k * dt - (t_grid[1] - t_grid[0])) > 1e-6 * dt:
         raise ValueError("grid step must be a whole number of model timesteps")
-    data = mujoco.MjData(model)
-    if ix.key >= 0:
-        mujoco.mj_resetDataKeyframe(model, data, ix.key)
-    else:
-        mujoco.mj_resetData(model, data)
-    ctrl0 = np.clip(init.joint_pos_rad, model.actuator_ctrlrange[ix.act, 0],
-                    model.actuator_ctrlrange[ix.act, 1])
+    robot = SimRobot(model, sensors=SensorConfig(bus="ideal"))
+    robot.reset(None, np.random.default_rng(0))  # keyframe "home" (or the model's defaults)
+    data = robot.data
+    ctrl0 = np.clip(init.joint_pos_rad, robot.ctrl_lo, robot.ctrl_hi)
     data.qpos[ix.qadr] = init.joint_pos_rad
     data.qpos[3:7] = quat_normalize(init.quat_wxyz)[0]
     if init.pos_world_m is not None:
@@ -188,52 +155,40 @@ def replay(model, t_grid: np.ndarray, sched: CommandSchedule, init: InitialPose,
         data.qvel[3:6] = init.ang_vel_body_radps
     if init.joint_vel_radps is not None:
         data.qvel[ix.vadr] = init.joint_vel_radps
-    data.ctrl[ix.act] = ctrl0
+    robot.hold(ctrl0)
     data.time = 0.0
+    data.qacc_warmstart[:] = 0.0
     mujoco.mj_forward(model, data)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, state, spec)
-
-    ctrl_full = np.tile(data.ctrl, (1, 1))[0].copy()
     if init.pos_world_m is None and settle_s > 0:
-        nsettle = round(settle_s / dt)
-        states, _ = rollout.rollout(model, data, state[None], ctrl_full[None, None, :],
-                                    nstep=nsettle)
-        state = states[0, -1].copy()
-        state[0] = 0.0  # the settling does not count: the log starts now
+        robot.run(np.tile(ctrl0, (round(settle_s / dt), 1)))
+        data.time = 0.0  # the settling does not count: the log starts now
     nstep = (len(t_grid) - 1) * k
     step_t = np.arange(nstep) * dt  # sim clock: 0 at t_grid[0]
     sched_sim = CommandSchedule(sched.t_s - t_grid[0], sched.q_rad, sched.source, sched.topic)
-    ctrl = control_schedule(step_t, dt, sched_sim, ctrl0, move_time_s)
-    lo, hi = model.actuator_ctrlrange[ix.act, 0], model.actuator_ctrlrange[ix.act, 1]
-    ctrl = np.clip(ctrl, lo, hi)
+    lo, hi = robot.ctrl_lo, robot.ctrl_hi
+    sched_sim.q_rad = np.clip(sched_sim.q_rad, lo, hi)
+    ctrl = np.clip(control_schedule(step_t, dt, sched_sim, ctrl0, move_time_s), lo, hi)
 
-    nstate = len(state)
-    samples_state = np.empty((len(t_grid), nstate))
-    samples_sens = np.empty((len(t_grid), model.nsensordata))
-    samples_state[0] = state
-    mujoco.mj_setState(model, data, state, spec)
     mujoco.mj_forward(model, data)
+    samples_state = np.empty((len(t_grid), mujoco.mj_stateSize(model, STATE_SPEC)))
+    samples_sens = np.empty((len(t_grid), model.nsensordata))
+    mujoco.mj_getState(model, data, samples_state[0], STATE_SPEC)
     samples_sens[0] = data.sensordata
-    full_ctrl = np.tile(data.ctrl, (nstep, 1))
-    full_ctrl[:, ix.act] = ctrl
     done = 0
     while done < nstep:
         n = min(chunk_steps - chunk_steps % k, nstep - done) if chunk_steps >= k else k
         n = min(n, nstep - done)
-        st, sd = rollout.rollout(model, data, state[None], full_ctrl[None, done:done + n])
+        st, sd = robot.run(ctrl[done:done + n])
         # After step i (0-based within this chunk) the clock is at done + i + 1 steps.
         picks = np.arange(k - 1 - (done % k), n, k)
         j = (done + picks + 1) // k
-        samples_state[j] = st[0, picks]
-        samples_sens[j] = sd[0, picks]
-        state = st[0, -1].copy()
+        samples_state[j] = st[picks]
+        samples_sens[j] = sd[picks]
         done += n
         _check_stable(model, data, st, done * model.opt.timestep)
         if progress is not None:
             progress(done, nstep)
-    return _to_trajectory(model, ix, t_grid, samples_state, samples_sens, full_ctrl, k)
+    return _to_trajectory(model, ix, t_grid, samples_state, samples_sens, ctrl, k)
 
 
 def _check_stable(model, data, states: np.ndarray, t_s: float) -> None:
@@ -249,7 +204,7 @@ def _check_stable(model, data, states: np.ndarray, t_s: float) -> None:
                          f"({problem}); check --params (friction, masses, gains)")
 
 
-def _to_trajectory(model, ix: _ModelIndex, t_grid, states, sens, full_ctrl, k) -> Trajectory:
+def _to_trajectory(model, ix: _ModelIndex, t_grid, states, sens, ctrl_steps, k) -> Trajectory:
     qpos = states[:, 1:1 + model.nq]
     qvel = states[:, 1 + model.nq:1 + model.nq + model.nv]
     quat = quat_normalize(sens[:, ix.quat])
@@ -257,8 +212,8 @@ def _to_trajectory(model, ix: _ModelIndex, t_grid, states, sens, full_ctrl, k) -
     jp, jv = qpos[:, ix.qadr], qvel[:, ix.vadr]
     # Servo torque from the position actuator law at each sample (rollout does not return
     # actuator forces): gain * ctrl + bias0 + bias1 * q + bias2 * qdot, clipped.
-    step_idx = np.minimum(np.arange(len(t_grid)) * k, len(full_ctrl) - 1)
-    ctrl = full_ctrl[step_idx][:, ix.act]
+    step_idx = np.minimum(np.arange(len(t_grid)) * k, len(ctrl_steps) - 1)
+    ctrl = ctrl_steps[step_idx]  # (joint order)
     gain = model.actuator_gainprm[ix.act, 0]
     bias = model.actuator_biasprm[ix.act, :3]
     torque = gain * ctrl + bias[:, 0] + bias[:, 1] * jp + bias[:, 2] * jv

@@ -50,6 +50,32 @@ from hexpipe.sim.randomization import NominalModel, apply_params
 
 N_JOINTS = len(JOINT_NAMES)
 BUS_CACHE_TICKS = 20_000  # bus ticks replayed from the cache (400 s at 50 Hz)
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS  # what `SimRobot.run` returns per step
+
+
+def ramp_steps(move_time_s: float, dt_s: float) -> int:
+    """Physics steps a SERVO_MOVE_TIME_WRITE move of `move_time_s` takes (at least one)."""
+    return max(int(round(max(move_time_s, 0.0) / dt_s)), 1)
+
+
+def servo_ramp(start: np.ndarray, target: np.ndarray, steps: int, out: np.ndarray) -> None:
+    """The servo's position target after each of the `len(out)` physics steps that follow a
+    move command, written into `out` (rows = steps): from `start` (the target in force) towards
+    `target` by (target - start) / steps per step, exactly `target` from step `steps` on.
+
+    The same numbers `SimRobot.advance` produces step by step (the sums are sequential: a
+    cumulative sum, not start + k * delta), so a replay built from it drives the physics exactly
+    as the robot's own `command` does."""
+    n = len(out)
+    ramp = min(steps - 1, n)
+    if ramp > 0:
+        acc = np.empty((ramp + 1, len(start)))
+        acc[0] = start
+        acc[1:] = (target - start) / steps
+        np.cumsum(acc, axis=0, out=acc)
+        out[:ramp] = acc[1:]
+    if steps <= n:
+        out[steps - 1:] = target
 
 
 class SimRobot:
@@ -204,7 +230,7 @@ class SimRobot:
         self._commands.append(targets)
         target = self._commands.popleft()
         ctrl = self.data.ctrl if self._act_all else self.data.ctrl[self._act]
-        steps = max(int(round(max(move_time_s, 0.0) / self.dt_s)), 1)
+        steps = ramp_steps(move_time_s, self.dt_s)
         self._ramp_delta = (target - ctrl) / steps
         self._ramp_left = steps
         self.targets = target
@@ -253,6 +279,69 @@ class SimRobot:
             self._q_stamp[:] = float(d.time)
         elif n in samples:
             self._sample(samples[n], t0, noise)
+
+    def hold(self, joint_targets_rad: np.ndarray) -> None:
+        """Set the servo targets at once (no move in progress): a replay's start pose."""
+        self.targets = np.minimum(np.maximum(joint_targets_rad, self.ctrl_lo), self.ctrl_hi)
+        self._ramp_left = 0
+        self._set_ctrl(self.targets)
+
+    def run(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Physics steps driven by given servo targets, one row of 18 per step (a replay of
+        recorded commands: its schedule is built with `servo_ramp`, the law `command` runs).
+        Fault torques and the course drag act as in `advance`; pushes, bus reads and sensor
+        noise do not (the caller reads the physics itself).
+
+        Returns the state (`STATE_SPEC`) and the sensordata after every step, (n, nstate) and
+        (n, nsensordata). Without drag or fault torques the steps run in `mujoco.rollout` (no
+        Python per step; the same numbers as stepping here, warm start included)."""
+        m, d = self.model, self.data
+        targets = np.minimum(np.maximum(np.asarray(targets, dtype=np.float64), self.ctrl_lo),
+                             self.ctrl_hi)
+        n = len(targets)
+        states = np.empty((n, mujoco.mj_stateSize(m, STATE_SPEC)))
+        sens = np.empty((n, m.nsensordata))
+        if n == 0:
+            return states, sens
+        if self._act_all:
+            controls = targets
+        else:
+            controls = np.tile(d.ctrl, (n, 1))
+            controls[:, self._act] = targets
+        torque = self._fault_torque_active()
+        if self.drag is None and not torque and self._rollout() is not None:
+            state0 = np.empty((1, states.shape[1]))
+            mujoco.mj_getState(m, d, state0[0], STATE_SPEC)
+            self._rollout().rollout(
+                [m], [d], state0, controls[None], control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+                skip_checks=True, nstep=n, initial_warmstart=d.qacc_warmstart[None].copy(),
+                state=states[None], sensordata=sens[None])
+        else:
+            ctrl = d.ctrl
+            for i in range(n):
+                ctrl[:] = controls[i]
+                if torque:
+                    self._apply_fault_torque()
+                if self.drag is None:
+                    mujoco.mj_step(m, d)
+                else:
+                    self.drag.step(m, d)
+                mujoco.mj_getState(m, d, states[i], STATE_SPEC)
+                sens[i] = d.sensordata
+        self.targets = targets[-1].copy()
+        self._ramp_left = 0
+        return states, sens
+
+    def _rollout(self):
+        """A thread-less `mujoco.rollout.Rollout` (None where this MuJoCo has none)."""
+        if not hasattr(self, "_rollout_pool"):
+            try:
+                from mujoco.rollout import Rollout
+
+                self._rollout_pool = Rollout(nthread=0)
+            except ImportError:
+                self._rollout_pool = None
+        return self._rollout_pool
 
     def read(self) -> SensorFrame:
         """The frame `obs_latency_steps` reads old (0: now)."""
