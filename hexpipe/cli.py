@@ -277,10 +277,22 @@ def eval_cmd(
     hysteresis: int | None = typer.Option(
         None, "--hysteresis", min=1, max=500,
         help="Consistent decisions before a switch (default: the classifier's)."),
+    video: Path | None = typer.Option(None, "--video", help="Render the episode(s) to this "
+                                      ".mp4 or .gif (follow camera, 320x240, 25 fps)."),
+    video_episodes: int = typer.Option(1, "--video-episodes", help="How many episodes (the "
+                                       "first N, one after the other) --video renders."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
     from hexpipe.stages import eval as stage
+
+    if video is not None:  # before mujoco is imported: it picks its GL backend then
+        from hexpipe.analysis.video import check_path, prefer_headless_gl
+
+        prefer_headless_gl()
+        check_path(video)
+        if policies is not None or classifier is not None:
+            fail("--video is not supported with policy switching yet; drop --video")
 
     options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s,
                            "--hysteresis": hysteresis})
@@ -311,7 +323,8 @@ def eval_cmd(
                    f"delay mean {m['boundary_delay_s']['mean']} s")
         return
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
-                  sensors=sensors, start=start, sensing=sensing, config=config)
+                  sensors=sensors, start=start, sensing=sensing, config=config, video=video,
+                  video_episodes=video_episodes)
     ttt = m.get("time_to_target_speed_s")
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral (2 m) "
@@ -323,6 +336,10 @@ def eval_cmd(
                    f"{seg['episodes']}, speed "
                    + (f"{speed:.3f} m/s" if speed is not None else "-")
                    + f", falls {seg['falls']}")
+    if "video" in m:
+        v = m["video"]
+        typer.echo(f"video: {v['path']} ({v['frames']} frames, {v['size'][0]}x{v['size'][1]} at "
+                   f"{v['fps']:g} fps, first {v['episodes']} episode(s), {v['bytes'] / 1e6:.2f} MB)")
 
 # ---- end section: sim env / randomize / eval -------------------------------------------------
 

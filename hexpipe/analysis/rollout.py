@@ -99,10 +99,11 @@ def _load_sb3(zip_path: Path):
 
 
 def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, params=None,
-                start: str | None = None):
+                start: str | None = None, video=None):
     """One deterministic episode; returns an analysis.Trajectory at the policy rate.
     `params`: a fixed physical parameter set for the episode (None: the env's own);
-    `start`: "walking" | "standing" (None: the env's own choice)."""
+    `start`: "walking" | "standing" (None: the env's own choice); `video`: an
+    `analysis.video.EpisodeVideo` that renders the episode (it reads the sim, changes nothing)."""
     from hexpipe.analysis.trajectory import from_truth_samples
     from hexpipe.guards import check_physics
 
@@ -115,6 +116,8 @@ def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, 
     u = env.unwrapped
     samples = [u.truth()]
     rewards = [0.0]
+    if video is not None:
+        video.begin(env, f"seed {terrain_seed}")
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
     done, info = False, {"fell": False}
     while not done:
@@ -124,6 +127,8 @@ def run_episode(env, policy: LoadedPolicy, seed: int, terrain_seed: int | None, 
         samples.append(u.truth())
         rewards.append(float(reward))
         done = term or trunc
+        if video is not None:
+            video.step(env)
 
     return from_truth_samples(samples, rewards, info["fell"], u.model,
                               {"seed": seed, "terrain_seed": terrain_seed})

@@ -15,6 +15,11 @@ Protocol options:
 - `config`: a training config (a run's or model's config.yaml, or a --config file) whose env
   section the episodes use instead of the policy's own: e.g. the open-loop CPG under a
   policy's reward weights, so the rewards compare.
+
+Video: `video` (a .mp4 or .gif path) renders the first `video_episodes` episodes, one after
+the other, into one file with a follow camera (hexpipe.analysis.video), at `video_fps` frames
+per second of sim time and `video_size` pixels; the renderer only reads the sim, so the
+metrics are the same with and without it. metrics.json then records the video under `video`.
 """
 
 from __future__ import annotations
@@ -34,10 +39,15 @@ SENSING = {"robot": {"bus": "lx115200", "lin_vel_source": "estimated"},
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float | None = None, progress: bool = True,
         params: Path | None = None, sensors: str | None = None, start: str = "walking",
-        sensing: str | None = None, config: Path | None = None) -> dict:
+        sensing: str | None = None, config: Path | None = None, video: Path | None = None,
+        video_episodes: int = 1, video_fps: float | None = None,
+        video_size: tuple[int, int] | None = None) -> dict:
     from hexpipe.stages import eval_course
 
     if eval_course.is_course_terrain(terrain):  # a mixed-terrain course (issue 14)
+        if video is not None:
+            raise HexpipeError("--video is not supported on a course yet; evaluate a single "
+                               "terrain to render one")
         if start != "walking" or sensing is not None or config is not None:
             raise HexpipeError("eval on a course supports --start walking only and neither "
                                "--sensing nor --config; drop them or evaluate a single terrain")
@@ -70,6 +80,14 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     if not 0 <= seed < 2**32 - episodes:
         raise HexpipeError(f"--seed = {seed} is out of range; allowed: 0 .. 2^32-1 (minus "
                            "--episodes)")
+    if video is not None:
+        from hexpipe.analysis import video as vid
+
+        video = vid.check_path(video)
+        if not 1 <= video_episodes <= episodes:
+            raise HexpipeError(f"--video-episodes must be in 1 .. --episodes ({episodes}), got "
+                               f"{video_episodes}")
+        vid.check_gl()
     from hexpipe.guards import route_mujoco_warnings
 
     route_mujoco_warnings()
@@ -104,14 +122,26 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     env = gym.make(env_id, config=env_cfg, max_episode_steps=int(round(
         env_cfg.episode_s / env_cfg.control.policy_dt_s)))
     trajectories, per_episode = [], []
+    from contextlib import ExitStack
+
     from rich.progress import Progress
 
-    with Progress(disable=not progress, transient=True) as bar:
+    with ExitStack() as stack:
+        bar = stack.enter_context(Progress(disable=not progress, transient=True))
         task = bar.add_task(f"eval {terrain} ({loaded.source})", total=episodes)
+        recorder = None
+        if video is not None:
+            writer = stack.enter_context(vid.VideoWriter(video, video_fps or vid.DEFAULT_FPS))
+            frames = bar.add_task(f"video {video.name}", total=int(
+                video_episodes * env_cfg.episode_s * writer.fps) + video_episodes)
+            recorder = vid.EpisodeVideo(writer, video_size or vid.DEFAULT_SIZE,
+                                        title=f"{terrain} {'open loop' if open_loop else 'policy'}",
+                                        on_frame=lambda: bar.advance(frames))
+            stack.callback(recorder.close)
         for k in range(episodes):
             traj = run_episode(env, loaded, seed=seed + k,
                                terrain_seed=EVAL_TERRAIN_SEED_BASE + seed + k, params=fixed,
-                               start=start)
+                               start=start, video=recorder if k < video_episodes else None)
             trajectories.append(traj)
             per_episode.append({**trajectory_metrics(traj, v_tar_mps=env_cfg.v_tar_mps),
                                 "terrain_seed": EVAL_TERRAIN_SEED_BASE + seed + k})
@@ -123,6 +153,10 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
                "open_loop": open_loop, "seed": seed, "start": start, "sensing": sensing,
                "per_episode": per_episode,
                "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
+    if video is not None:
+        metrics["video"] = {"path": str(video), "episodes": video_episodes,
+                            "frames": writer.frames, "fps": writer.fps,
+                            "size": list(writer.size), "bytes": video.stat().st_size}
     from hexpipe.atomic import write_text_atomic
 
     write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2, default=float))
