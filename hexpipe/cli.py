@@ -749,8 +749,15 @@ def compare_cmd(
                                      help="Run --policy in sim over the log's time span and "
                                           "compare the two runs (instead of the replay)."),
     policy: Path | None = typer.Option(None, "--policy", help="policy.onnx for --closed-loop."),
+    video: Path | None = typer.Option(None, "--video", help="Render the two sides side by "
+                                      "side (log left, sim right) to this .mp4 or .gif."),
 ) -> None:
     """Replay a robot log through the sim and report sim vs real (or compare two logs)."""
+    if video is not None:  # before mujoco is imported: it picks its GL backend then
+        from hexpipe.analysis.video import check_path, prefer_headless_gl
+
+        prefer_headless_gl()
+        check_path(video)
     from hexpipe import options
     from hexpipe.atomic import check_writable_parent
     from hexpipe.stages.compare import CompareConfig, run
@@ -777,7 +784,7 @@ def compare_cmd(
         fail("--closed-loop needs --policy policy.onnx (the policy to run in sim)")
     if policy is not None and not closed_loop:
         fail("--policy is used with --closed-loop; add --closed-loop or drop --policy")
-    metrics = run(cfg, progress=sys.stderr.isatty())
+    metrics = run(cfg, progress=sys.stderr.isatty(), video=video)
     a, b = ("a", "b") if (log_b or closed_loop) else ("real", "sim")
     for issue in metrics.get("input", {}).get("issues", []):  # clock trouble: say it here
         if issue.get("kind") in ("out_of_order", "duplicate_stamps", "bad_stamps", "gap"):
@@ -797,6 +804,11 @@ def compare_cmd(
         fb = "-" if vb is None else f"{vb:.4g}"
         typer.echo(f"{name}: {a} {fa}, {b} {fb}")
     typer.echo(f"report: {out / 'report.html'}  (metrics: {out / 'metrics.json'})")
+    if video is not None:
+        v = metrics["input"]["video"]
+        typer.echo(f"video: {v['path']} ({v['frames']} frames at {v['fps']:g} fps, {v['left']} "
+                   f"left, {v['right']} right; base of {v['left']}: {v['base'][0]}; "
+                   f"{v['bytes'] / 1e6:.2f} MB)")
 # ---- end section: compare --------------------------------------------------------------------
 
 # ---- section: calibrate (issue 12) -----------------------------------------------------------

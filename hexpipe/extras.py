@@ -3,7 +3,7 @@
 The base install (`pip install hexpipe`) is the on-robot runtime. Simulation, training and log
 tooling are extras (pyproject.toml):
     sim    mujoco, gymnasium, scipy, pillow, matplotlib   build-terrain preview, eval,
-                                                run --backend sim, compare + logs, demo + logs
+           imageio, imageio-ffmpeg (--video)    run --backend sim, compare + logs, demo + logs
     train  torch, stable-baselines3, tensorboard, onnx   train, export
     logs   rosbags, mcap-ros2-support, matplotlib, jsonschema   ROS bags, plots, export-log
     all    sim + train + logs;  dev  pytest, ruff, build
@@ -22,6 +22,8 @@ PROVIDERS = {
     "gymnasium": ("sim", "gymnasium"),
     "scipy": ("sim", "scipy"),
     "PIL": ("sim", "pillow"),
+    "imageio": ("sim", "imageio"),  # --video
+    "imageio_ffmpeg": ("sim", "imageio-ffmpeg"),
     "torch": ("train", "torch"),
     "stable_baselines3": ("train", "stable-baselines3"),
     "tensorboard": ("train", "tensorboard"),

@@ -9,6 +9,12 @@ or `--params` (hexpipe.analysis.replay) -> align by cross-correlation and compar
 (hexpipe.analysis.comparison) -> figures + report.html + metrics.json (hexpipe.analysis.report).
 Nothing is written until everything has been computed, so a failure leaves no partial output.
 Every field of metrics.json is described in docs/compare.md.
+
+`video` (a .mp4 or .gif path): the two sides rendered side by side (left: the log, right: the
+sim), kinematically from each side's joint angles and attitude (a real log: the logged joint
+positions and the IMU attitude); the base position is the side's own where it has one (sim
+recordings carry ground truth), else the other side's (a real log has none: the real robot is
+drawn where the sim replay is). See hexpipe.analysis.video.render_pair.
 """
 
 from __future__ import annotations
@@ -87,8 +93,9 @@ def _move_time_s(cfg: CompareConfig, log, prepared) -> float:
 class _Progress:
     """rich progress bar for the replay (silent when not asked for)."""
 
-    def __init__(self, enabled: bool) -> None:
+    def __init__(self, enabled: bool, what: str = "replaying through sim") -> None:
         self.enabled = enabled
+        self.what = what
         self._bar = self._task = None
 
     def __enter__(self):
@@ -97,7 +104,7 @@ class _Progress:
 
             self._bar = Progress(transient=True)
             self._bar.__enter__()
-            self._task = self._bar.add_task("replaying through sim", total=1.0)
+            self._task = self._bar.add_task(self.what, total=1.0)
         return self
 
     def update(self, done: int, total: int) -> None:
@@ -153,11 +160,18 @@ def resolve_terrain(cfg: CompareConfig, warn=None) -> CompareConfig:
     return replace(cfg, terrain=terrain, seed=seed if seed is not None else cfg.seed)
 
 
-def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
-    """Run one comparison; writes metrics.json, config.json, report.html and PNGs to cfg.out.
+def run(cfg: CompareConfig, progress: bool = False, warn=None,
+        video: str | Path | None = None) -> dict:
+    """Run one comparison; writes metrics.json, config.json, report.html and PNGs to cfg.out
+    (and the side-by-side `video`, when given).
 
     Returns the metrics dict (also with "timing_s" under "input")."""
     t_start = time.perf_counter()
+    if video is not None:  # bad path or no GL: one line before the replay, not after
+        from hexpipe.analysis import video as vid
+
+        video = vid.check_path(video)
+        vid.check_gl()
     resolved = {"cfg": cfg if cfg.log_b is not None else None}
 
     def after_read(c: CompareConfig) -> CompareConfig:
@@ -180,6 +194,10 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
     out = Path(cfg.out)
     if out.exists() and not out.is_dir():
         raise HexpipeError(f"--out {out} is a file; give a directory for the report")
+    if video is not None:
+        t = time.perf_counter()
+        metrics["input"]["video"] = _render_video(cfg, pair, labels, video, progress)
+        timing["video"] = time.perf_counter() - t
     t = time.perf_counter()
     from hexpipe.analysis.report import write_figures, write_html
 
@@ -203,6 +221,27 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
     write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2) + "\n")
     (out / "config.json").write_text(jsonio.dumps(_jsonable(asdict(cfg)), indent=2) + "\n")
     return metrics
+
+
+def _render_video(cfg: CompareConfig, pair, labels, path: Path, progress: bool) -> dict:
+    """The aligned pair side by side on the comparison's terrain (see the module docstring)."""
+    from hexpipe.analysis.replay import load_replay_model
+    from hexpipe.analysis.video import render_pair
+
+    params = None
+    if cfg.params:
+        from hexpipe.sim.params import load_params
+
+        params = load_params(cfg.params)
+    with tempfile.TemporaryDirectory(prefix="hexpipe-scene-") as tmp:
+        try:
+            model, _ = load_replay_model(cfg.terrain, cfg.seed, Path(tmp), params)
+        except HexpipeError as exc:
+            raise HexpipeError(f"--video: cannot build the scene to render ({exc})") from None
+    with _Progress(progress, "rendering video") as bar:
+        info = render_pair(model, pair, labels, path, progress=bar.update)
+    return {"path": str(path), **info, "bytes": path.stat().st_size,
+            "left": labels[0], "right": labels[1]}
 
 
 def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool, after_read=None):
