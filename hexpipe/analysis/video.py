@@ -55,9 +55,19 @@ def prefer_headless_gl() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+_GL_OK = False
+
+
 def check_gl() -> None:
-    """Render one tiny frame; a GL backend that does not work becomes one line naming the fix."""
+    """Render one tiny frame; a GL backend that does not work becomes one line naming the fix
+    (checked once per process)."""
+    global _GL_OK
+    if _GL_OK:
+        return
+    import warnings
+
     try:
+        warnings.filterwarnings("ignore", module="glfw")  # GLFWError warnings: no display
         import mujoco
 
         model = mujoco.MjModel.from_xml_string(
@@ -77,6 +87,7 @@ def check_gl() -> None:
         raise HexpipeError(f"cannot render video: the GL backend (MUJOCO_GL="
                            f"{os.environ.get('MUJOCO_GL', 'unset')}) renders black frames; "
                            f"{GL_HINT}")
+    _GL_OK = True
 
 
 class VideoWriter:
@@ -96,6 +107,7 @@ class VideoWriter:
         frame = np.ascontiguousarray(frame, dtype=np.uint8)
         if self.size is None:
             self.size = (frame.shape[1], frame.shape[0])
+            self.path.parent.mkdir(parents=True, exist_ok=True)
             if self.kind == "mp4":
                 import imageio.v2 as imageio
 
