@@ -295,7 +295,7 @@ def eval_cmd(
             fail("--video is not supported with policy switching yet; drop --video")
 
     options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s,
-                           "--hysteresis": hysteresis})
+                           "--hysteresis": hysteresis, "--video-episodes": video_episodes})
     if out is not None:
         from hexpipe.atomic import check_writable_parent
 

@@ -58,7 +58,8 @@ def main() -> None:
            "the same seeds, sensing and reward weights: `--config <model>/config.yaml`), "
            "`learning_curve.png`, `evaluations.csv`, and `policy.onnx` (`hexpipe export`, parity "
            "checked) for the robot.", "",
-           "Ship a run: `bash scripts/ship_model.sh runs/<run> <terrain>`; regenerate this page: "
+           "Ship a run: `bash scripts/ship_model.sh runs/<run> <terrain>`; regenerate the clips "
+           "(`walk.gif`): `MUJOCO_GL=egl .venv/bin/python scripts/model_clips.py`, then this page: "
            "`.venv/bin/python scripts/models_readme.py`. Time to v_tar: the first time the "
            "forward speed (0.5 s centred mean) is within 10 % of v_tar and stays there for 1 s. "
            "At ~0.1 m/s a 20 s episode travels about 2 m, so the first-2-m lateral deviation "
@@ -88,7 +89,13 @@ def main() -> None:
         bus = env.get("sensors", {}).get("bus", "ideal")
         preset = env.get("sensors", {}).get("preset", "train")
         lam = env.get("reward", {})
-        out += [f"## {model.name}", "",
+        out += [f"## {model.name}", ""]
+        if (model / "walk.gif").is_file():  # scripts/model_clips.py
+            out += [f"![{model.name} policy walking]({model.name}/walk.gif)", "",
+                    f"`{model.name}/walk.gif`: the policy on held-out terrain seed 900000, "
+                    "robot sensing, walking start (`scripts/model_clips.py`; any episode: "
+                    "`hexpipe eval ... --video walk.mp4`).", ""]
+        out += [
                 f"- trained with: `{cmd}`{kept} ({cfg['algo'].upper()} + {cfg['controller']}, seed "
                 f"{cfg['seed']}, {cfg['steps']} env steps, domain randomization "
                 f"{'on' if env.get('randomization', {}).get('enabled') else 'off'}, body velocity "
