@@ -1,6 +1,6 @@
 """Write models/<terrain>/walk.gif: a few seconds of each shipped policy walking, for
-models/README.md (GitHub shows GIFs inline). Run it after reshipping a model, then
-`scripts/models_readme.py`.
+models/README.md (GitHub shows GIFs inline), and walk.json beside it (frames, size, the
+policy's sha256). Run it after reshipping a model, then `scripts/models_readme.py`.
 
 Each clip is `hexpipe eval --policy models/<terrain> --episodes 1 --sensing robot --episode-s
 SECONDS --video models/<terrain>/walk.gif`: the first held-out terrain seed (900000), nominal
@@ -14,6 +14,7 @@ Usage: MUJOCO_GL=egl .venv/bin/python scripts/model_clips.py [--models models] [
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import tempfile
@@ -47,7 +48,13 @@ def make_clip(model: Path, seconds: float, fps: float, size: tuple[int, int],
         m = stage.run(model.name, model, False, episodes=1, seed=0, out=Path(tmp),
                       episode_s=seconds, progress=sys.stderr.isatty(), sensing="robot",
                       video=model / name, video_fps=fps, video_size=size)
-    return {**m["video"], "wall_s": time.perf_counter() - t,
+    record = {**m["video"], "path": f"{model.name}/{name}", "episode_s": seconds,
+              "terrain_seed": m["per_episode"][0]["terrain_seed"], "sensing": "robot",
+              "start": "walking", "policy": Path(m["policy"]).name,
+              "policy_sha256": m["policy_sha256"]}
+    # beside the clip: which policy it shows (tests/test_video.py refuses a stale clip)
+    (model / (Path(name).stem + ".json")).write_text(json.dumps(record, indent=2) + "\n")
+    return {**record, "wall_s": time.perf_counter() - t,
             "mean_forward_speed": m["mean_forward_speed"]}
 
 

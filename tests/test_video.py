@@ -180,3 +180,59 @@ def test_compare_video_cli(gait_logs, tmp_path):
     v = m["input"]["video"]
     frames = iio.imread(tmp_path / "cmp.mp4")
     assert frames.shape[1:3] == (240, 640) and len(frames) == v["frames"]
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _shipped() -> list[Path]:
+    return sorted(p for p in (REPO / "models").iterdir() if (p / "policy.zip").is_file())
+
+
+def test_shipped_models_carry_a_small_clip_shown_in_the_readme():
+    readme = (REPO / "models" / "README.md").read_text()
+    assert _shipped()
+    for model in _shipped():
+        gif = model / "walk.gif"
+        assert gif.is_file(), f"{gif}: run scripts/model_clips.py"
+        assert gif.stat().st_size < 1_000_000, gif
+        frames = iio.imread(gif)
+        assert frames.shape[1:3] == (240, 320) and len(frames) >= 20, gif
+        assert f"]({model.name}/walk.gif)" in readme, model.name
+        record = json.loads((model / "walk.json").read_text())
+        from hexpipe.hashing import sha256_file
+
+        assert record["policy_sha256"] == sha256_file(model / "policy.zip"), (
+            f"{gif} shows an older policy: run scripts/model_clips.py --terrain {model.name}")
+        assert record["frames"] == len(frames) and record["bytes"] == gif.stat().st_size
+
+
+def _clips_script():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("model_clips", REPO / "scripts" / "model_clips.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_model_clips_script_bad_input():
+    clips = _clips_script()
+    for argv, needle in ((["--size", "big"], "WIDTHxHEIGHT"), (["--fps", "0"], "--fps"),
+                         (["--terrain", "moon"], "moon")):
+        with pytest.raises(SystemExit, match=needle):
+            clips.main(["--models", str(REPO / "models"), *argv])
+
+
+@pytest.mark.slow  # loads an SB3 policy (torch): ~15 s
+def test_model_clips_script_writes_a_clip(tmp_path):
+    import shutil
+
+    model = tmp_path / "rocky"
+    model.mkdir()
+    for name in ("policy.zip", "config.yaml"):
+        shutil.copy(REPO / "models" / "rocky" / name, model / name)
+    _clips_script().main(["--models", str(tmp_path), "--seconds", "0.4", "--fps", "5",
+                          "--size", "64x48"])
+    assert iio.imread(model / "walk.gif").shape[:3] == (3, 48, 64)
+    assert json.loads((model / "walk.json").read_text())["frames"] == 3
