@@ -305,7 +305,9 @@ def eval_cmd(
     from hexpipe.stages.eval_course import default_episode_s
 
     wall_s = episode_s if episode_s is not None else default_episode_s(terrain, 0.1)
-    guards.set_wall_limit(60 + 6.0 * episodes * wall_s,
+    # --video: ~60 ms a frame measured (benchmarks/bench_video.py, load 8); 0.5 s allowed.
+    film_s = 0.5 * 25 * video_episodes * wall_s if video is not None else 0.0
+    guards.set_wall_limit(60 + 6.0 * episodes * wall_s + film_s,
                           f"eval of {episodes} x {wall_s:g} s episodes ran past its limit")
     if policies is not None or classifier is not None:  # policy switching (issue 14b)
         if policies is None or classifier is None or policy is not None or open_loop:
@@ -751,6 +753,8 @@ def compare_cmd(
     policy: Path | None = typer.Option(None, "--policy", help="policy.onnx for --closed-loop."),
     video: Path | None = typer.Option(None, "--video", help="Render the two sides side by "
                                       "side (log left, sim right) to this .mp4 or .gif."),
+    video_s: float | None = typer.Option(None, "--video-s", help="Render only the first "
+                                         "SECONDS of the aligned pair [default: all of it]."),
 ) -> None:
     """Replay a robot log through the sim and report sim vs real (or compare two logs)."""
     if video is not None:  # before mujoco is imported: it picks its GL backend then
@@ -764,7 +768,9 @@ def compare_cmd(
 
     options.check("compare", {"--seed": seed, "--grid-hz": grid_hz, "--max-lag-s": max_lag,
                               "--v-tar": v_tar, "--move-time-s": move_time,
-                              "--imu-offset-s": imu_offset})
+                              "--imu-offset-s": imu_offset, "--video-s": video_s})
+    if video_s is not None and video is None:
+        fail("--video-s limits --video; add --video FILE or drop --video-s")
     check_writable_parent(out / "metrics.json", "--out")
     from hexpipe import guards
 
@@ -772,7 +778,10 @@ def compare_cmd(
     # (measured on `run` recordings); the replay runs faster than real time, so 5 s per 50 kB.
     size = sum(p.stat().st_size for lg in (log, log_b) if lg is not None and lg.exists()
                for p in ([lg] if lg.is_file() else lg.rglob("*")) if p.is_file())
-    guards.set_wall_limit(300 + 5.0 * size / 50_000,
+    # --video: 2 panels x 25 frames per second of log, ~60 ms a render; 0.5 s allowed.
+    film_s = 0.0 if video is None else 0.5 * 2 * 25 * (
+        min(video_s, size / 50_000) if video_s is not None else size / 50_000)
+    guards.set_wall_limit(300 + 5.0 * size / 50_000 + film_s,
                           f"compare of {size / 1e6:.1f} MB of logs ran past its limit")
     cfg = CompareConfig(
         log=str(log), log_b=str(log_b) if log_b else None, out=str(out), terrain=terrain,
@@ -784,7 +793,7 @@ def compare_cmd(
         fail("--closed-loop needs --policy policy.onnx (the policy to run in sim)")
     if policy is not None and not closed_loop:
         fail("--policy is used with --closed-loop; add --closed-loop or drop --policy")
-    metrics = run(cfg, progress=sys.stderr.isatty(), video=video)
+    metrics = run(cfg, progress=sys.stderr.isatty(), video=video, video_s=video_s)
     a, b = ("a", "b") if (log_b or closed_loop) else ("real", "sim")
     for issue in metrics.get("input", {}).get("issues", []):  # clock trouble: say it here
         if issue.get("kind") in ("out_of_order", "duplicate_stamps", "bad_stamps", "gap"):

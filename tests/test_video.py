@@ -157,6 +157,9 @@ def test_render_pair_side_by_side_and_base_sources(gait_logs, tmp_path):
     assert frames.shape[1:3] == (60, 160) and len(frames) == info["frames"]
     assert info["frames"] == int(np.floor(real_a.duration_s * 10 + 1e-9)) + 1
     assert info["base"][0].startswith("the other side's") and info["base"][1] == "its own position"
+    short = vid.render_pair(model, (real_a, sim_a), ("real", "sim"), tmp_path / "short.mp4",
+                            fps=10, size=(80, 60), max_s=0.5)
+    assert short["frames"] == 6 and len(iio.imread(tmp_path / "short.mp4")) == 6
     # same joints and attitude, same base: both panels show the same robot
     left, right = frames[-1][:, :80].astype(int), frames[-1][:, 80:].astype(int)
     assert np.abs(left[18:] - right[18:]).mean() < 8  # below the captions
@@ -173,13 +176,13 @@ def test_compare_video_bad_extension_is_one_line(gait_logs, tmp_path):
 def test_compare_video_cli(gait_logs, tmp_path):
     out = tmp_path / "cmp"
     r = hexpipe_cli("compare", str(gait_logs["truth"]), "--terrain", "flat", "--out", str(out),
-                    "--video", str(tmp_path / "cmp.mp4"))
+                    "--video", str(tmp_path / "cmp.mp4"), "--video-s", "0.5")
     assert r.returncode == 0, r.stderr
     assert "video:" in r.stdout and "its own position" in r.stdout
     m = json.loads((out / "metrics.json").read_text())
     v = m["input"]["video"]
     frames = iio.imread(tmp_path / "cmp.mp4")
-    assert frames.shape[1:3] == (240, 640) and len(frames) == v["frames"]
+    assert frames.shape[1:3] == (240, 640) and len(frames) == v["frames"] == 13
 
 
 REPO = Path(__file__).resolve().parents[1]

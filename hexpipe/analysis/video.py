@@ -308,10 +308,11 @@ def base_sources(trajs: Sequence) -> list[str]:
 
 def render_pair(model, trajs: Sequence, labels: Sequence[str], path: str | Path,
                 fps: float = DEFAULT_FPS, size: tuple[int, int] = DEFAULT_SIZE,
-                progress: Callable[[int, int], None] | None = None) -> dict:
+                progress: Callable[[int, int], None] | None = None,
+                max_s: float | None = None) -> dict:
     """Two trajectories side by side (left: trajs[0]), each with its own follow camera,
-    rendered kinematically from joint angles, attitude and base position (`base_sources`).
-    Returns {"frames", "fps", "size", "base"}."""
+    rendered kinematically from joint angles, attitude and base position (`base_sources`);
+    the first `max_s` seconds (None: all). Returns {"frames", "fps", "size", "base"}."""
     import mujoco
 
     from hexpipe.analysis.replay import _ModelIndex
@@ -333,7 +334,8 @@ def render_pair(model, trajs: Sequence, labels: Sequence[str], path: str | Path,
     joints = [_hold_finite(t.joint_pos_rad[:n], d.qpos[ix.qadr]) if t.joint_pos_rad is not None
               else np.tile(d.qpos[ix.qadr], (n, 1)) for t, d in zip(trajs, data)]
     t_s = np.asarray(trajs[0].t_s[:n], dtype=float) - float(trajs[0].t_s[0])
-    frame_t = np.arange(0.0, t_s[-1] + 1e-9, 1.0 / fps)
+    end_s = t_s[-1] if max_s is None else min(t_s[-1], max_s)
+    frame_t = np.arange(0.0, end_s + 1e-9, 1.0 / fps)
     picks = np.clip(np.searchsorted(t_s, frame_t - 1e-9), 0, n - 1)
     renderer = SceneRenderer(model, size)
     cameras = [FollowCamera() for _ in trajs]

@@ -161,9 +161,9 @@ def resolve_terrain(cfg: CompareConfig, warn=None) -> CompareConfig:
 
 
 def run(cfg: CompareConfig, progress: bool = False, warn=None,
-        video: str | Path | None = None) -> dict:
+        video: str | Path | None = None, video_s: float | None = None) -> dict:
     """Run one comparison; writes metrics.json, config.json, report.html and PNGs to cfg.out
-    (and the side-by-side `video`, when given).
+    (and the side-by-side `video`, when given: its first `video_s` seconds, default all).
 
     Returns the metrics dict (also with "timing_s" under "input")."""
     t_start = time.perf_counter()
@@ -196,7 +196,7 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None,
         raise HexpipeError(f"--out {out} is a file; give a directory for the report")
     if video is not None:
         t = time.perf_counter()
-        metrics["input"]["video"] = _render_video(cfg, pair, labels, video, progress)
+        metrics["input"]["video"] = _render_video(cfg, pair, labels, video, progress, video_s)
         timing["video"] = time.perf_counter() - t
     t = time.perf_counter()
     from hexpipe.analysis.report import write_figures, write_html
@@ -223,7 +223,8 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None,
     return metrics
 
 
-def _render_video(cfg: CompareConfig, pair, labels, path: Path, progress: bool) -> dict:
+def _render_video(cfg: CompareConfig, pair, labels, path: Path, progress: bool,
+                  max_s: float | None = None) -> dict:
     """The aligned pair side by side on the comparison's terrain (see the module docstring)."""
     from hexpipe.analysis.replay import load_replay_model
     from hexpipe.analysis.video import render_pair
@@ -239,7 +240,7 @@ def _render_video(cfg: CompareConfig, pair, labels, path: Path, progress: bool) 
         except HexpipeError as exc:
             raise HexpipeError(f"--video: cannot build the scene to render ({exc})") from None
     with _Progress(progress, "rendering video") as bar:
-        info = render_pair(model, pair, labels, path, progress=bar.update)
+        info = render_pair(model, pair, labels, path, progress=bar.update, max_s=max_s)
     return {"path": str(path), **info, "bytes": path.stat().st_size,
             "left": labels[0], "right": labels[1]}
 
