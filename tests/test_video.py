@@ -28,7 +28,7 @@ def _eval(tmp_path: Path, name: str, **kw) -> dict:
     from hexpipe.stages import eval as stage
 
     return stage.run("flat", None, True, episodes=2, seed=0, out=tmp_path / name,
-                     episode_s=0.4, progress=False, **kw)
+                     episode_s=kw.pop("episode_s", 0.4), progress=False, **kw)
 
 
 def test_eval_video_frames_and_size(tmp_path):
@@ -90,6 +90,13 @@ def test_eval_video_bad_path_is_one_line(tmp_path, video, needle):
                     "--video", str(tmp_path / video))
     assert r.returncode == 2 and needle in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "e").exists()
+
+
+def test_long_gif_is_refused_before_rendering(tmp_path):
+    with pytest.raises(HexpipeError, match="use .mp4"):
+        _eval(tmp_path, "e", episode_s=20.0, video=tmp_path / "w.gif", video_episodes=2)
+    assert not (tmp_path / "e").exists()
+    vid.check_frames(tmp_path / "w.mp4", 10**6)  # MP4 streams: no limit
 
 
 def test_check_path():

@@ -29,6 +29,7 @@ import numpy as np
 from hexpipe.errors import HexpipeError
 
 FORMATS = {".mp4": "mp4", ".gif": "gif"}
+GIF_MAX_FRAMES = 750  # a GIF is assembled in memory (~0.23 MB a 320x240 frame): 30 s at 25 fps
 DEFAULT_FPS = 25.0
 DEFAULT_SIZE = (320, 240)  # (width, height) [px] of one panel
 GL_HINT = ("set MUJOCO_GL=egl (needs libEGL: Mesa or a GPU driver) or MUJOCO_GL=osmesa "
@@ -90,6 +91,13 @@ def check_gl() -> None:
     _GL_OK = True
 
 
+def check_frames(path: Path, frames: int) -> None:
+    """Refuse (one line) a GIF of more frames than GIF_MAX_FRAMES before rendering it."""
+    if FORMATS.get(Path(path).suffix.lower()) == "gif" and frames > GIF_MAX_FRAMES:
+        raise HexpipeError(f"{path}: a GIF of {frames} frames is too long (at most "
+                           f"{GIF_MAX_FRAMES}, 30 s at 25 fps); render fewer seconds or use .mp4")
+
+
 class VideoWriter:
     """Frames (H, W, 3) uint8 -> `path` (.mp4 or .gif), renamed into place on `close()`."""
 
@@ -119,6 +127,7 @@ class VideoWriter:
         if self.kind == "mp4":
             self._mp4.append_data(frame)
         else:
+            check_frames(self.path, self.frames + 1)
             self._gif.append(frame)
         self.frames += 1
 
@@ -337,6 +346,7 @@ def render_pair(model, trajs: Sequence, labels: Sequence[str], path: str | Path,
     end_s = t_s[-1] if max_s is None else min(t_s[-1], max_s)
     frame_t = np.arange(0.0, end_s + 1e-9, 1.0 / fps)
     picks = np.clip(np.searchsorted(t_s, frame_t - 1e-9), 0, n - 1)
+    check_frames(Path(path), len(picks))
     renderer = SceneRenderer(model, size)
     cameras = [FollowCamera() for _ in trajs]
     try:

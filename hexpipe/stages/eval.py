@@ -87,6 +87,8 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
         if not 1 <= video_episodes <= episodes:
             raise HexpipeError(f"--video-episodes must be in 1 .. --episodes ({episodes}), got "
                                f"{video_episodes}")
+        vid.check_frames(video, int(video_episodes * (episode_s * (video_fps or vid.DEFAULT_FPS)
+                                                      + 1)))
         vid.check_gl()
     from hexpipe.guards import route_mujoco_warnings
 
