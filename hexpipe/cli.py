@@ -755,6 +755,8 @@ def compare_cmd(
                                       "side (log left, sim right) to this .mp4 or .gif."),
     video_s: float | None = typer.Option(None, "--video-s", help="Render only the first "
                                          "SECONDS of the aligned pair [default: all of it]."),
+    video_layout: str = typer.Option("side", "--video-layout", help="side (two panels) or "
+                                     "ghost (the sim as a translucent robot over the log's)."),
 ) -> None:
     """Replay a robot log through the sim and report sim vs real (or compare two logs)."""
     if video is not None:  # before mujoco is imported: it picks its GL backend then
@@ -793,7 +795,8 @@ def compare_cmd(
         fail("--closed-loop needs --policy policy.onnx (the policy to run in sim)")
     if policy is not None and not closed_loop:
         fail("--policy is used with --closed-loop; add --closed-loop or drop --policy")
-    metrics = run(cfg, progress=sys.stderr.isatty(), video=video, video_s=video_s)
+    metrics = run(cfg, progress=sys.stderr.isatty(), video=video, video_s=video_s,
+                  video_layout=video_layout)
     a, b = ("a", "b") if (log_b or closed_loop) else ("real", "sim")
     for issue in metrics.get("input", {}).get("issues", []):  # clock trouble: say it here
         if issue.get("kind") in ("out_of_order", "duplicate_stamps", "bad_stamps", "gap"):
@@ -815,8 +818,9 @@ def compare_cmd(
     typer.echo(f"report: {out / 'report.html'}  (metrics: {out / 'metrics.json'})")
     if video is not None:
         v = metrics["input"]["video"]
+        where = ("left", "right") if v["layout"] == "side" else ("solid", "ghost")
         typer.echo(f"video: {v['path']} ({v['frames']} frames at {v['fps']:g} fps, {v['left']} "
-                   f"left, {v['right']} right; base of {v['left']}: {v['base'][0]}; "
+                   f"{where[0]}, {v['right']} {where[1]}; base of {v['left']}: {v['base'][0]}; "
                    f"{v['bytes'] / 1e6:.2f} MB)")
 # ---- end section: compare --------------------------------------------------------------------
 

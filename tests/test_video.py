@@ -167,6 +167,15 @@ def test_render_pair_side_by_side_and_base_sources(gait_logs, tmp_path):
     short = vid.render_pair(model, (real_a, sim_a), ("real", "sim"), tmp_path / "short.mp4",
                             fps=10, size=(80, 60), max_s=0.5)
     assert short["frames"] == 6 and len(iio.imread(tmp_path / "short.mp4")) == 6
+    ghost = vid.render_pair(model, (real_a, sim_a), ("real", "sim"), tmp_path / "ghost.gif",
+                            fps=10, size=(80, 60), max_s=0.2, layout="ghost")
+    over = iio.imread(tmp_path / "ghost.gif")
+    assert over.shape[:3] == (3, 60, 80) and ghost["layout"] == "ghost"
+    # the ghost tints the robot blue where it overlaps the solid one
+    solid = frames[0][:, :80, :3].astype(int)
+    assert (over[0][18:, :, 2].astype(int) - solid[18:, :, 2]).max() > 40
+    with pytest.raises(HexpipeError, match="layout"):
+        vid.render_pair(model, (real_a, sim_a), ("a", "b"), tmp_path / "x.mp4", layout="top")
     # same joints and attitude, same base: both panels show the same robot
     left, right = frames[-1][:, :80].astype(int), frames[-1][:, 80:].astype(int)
     assert np.abs(left[18:] - right[18:]).mean() < 8  # below the captions

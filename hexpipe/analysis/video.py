@@ -2,8 +2,9 @@
 
 - `hexpipe eval --video walk.mp4`: `EpisodeVideo` renders the evaluated episodes as they run
   (it only reads the sim's state, so the episode and its metrics are the same without it).
-- `hexpipe compare --video out.mp4`: `render_pair` draws two trajectories side by side,
-  kinematically (joint angles, attitude and base position set, `mj_kinematics`, rendered).
+- `hexpipe compare --video out.mp4`: `render_pair` draws two trajectories side by side (or
+  the second as a translucent ghost over the first), kinematically (joint angles, attitude
+  and base position set, `mj_kinematics`, rendered).
 - Formats by extension: `.mp4` (H.264 through imageio-ffmpeg's bundled ffmpeg) and `.gif`
   (Pillow through imageio). The file is written under a temporary name beside the target and
   renamed when complete, so a failure leaves no half video.
@@ -32,6 +33,8 @@ FORMATS = {".mp4": "mp4", ".gif": "gif"}
 GIF_MAX_FRAMES = 750  # a GIF is assembled in memory (~0.23 MB a 320x240 frame): 30 s at 25 fps
 DEFAULT_FPS = 25.0
 DEFAULT_SIZE = (320, 240)  # (width, height) [px] of one panel
+LAYOUTS = ("side", "ghost")  # compare --video: two panels, or the right side over the left
+GHOST_RGBA = (0.3, 0.55, 1.0, 0.4)
 GL_HINT = ("set MUJOCO_GL=egl (needs libEGL: Mesa or a GPU driver) or MUJOCO_GL=osmesa "
            "(needs libOSMesa: apt-get install libosmesa6)")
 
@@ -206,8 +209,23 @@ class SceneRenderer:
         self.option.geomgroup[STALKS_GROUP] = 1
         self._renderer = mujoco.Renderer(model, height=size[1], width=size[0])
 
-    def render(self, data, camera) -> np.ndarray:
+    def render(self, data, camera, ghost=None) -> np.ndarray:
+        """`data` from `camera`; `ghost` (a second MjData of the same model): its moving
+        bodies drawn over it, translucent blue."""
+        import mujoco
+
         self._renderer.update_scene(data, camera=camera, scene_option=self.option)
+        if ghost is not None:
+            scene = self._renderer.scene
+            first = scene.ngeom
+            mujoco.mjv_addGeoms(self.model, ghost, self.option, mujoco.MjvPerturb(),
+                                mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
+            for k in range(first, scene.ngeom):
+                geom = scene.geoms[k]
+                geom.rgba[:] = GHOST_RGBA
+                # 3 % larger: where the two robots coincide the ghost's surface lies in front
+                # (equal surfaces z-fight into a patchwork that reads as an offset)
+                geom.size[:] = np.asarray(geom.size) * 1.03
         return self._renderer.render()
 
     def close(self) -> None:
@@ -318,10 +336,15 @@ def base_sources(trajs: Sequence) -> list[str]:
 def render_pair(model, trajs: Sequence, labels: Sequence[str], path: str | Path,
                 fps: float = DEFAULT_FPS, size: tuple[int, int] = DEFAULT_SIZE,
                 progress: Callable[[int, int], None] | None = None,
-                max_s: float | None = None) -> dict:
-    """Two trajectories side by side (left: trajs[0]), each with its own follow camera,
-    rendered kinematically from joint angles, attitude and base position (`base_sources`);
-    the first `max_s` seconds (None: all). Returns {"frames", "fps", "size", "base"}."""
+                max_s: float | None = None, layout: str = "side") -> dict:
+    """Two trajectories side by side (layout "side", left: trajs[0]), each with its own
+    follow camera, or trajs[1] as a translucent ghost over trajs[0] ("ghost", the camera
+    following trajs[0]); rendered kinematically from joint angles, attitude and base position
+    (`base_sources`); the first `max_s` seconds (None: all).
+    Returns {"frames", "fps", "size", "base", "layout"}."""
+    if layout not in LAYOUTS:
+        raise HexpipeError(f"video layout {layout!r} is not allowed; use one of "
+                           f"{', '.join(LAYOUTS)}")
     import mujoco
 
     from hexpipe.analysis.replay import _ModelIndex
@@ -352,7 +375,6 @@ def render_pair(model, trajs: Sequence, labels: Sequence[str], path: str | Path,
     try:
         with VideoWriter(path, fps) as writer:
             for f, i in enumerate(picks):
-                panels = []
                 for k, d in enumerate(data):
                     d.qpos[0:3] = positions[k][i]
                     q = quats[k][i]
@@ -360,10 +382,17 @@ def render_pair(model, trajs: Sequence, labels: Sequence[str], path: str | Path,
                     d.qpos[ix.qadr] = joints[k][i]
                     mujoco.mj_kinematics(model, d)
                     mujoco.mj_camlight(model, d)
-                    cam = cameras[k].update(positions[k][i], 1.0 / fps if f else 0.0)
-                    panels.append(caption(renderer.render(d, cam),
-                                          [f"{labels[k]}  t {t_s[i]:5.2f} s"]))
-                writer.append(np.hstack(panels))
+                cams = [c.update(positions[k][i], 1.0 / fps if f else 0.0)
+                        for k, c in enumerate(cameras)]
+                if layout == "ghost":
+                    frame = caption(renderer.render(data[0], cams[0], ghost=data[1]),
+                                    [f"{labels[0]} (solid), {labels[1]} (blue ghost)  "
+                                     f"t {t_s[i]:5.2f} s"])
+                else:
+                    frame = np.hstack([caption(renderer.render(d, cams[k]),
+                                               [f"{labels[k]}  t {t_s[i]:5.2f} s"])
+                                       for k, d in enumerate(data)])
+                writer.append(frame)
                 if progress is not None:
                     progress(f + 1, len(picks))
             info = {"frames": writer.frames, "fps": fps}
@@ -371,4 +400,5 @@ def render_pair(model, trajs: Sequence, labels: Sequence[str], path: str | Path,
     finally:
         renderer.close()
     info["base"] = base_sources(trajs)
+    info["layout"] = layout
     return info

@@ -11,10 +11,11 @@ Nothing is written until everything has been computed, so a failure leaves no pa
 Every field of metrics.json is described in docs/compare.md.
 
 `video` (a .mp4 or .gif path): the two sides rendered side by side (left: the log, right: the
-sim), kinematically from each side's joint angles and attitude (a real log: the logged joint
-positions and the IMU attitude); the base position is the side's own where it has one (sim
-recordings carry ground truth), else the other side's (a real log has none: the real robot is
-drawn where the sim replay is). See hexpipe.analysis.video.render_pair.
+sim; `video_layout="ghost"`: the sim as a translucent blue robot over the log's), kinematically
+from each side's joint angles and attitude (a real log: the logged joint positions and the IMU
+attitude); the base position is the side's own where it has one (sim recordings carry ground
+truth), else the other side's (a real log has none: the real robot is drawn where the sim
+replay is). See hexpipe.analysis.video.render_pair.
 """
 
 from __future__ import annotations
@@ -161,9 +162,11 @@ def resolve_terrain(cfg: CompareConfig, warn=None) -> CompareConfig:
 
 
 def run(cfg: CompareConfig, progress: bool = False, warn=None,
-        video: str | Path | None = None, video_s: float | None = None) -> dict:
+        video: str | Path | None = None, video_s: float | None = None,
+        video_layout: str = "side") -> dict:
     """Run one comparison; writes metrics.json, config.json, report.html and PNGs to cfg.out
-    (and the side-by-side `video`, when given: its first `video_s` seconds, default all).
+    (and the `video`, when given: its first `video_s` seconds, default all; `video_layout`
+    "side" or "ghost").
 
     Returns the metrics dict (also with "timing_s" under "input")."""
     t_start = time.perf_counter()
@@ -171,6 +174,9 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None,
         from hexpipe.analysis import video as vid
 
         video = vid.check_path(video)
+        if video_layout not in vid.LAYOUTS:
+            raise HexpipeError(f"--video-layout = {video_layout!r} is not allowed; use one of "
+                               f"{', '.join(vid.LAYOUTS)}")
         vid.check_gl()
     resolved = {"cfg": cfg if cfg.log_b is not None else None}
 
@@ -196,7 +202,8 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None,
         raise HexpipeError(f"--out {out} is a file; give a directory for the report")
     if video is not None:
         t = time.perf_counter()
-        metrics["input"]["video"] = _render_video(cfg, pair, labels, video, progress, video_s)
+        metrics["input"]["video"] = _render_video(cfg, pair, labels, video, progress, video_s,
+                                                  video_layout)
         timing["video"] = time.perf_counter() - t
     t = time.perf_counter()
     from hexpipe.analysis.report import write_figures, write_html
@@ -224,7 +231,7 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None,
 
 
 def _render_video(cfg: CompareConfig, pair, labels, path: Path, progress: bool,
-                  max_s: float | None = None) -> dict:
+                  max_s: float | None = None, layout: str = "side") -> dict:
     """The aligned pair side by side on the comparison's terrain (see the module docstring)."""
     from hexpipe.analysis.replay import load_replay_model
     from hexpipe.analysis.video import render_pair
@@ -240,7 +247,8 @@ def _render_video(cfg: CompareConfig, pair, labels, path: Path, progress: bool,
         except HexpipeError as exc:
             raise HexpipeError(f"--video: cannot build the scene to render ({exc})") from None
     with _Progress(progress, "rendering video") as bar:
-        info = render_pair(model, pair, labels, path, progress=bar.update, max_s=max_s)
+        info = render_pair(model, pair, labels, path, progress=bar.update, max_s=max_s,
+                           layout=layout)
     return {"path": str(path), **info, "bytes": path.stat().st_size,
             "left": labels[0], "right": labels[1]}
 
