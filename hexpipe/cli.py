@@ -754,7 +754,7 @@ def compare_cmd(
     video: Path | None = typer.Option(None, "--video", help="Render the two sides side by "
                                       "side (log left, sim right) to this .mp4 or .gif."),
     video_s: float | None = typer.Option(None, "--video-s", help="Render only the first "
-                                         "SECONDS of the aligned pair [default: all of it]."),
+                                         "SECONDS of the aligned pair (default: all of it)."),
     video_layout: str = typer.Option("side", "--video-layout", help="side (two panels) or "
                                      "ghost (the sim as a translucent robot over the log's)."),
 ) -> None:
