@@ -122,10 +122,10 @@ class VideoWriter:
             if self.kind == "mp4":
                 import imageio.v2 as imageio
 
-                # H.264 in yuv420p (plays everywhere) needs even sizes; 16 avoids rescaling.
+                # H.264 in yuv420p (plays everywhere) needs even sizes: imageio resizes odd ones up a pixel
                 self._mp4 = imageio.get_writer(
                     self._tmp, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
-                    pixelformat="yuv420p", quality=6, macro_block_size=8,
+                    pixelformat="yuv420p", quality=6, macro_block_size=2,
                     ffmpeg_log_level="error")
         if self.kind == "mp4":
             self._mp4.append_data(frame)
