@@ -277,13 +277,25 @@ def eval_cmd(
     hysteresis: int | None = typer.Option(
         None, "--hysteresis", min=1, max=500,
         help="Consistent decisions before a switch (default: the classifier's)."),
+    video: Path | None = typer.Option(None, "--video", help="Render the episode(s) to this "
+                                      ".mp4 or .gif (follow camera, 320x240, 25 fps)."),
+    video_episodes: int = typer.Option(1, "--video-episodes", help="How many episodes (the "
+                                       "first N, one after the other) --video renders."),
 ) -> None:
     """Evaluate a policy (or the open-loop CPG) with the paper's metrics."""
     from hexpipe import guards, options
     from hexpipe.stages import eval as stage
 
+    if video is not None:  # before mujoco is imported: it picks its GL backend then
+        from hexpipe.analysis.video import check_path, prefer_headless_gl
+
+        prefer_headless_gl()
+        check_path(video)
+        if policies is not None or classifier is not None:
+            fail("--video is not supported with policy switching yet; drop --video")
+
     options.check("eval", {"--episodes": episodes, "--seed": seed, "--episode-s": episode_s,
-                           "--hysteresis": hysteresis})
+                           "--hysteresis": hysteresis, "--video-episodes": video_episodes})
     if out is not None:
         from hexpipe.atomic import check_writable_parent
 
@@ -293,7 +305,9 @@ def eval_cmd(
     from hexpipe.stages.eval_course import default_episode_s
 
     wall_s = episode_s if episode_s is not None else default_episode_s(terrain, 0.1)
-    guards.set_wall_limit(60 + 6.0 * episodes * wall_s,
+    # --video: ~60 ms a frame measured (benchmarks/bench_video.py, load 8); 0.5 s allowed.
+    film_s = 0.5 * 25 * video_episodes * wall_s if video is not None else 0.0
+    guards.set_wall_limit(60 + 6.0 * episodes * wall_s + film_s,
                           f"eval of {episodes} x {wall_s:g} s episodes ran past its limit")
     if policies is not None or classifier is not None:  # policy switching (issue 14b)
         if policies is None or classifier is None or policy is not None or open_loop:
@@ -311,7 +325,8 @@ def eval_cmd(
                    f"delay mean {m['boundary_delay_s']['mean']} s")
         return
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
-                  sensors=sensors, start=start, sensing=sensing, config=config)
+                  sensors=sensors, start=start, sensing=sensing, config=config, video=video,
+                  video_episodes=video_episodes)
     ttt = m.get("time_to_target_speed_s")
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral (2 m) "
@@ -323,6 +338,10 @@ def eval_cmd(
                    f"{seg['episodes']}, speed "
                    + (f"{speed:.3f} m/s" if speed is not None else "-")
                    + f", falls {seg['falls']}")
+    if "video" in m:
+        v = m["video"]
+        typer.echo(f"video: {v['path']} ({v['frames']} frames, {v['size'][0]}x{v['size'][1]} at "
+                   f"{v['fps']:g} fps, first {v['episodes']} episode(s), {v['bytes'] / 1e6:.2f} MB)")
 
 # ---- end section: sim env / randomize / eval -------------------------------------------------
 
@@ -732,15 +751,28 @@ def compare_cmd(
                                      help="Run --policy in sim over the log's time span and "
                                           "compare the two runs (instead of the replay)."),
     policy: Path | None = typer.Option(None, "--policy", help="policy.onnx for --closed-loop."),
+    video: Path | None = typer.Option(None, "--video", help="Render the two sides side by "
+                                      "side (log left, sim right) to this .mp4 or .gif."),
+    video_s: float | None = typer.Option(None, "--video-s", help="Render only the first "
+                                         "SECONDS of the aligned pair (default: all of it)."),
+    video_layout: str = typer.Option("side", "--video-layout", help="side (two panels) or "
+                                     "ghost (the sim as a translucent robot over the log's)."),
 ) -> None:
     """Replay a robot log through the sim and report sim vs real (or compare two logs)."""
+    if video is not None:  # before mujoco is imported: it picks its GL backend then
+        from hexpipe.analysis.video import check_path, prefer_headless_gl
+
+        prefer_headless_gl()
+        check_path(video)
     from hexpipe import options
     from hexpipe.atomic import check_writable_parent
     from hexpipe.stages.compare import CompareConfig, run
 
     options.check("compare", {"--seed": seed, "--grid-hz": grid_hz, "--max-lag-s": max_lag,
                               "--v-tar": v_tar, "--move-time-s": move_time,
-                              "--imu-offset-s": imu_offset})
+                              "--imu-offset-s": imu_offset, "--video-s": video_s})
+    if video_s is not None and video is None:
+        fail("--video-s limits --video; add --video FILE or drop --video-s")
     check_writable_parent(out / "metrics.json", "--out")
     from hexpipe import guards
 
@@ -748,7 +780,10 @@ def compare_cmd(
     # (measured on `run` recordings); the replay runs faster than real time, so 5 s per 50 kB.
     size = sum(p.stat().st_size for lg in (log, log_b) if lg is not None and lg.exists()
                for p in ([lg] if lg.is_file() else lg.rglob("*")) if p.is_file())
-    guards.set_wall_limit(300 + 5.0 * size / 50_000,
+    # --video: 2 panels x 25 frames per second of log, ~60 ms a render; 0.5 s allowed.
+    film_s = 0.0 if video is None else 0.5 * 2 * 25 * (
+        min(video_s, size / 50_000) if video_s is not None else size / 50_000)
+    guards.set_wall_limit(300 + 5.0 * size / 50_000 + film_s,
                           f"compare of {size / 1e6:.1f} MB of logs ran past its limit")
     cfg = CompareConfig(
         log=str(log), log_b=str(log_b) if log_b else None, out=str(out), terrain=terrain,
@@ -760,7 +795,8 @@ def compare_cmd(
         fail("--closed-loop needs --policy policy.onnx (the policy to run in sim)")
     if policy is not None and not closed_loop:
         fail("--policy is used with --closed-loop; add --closed-loop or drop --policy")
-    metrics = run(cfg, progress=sys.stderr.isatty())
+    metrics = run(cfg, progress=sys.stderr.isatty(), video=video, video_s=video_s,
+                  video_layout=video_layout)
     a, b = ("a", "b") if (log_b or closed_loop) else ("real", "sim")
     for issue in metrics.get("input", {}).get("issues", []):  # clock trouble: say it here
         if issue.get("kind") in ("out_of_order", "duplicate_stamps", "bad_stamps", "gap"):
@@ -780,6 +816,12 @@ def compare_cmd(
         fb = "-" if vb is None else f"{vb:.4g}"
         typer.echo(f"{name}: {a} {fa}, {b} {fb}")
     typer.echo(f"report: {out / 'report.html'}  (metrics: {out / 'metrics.json'})")
+    if video is not None:
+        v = metrics["input"]["video"]
+        where = ("left", "right") if v["layout"] == "side" else ("solid", "ghost")
+        typer.echo(f"video: {v['path']} ({v['frames']} frames at {v['fps']:g} fps, {v['left']} "
+                   f"{where[0]}, {v['right']} {where[1]}; base of {v['left']}: {v['base'][0]}; "
+                   f"{v['bytes'] / 1e6:.2f} MB)")
 # ---- end section: compare --------------------------------------------------------------------
 
 # ---- section: calibrate (issue 12) -----------------------------------------------------------
