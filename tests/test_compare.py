@@ -4,6 +4,7 @@ logs (ROS 1 bag, ROS 2 MCAP), log-vs-log, bad inputs; unit tests of cleaning and
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -79,8 +80,11 @@ def test_stage_writes_report_and_documented_metrics(recordings, tmp_path):
     for png in ("joints_left", "joints_right", "stability", "speed", "path"):
         assert (out / f"{png}.png").read_bytes()[:4] == b"\x89PNG"
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 5
-    assert "http://" not in html and "https://" not in html  # opens offline
+    assert len(re.findall(r'<img alt="[^"]*" src="data:image/png;base64,', html)) == 3  # paper figs
+    # opens offline: plotly.js is embedded, nothing is fetched (no script src / link href)
+    assert not re.search(r"<(script|link|img)[^>]+(src|href)\s*=\s*[\"']?https?:", html)
+    assert "Plotly.newPlot" in html and html.count("<script type='text/javascript'>") == 1
+    assert "id='headline'" in html
     documented = (Path(__file__).parents[1] / "docs" / "compare.md").read_text()
     for section in ("alignment", "diff", "joints"):
         for field in on_disk[section]:

@@ -692,3 +692,60 @@ def fit(ws: WindowSim, names: list[str], *, delay_max_s: float = 0.08, delay_ste
     return FitResult(final, delay_s, steps, params, table, cost_before,
                      float(np.sum(ws.residuals(simf, joints_only) ** 2)), rmse_before,
                      ws.joint_rmse(simf), timing, nfev[0], notes)
+
+
+# ---- what the report draws --------------------------------------------------------------------
+def window_traces(ws: WindowSim, sims: dict) -> list[dict]:
+    """Per window, what the report's overlays draw: {"log", "t0_s", "t_s" (log time of each grid
+    sample after the start), "q": {label: (n, 18)}, "gyro": {label: (n, 3)} or None,
+    "tilt": {label: (n, 2)} or None}; `sims` maps a label ("before", "after") to one output of
+    `ws.simulate`. The log's own samples are under the label "log"."""
+    out = []
+    for wi, w in enumerate(ws.windows):
+        lg, k = ws.logs[w.log], ws.k[w.log]
+        idx = np.arange(1, w.n)
+        steps = idx * k - 1
+        rows = w.i0 + idx
+        q = {"log": lg.joint_pos[rows]}
+        q.update({name: s[0][wi, steps] for name, s in sims.items()})
+        gyro = tilt = None
+        if lg.has_imu:
+            gyro = {"log": lg.gyro[rows]}
+            gyro.update({name: s[1][wi, steps] for name, s in sims.items()})
+            tilt = {"log": _gravity_body(lg.quat[rows])[:, :2]}
+            tilt.update({name: s[2][wi, steps, :2] for name, s in sims.items()})
+        out.append({"log": lg.path, "t0_s": float(lg.t_s[w.i0]), "t_s": lg.t_s[rows],
+                    "q": q, "gyro": gyro, "tilt": tilt})
+    return out
+
+
+def attribution(ws: WindowSim, res: FitResult) -> dict[str, float]:
+    """How much of the fit's cost drop each calibrated parameter explains on its own: the
+    fraction (cost_before - cost with only that parameter at its calibrated value, the rest at
+    nominal) / (cost_before - cost_after). One batched rollout of every moved parameter.
+    Parameters are not additive, so the fractions need not sum to 1."""
+    from hexpipe.sim.params import PhysicalParams
+
+    joints_only = not all(lg.has_imu for lg in ws.logs)
+    drop = res.cost_before - res.cost_after
+    moved = [n for n, p in res.table.items()
+             if not p["frozen"] and n != "delay" and p["value"] != p["nominal"]]
+    delay_moved = res.delay_s > 0
+    if drop <= 0 or not (moved or delay_moved):
+        return {}
+    sets, ctrls, names = [], [], []
+    c0 = ws.controls(0.0)
+    for n in moved:
+        sets.append(to_params({n: res.values[n]}, 0, None))
+        ctrls.append(c0)
+        names.append(n)
+    if delay_moved:
+        sets.append(PhysicalParams())
+        ctrls.append(ws.controls(res.delay_s))
+        names.append("delay")
+    sims = ws.simulate(sets, ctrls)
+    out = {}
+    for n, s in zip(names, sims):
+        c = float(np.sum(ws.residuals(s, joints_only) ** 2))
+        out[n] = (res.cost_before - c) / drop
+    return out

@@ -10,15 +10,10 @@ written until everything is computed; an existing --out is refused unless --forc
 
 from __future__ import annotations
 
-import base64
-import html
-import io
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from hexpipe.errors import HexpipeError
 
@@ -104,7 +99,7 @@ def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
     timing["jacobians_s"] = res.timing["jacobian_s"]
     timing["search_s"] = res.timing["search_s"]
     t = time.perf_counter()
-    holdout = None
+    holdout = holdout_pairs = None
     if hold is not None:
         hw = C.WindowSim(model, [hold], C.choose_windows([hold], cfg.window_s, cfg.max_windows))
         c_nom, c_fit = hw.controls(0.0), hw.controls(res.delay_s)
@@ -117,7 +112,9 @@ def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
                    "mean_joint_rmse_rad_before": float(hw.joint_rmse(s_nom).mean()),
                    "mean_joint_rmse_rad_after": float(hw.joint_rmse(s_fit).mean())}
         if hold.has_imu:
-            holdout["compare_before"], holdout["compare_after"] = _compare_pair(cfg, res.params)
+            holdout["compare_before"], holdout["compare_after"], holdout_pairs = \
+                _compare_pair(cfg, res.params)
+    timing["holdout_s"] = time.perf_counter() - t
     summary = {
         "logs": [lg.info | {"path": lg.path} for lg in logs], "fit": names,
         "windows": [{"log": logs[w.log].path, "t0_s": float(logs[w.log].t_s[w.i0]),
@@ -131,35 +128,46 @@ def run(cfg: CalibrateConfig, progress: bool = False) -> dict:
         "method": "scipy least_squares (trf, box bounds) over batched mujoco.rollout, "
                   "forward-difference Jacobians",
     }
-    figs = _figures(ws, res)
-    report = _report_html(summary, figs)
+    t = time.perf_counter()
+    from hexpipe.analysis.report import calibrate_html, calibrate_pngs
+    from hexpipe.sim.params import PhysicalParams
+
+    s_nom, s_fit = ws.simulate([PhysicalParams(), res.params],
+                               [ws.controls(0.0), ws.controls(res.delay_s)])
+    traces = C.window_traces(ws, {"before": s_nom, "after": s_fit})
+    attribution = C.attribution(ws, res)
+    summary["attribution"] = attribution
+    figs = calibrate_pngs(traces, res.rmse_before, res.rmse_after)
+    report = calibrate_html(summary, traces, attribution, holdout_pairs)
     timing["report_s"] = time.perf_counter() - t
     summary["timing_s"] = timing
     _write(out, res.params, summary, report, figs)
     return summary
 
 
-def _compare_pair(cfg: CalibrateConfig, params) -> tuple[dict, dict]:
+def _compare_pair(cfg: CalibrateConfig, params) -> tuple[dict, dict, dict]:
     """`hexpipe compare`'s metrics of the whole --holdout log (open-loop replay from its
-    start), nominal vs calibrated physics (compare's replay does not model action latency)."""
+    start), nominal vs calibrated physics (compare's replay does not model action latency),
+    and the aligned (log, replay) trajectories of both for the report."""
     import yaml
 
     from hexpipe.stages.compare import CompareConfig, _jsonable, _sim_vs_real
 
-    out = []
+    out, pairs = [], {}
     with tempfile.TemporaryDirectory(prefix="hexpipe-calib-cmp-") as tmp:
         pfile = Path(tmp) / "calibration.yaml"
         pfile.write_text(yaml.safe_dump({"params": _jsonable(params.to_dict())}))
-        for p in (None, str(pfile)):
+        for label, p in (("before", None), ("after", str(pfile))):
             c = CompareConfig(log=str(cfg.holdout), out=tmp, terrain=cfg.terrain, seed=cfg.seed,
                               params=p, joint_map=cfg.joint_map, move_time_s=cfg.move_time_s)
-            m = _sim_vs_real(c, {}, False, after_read=lambda x: x)[0]
+            m, pair, _, _ = _sim_vs_real(c, {}, False, after_read=lambda x: x)
+            pairs[label] = pair
             j = m.get("joints", {})
             out.append(_jsonable({"mean_joint_rmse_rad": j.get("mean_rmse_rad"),
                                   "max_joint_rmse_rad": j.get("max_rmse_rad"),
                                   "worst_joint": j.get("worst_joint"),
                                   "mean_joint_corr": j.get("mean_corr"), "diff": m.get("diff")}))
-    return out[0], out[1]
+    return out[0], out[1], pairs
 
 
 class _Progress:
@@ -182,102 +190,6 @@ class _Progress:
     def __exit__(self, *exc) -> None:
         if self._p is not None:
             self._p.stop()
-
-
-def _figures(ws, res) -> dict[str, bytes]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from hexpipe.robot.names import JOINT_NAMES
-    from hexpipe.sim.params import PhysicalParams
-
-    figs: dict[str, bytes] = {}
-    w0 = ws.windows[0]
-    lg = ws.logs[w0.log]
-    s_nom, s_fit = ws.simulate([PhysicalParams(), res.params],
-                               [ws.controls(0.0), ws.controls(res.delay_s)])
-    k = ws.k[w0.log]
-    idx = np.arange(1, w0.n)
-    t = lg.t_s[w0.i0 + idx]
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for ax, j in zip(axes, (0, 1, 2)):
-        ax.plot(t, lg.joint_pos[w0.i0 + idx, j], "k", label="log")
-        ax.plot(t, s_nom[0][0, idx * k - 1, j], "C1--", label="before (nominal)")
-        ax.plot(t, s_fit[0][0, idx * k - 1, j], "C0", label="after (calibrated)")
-        ax.set_ylabel(f"{JOINT_NAMES[j]} [rad]")
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("log time [s]")
-    fig.tight_layout()
-    figs["overlay.png"] = _png(fig)
-    fig, ax = plt.subplots(figsize=(10, 3.5))
-    x = np.arange(18)
-    ax.bar(x - 0.2, np.degrees(res.rmse_before), 0.4, label="before")
-    ax.bar(x + 0.2, np.degrees(res.rmse_after), 0.4, label="after")
-    ax.set_xticks(x, JOINT_NAMES, rotation=60, fontsize=7)
-    ax.set_ylabel("joint RMSE [deg]")
-    ax.legend()
-    fig.tight_layout()
-    figs["residuals.png"] = _png(fig)
-    plt.close("all")
-    return figs
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    return buf.getvalue()
-
-
-def _report_html(summary: dict, figs: dict[str, bytes]) -> str:
-    rows = []
-    for name, p in summary["parameters"].items():
-        ci = p.get("ci95")
-        ci_s = f"{ci[0]:.4g} .. {ci[1]:.4g}" if ci else "-"
-        state = "frozen: " + html.escape(p["reason"]) if p["frozen"] else "fitted"
-        rows.append(f"<tr><td>{html.escape(name)}</td><td>{p['value']:.4g}</td><td>{ci_s}</td>"
-                    f"<td>{p['nominal']:.4g}</td><td>{state}</td></tr>")
-    ho = summary.get("holdout")
-    ho_s = ("<p>Held-out log " + html.escape(str(ho["log"])) +
-            f": mean joint RMSE {np.degrees(ho['mean_joint_rmse_rad_before']):.3f} deg before, "
-            f"{np.degrees(ho['mean_joint_rmse_rad_after']):.3f} deg after ({ho['windows']} windows)</p>"
-            if ho else "<p>No --holdout log given.</p>")
-    if ho and ho.get("compare_before"):
-        b, a = ho["compare_before"], ho["compare_after"]
-        ho_s += ("<p>hexpipe compare on the whole held-out log (open-loop replay): mean joint "
-                 f"RMSE {np.degrees(b['mean_joint_rmse_rad']):.3f} deg before, "
-                 f"{np.degrees(a['mean_joint_rmse_rad']):.3f} deg after; worst joint "
-                 f"{html.escape(str(b['worst_joint']))} -> {html.escape(str(a['worst_joint']))}</p>")
-    imgs = "".join(f"<h2>{html.escape(n)}</h2><img src='data:image/png;base64,"
-                   f"{base64.b64encode(b).decode()}'>" for n, b in figs.items())
-    notes = "".join(f"<li>{html.escape(n)}</li>" for n in summary["notes"])
-    notes += _headline(summary)
-    return ("<!doctype html><html><head><meta charset='utf-8'><title>hexpipe calibrate</title>"
-            "</head><body><h1>hexpipe calibrate</h1>"
-            f"<p>{len(summary['logs'])} log(s), {len(summary['windows'])} windows, delay "
-            f"{summary['delay_ms']:.1f} ms; cost {summary['cost_before']:.4g} -> "
-            f"{summary['cost_after']:.4g}</p><ul>{notes}</ul>"
-            "<table border=1><tr><th>parameter</th><th>value</th><th>95 %</th><th>nominal</th>"
-            f"<th>status</th></tr>{''.join(rows)}</table>{ho_s}{imgs}</body></html>")
-
-
-def _headline(summary: dict) -> str:
-    """The largest gaps in terms a user acts on: which joints, and which parameters moved."""
-    from hexpipe.robot.names import JOINT_NAMES
-
-    before = np.asarray(summary["joint_rmse_rad_before"])
-    after = np.asarray(summary["joint_rmse_rad_after"])
-    worst = np.argsort(before)[::-1][:3]
-    joints = ", ".join(f"{JOINT_NAMES[j]} {np.degrees(before[j]):.2f} -> "
-                       f"{np.degrees(after[j]):.2f} deg" for j in worst)
-    moved = sorted(((abs(np.log(p["value"] / p["nominal"])) if p["nominal"] else p["value"], n, p)
-                    for n, p in summary["parameters"].items()
-                    if not p["frozen"] and n != "delay" and p["value"] > 0), reverse=True)[:3]
-    pars = ", ".join(f"{n} {p['nominal']:.3g} -> {p['value']:.3g}" for _, n, p in moved)
-    return (f"<li><b>Largest joint gaps</b> (RMSE nominal -> calibrated): {html.escape(joints)}"
-            f"</li><li><b>Parameters that explain them</b> (moved most): "
-            f"{html.escape(pars or 'none')}; delay {summary['delay_ms']:.0f} ms</li>")
 
 
 def _write(out: Path, params, summary: dict, report: str, figs: dict[str, bytes]) -> None:

@@ -6,7 +6,8 @@
 Flow (sim vs real): read (hexpipe.logs.read_log) -> clean and resample
 (hexpipe.analysis.prepare) -> replay the recorded targets on the terrain with nominal physics
 or `--params` (hexpipe.analysis.replay) -> align by cross-correlation and compare
-(hexpipe.analysis.comparison) -> figures + report.html + metrics.json (hexpipe.analysis.report).
+(hexpipe.analysis.comparison) -> PNGs + report.html (interactive, with the headline gaps) +
+metrics.json (hexpipe.analysis.report, the report module calibrate uses too).
 Nothing is written until everything has been computed, so a failure leaves no partial output.
 Every field of metrics.json is described in docs/compare.md.
 """
@@ -183,21 +184,24 @@ def run(cfg: CompareConfig, progress: bool = False, warn=None) -> dict:
     t = time.perf_counter()
     from hexpipe.analysis.report import write_figures, write_html
 
-    with tempfile.TemporaryDirectory(prefix="hexpipe-compare-") as tmp:
-        # Figures go to a scratch folder first: a plotting failure leaves --out untouched.
-        figs = write_figures(Path(tmp), pair[0], pair[1], labels, cfg.v_tar_mps, *heightmap)
-        timing["plots"] = time.perf_counter() - t
-        timing["total"] = time.perf_counter() - t_start
-        metrics["input"]["timing_s"] = timing
-        metrics = _jsonable(metrics)
-        out.mkdir(parents=True, exist_ok=True)
-        final = {}
-        for name, path in figs.items():
-            final[name] = out / path.name
-            final[name].write_bytes(path.read_bytes())
     title = (f"hexpipe compare: {Path(cfg.log).name} vs "
              f"{Path(cfg.log_b).name if cfg.log_b else 'sim (' + cfg.terrain + ')'}")
-    write_html(out / "report.html", metrics, final, labels, title)
+    with tempfile.TemporaryDirectory(prefix="hexpipe-compare-") as tmp:
+        # Figures and the report go to a scratch folder first: a plotting failure leaves --out
+        # untouched.
+        figs = write_figures(Path(tmp), pair[0], pair[1], labels, cfg.v_tar_mps, *heightmap)
+        timing["plots"] = time.perf_counter() - t
+        t = time.perf_counter()
+        metrics["input"]["timing_s"] = timing
+        metrics = _jsonable(metrics)
+        figs["report"] = write_html(Path(tmp) / "report.html", metrics, figs, labels, title,
+                                    pair)
+        timing["report_html"] = time.perf_counter() - t
+        timing["total"] = time.perf_counter() - t_start
+        metrics["input"]["timing_s"] = _jsonable(timing)
+        out.mkdir(parents=True, exist_ok=True)
+        for path in figs.values():
+            (out / path.name).write_bytes(path.read_bytes())
     from hexpipe.atomic import write_text_atomic
 
     write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2) + "\n")
@@ -246,8 +250,8 @@ def _sim_vs_real(cfg: CompareConfig, timing: dict, progress: bool, after_read=No
            "config": asdict(cfg)}
     metrics = {"input": inp, "alignment": cmp["alignment"], "real": cmp["ref"],
                "sim": cmp["other"], "diff": cmp["diff"], "joints": cmp["joints"]}
-    ref_a, sim_a, _ = cmp["aligned"]
-    return metrics, (ref_a, sim_a), ("real", "sim"), heightmap or (None, None)
+    ref_a, sim_a, valid_a = cmp["aligned"]
+    return metrics, (ref_a, sim_a, valid_a), ("real", "sim"), heightmap or (None, None)
 
 
 def _closed_loop(cfg: CompareConfig, timing: dict, after_read=None):
@@ -317,6 +321,6 @@ def _log_vs_log(cfg: CompareConfig, timing: dict):
            "common_duration_s": ta.duration_s}
     metrics = {"input": inp, "alignment": cmp["alignment"], "a": cmp["ref"], "b": cmp["other"],
                "diff": cmp["diff"], "joints": cmp["joints"]}
-    ref_a, other_a, _ = cmp["aligned"]
+    ref_a, other_a, valid_a = cmp["aligned"]
     ref_a.meta["label"], other_a.meta["label"] = "a", "b"
-    return metrics, (ref_a, other_a), ("a", "b"), (None, None)
+    return metrics, (ref_a, other_a, valid_a), ("a", "b"), (None, None)
