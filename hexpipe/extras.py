@@ -2,10 +2,10 @@
 
 The base install (`pip install hexpipe`) is the on-robot runtime. Simulation, training and log
 tooling are extras (pyproject.toml):
-    sim    mujoco, gymnasium, scipy, pillow, matplotlib   build-terrain preview, eval,
+    sim    mujoco, gymnasium, scipy, pillow, matplotlib, plotly   build-terrain preview, eval,
                                                 run --backend sim, compare + logs, demo + logs
     train  torch, stable-baselines3, tensorboard, onnx   train, export
-    logs   rosbags, mcap-ros2-support, matplotlib, jsonschema   ROS bags, plots, export-log
+    logs   rosbags, mcap-ros2-support, matplotlib, plotly, jsonschema   ROS bags, plots, export-log
     all    sim + train + logs;  dev  pytest, ruff, build
 """
 
@@ -29,6 +29,7 @@ PROVIDERS = {
     "rosbags": ("logs", "rosbags"),
     "mcap_ros2": ("logs", "mcap-ros2-support"),
     "matplotlib": ("sim", "matplotlib"),  # also in logs
+    "plotly": ("sim", "plotly"),  # also in logs
     "jsonschema": ("logs", "jsonschema"),
 }
 
