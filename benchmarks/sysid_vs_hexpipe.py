@@ -2,7 +2,8 @@
 unless you show something better on the same data").
 
     # mujoco.sysid needs the extra: pip install "mujoco[sysid]"
-    PYTHONPATH=. python benchmarks/sysid_vs_hexpipe.py [--max-iters 20] [--eps 1e-2] [--out x.json]
+    PYTHONPATH=. python benchmarks/sysid_vs_hexpipe.py [--max-iters 20] [--eps 1e-2]
+        [--optimizer mujoco|scipy_parallel_fd] [--skip-hexpipe] [--out x.json]
 
 Data: what tests/test_calibrate.py::test_recovers_true_parameters records -- two 8 s sim logs of
 the open-loop tripod gait (0.9 and 1.1 Hz) with friction 0.45, kp x0.72, torso mass x1.2 and one
@@ -43,7 +44,7 @@ def _record(path: Path, seconds: float, freq: float, true) -> Path:
 
 
 def _sysid_fit(ws, model, scene: Path, delay_s: float, max_iters: int,
-               eps: float | None) -> tuple[dict, float]:
+               eps: float | None, optimizer: str = "mujoco") -> tuple[dict, float]:
     import copy
 
     import mujoco
@@ -94,9 +95,9 @@ def _sysid_fit(ws, model, scene: Path, delay_s: float, max_iters: int,
     absl_logging.set_verbosity(absl_logging.ERROR)  # one "missing sensors" line per window
     kw: dict = {"max_iters": max_iters}
     if eps is not None:
-        kw["eps"] = eps
+        kw["eps" if optimizer == "mujoco" else "diff_step"] = eps
     t = time.perf_counter()
-    opt, _ = sysid.optimize(params, fn, optimizer="mujoco", verbose=False, **kw)
+    opt, _ = sysid.optimize(params, fn, optimizer=optimizer, verbose=False, **kw)
     wall = time.perf_counter() - t
     return {n: float(opt[n].value[0]) for n in names}, wall
 
@@ -106,6 +107,8 @@ def main() -> None:
     ap.add_argument("--max-iters", type=int, default=20)
     ap.add_argument("--eps", type=float, default=None,
                     help="sysid finite-difference step (default: mujoco.minimize's 1.5e-8)")
+    ap.add_argument("--optimizer", default="mujoco", choices=("mujoco", "scipy_parallel_fd"),
+                    help="sysid backend (scipy_parallel_fd: scipy trf + batched FD Jacobian)")
     ap.add_argument("--skip-hexpipe", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
@@ -147,10 +150,12 @@ def main() -> None:
         from hexpipe.terrain import build
 
         scene = build("flat", seed=0, out_dir=tmp / "terrain", preview=False)
-        vals, wall = _sysid_fit(ws, model, scene, 0.02, args.max_iters, args.eps)
+        vals, wall = _sysid_fit(ws, model, scene, 0.02, args.max_iters, args.eps,
+                                args.optimizer)
         p = C.to_params(vals, 1, None)
         out["mujoco_sysid"] = {"values": vals, "delay_ms": "given: 20", "wall_s": wall,
                                "max_iters": args.max_iters, "eps": args.eps,
+                               "optimizer": args.optimizer,
                                "holdout_rmse_rad": holdout(p, 0.02)}
     for k in ("hexpipe", "mujoco_sysid"):
         if k in out:
