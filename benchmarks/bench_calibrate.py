@@ -6,7 +6,8 @@
 The logs: sim recordings of the open-loop tripod gait (hexpipe.analysis.sim_recording) with a
 chosen parameter set (friction 0.45, kp x0.72, torso mass x1.2, one tick of latency), stripped
 to positions-only joint states, commands and IMU. Measured: the stage's own timing (read,
-rollouts, Jacobians, search = Sobol start + coordinate polish + delay grid, report) of one
+rollouts, Jacobians, search = Sobol start + coordinate polish + delay grid, report = the overlay
+and attribution rollouts + PNGs + the interactive report.html) of one
 `hexpipe.stages.calibrate.run`, default options (8 windows of 1 s per log). Reference in the
 same run: a plain Python `mj_step` loop, so the rollout speed is also given as a ratio.
 """
@@ -45,12 +46,17 @@ def main() -> None:
                             latency_steps=1, positions_only=True, ground_truth=False,
                             ankle_rad=0.3)
             logs.append(str(p))
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         s = run(CalibrateConfig(tuple(logs), str(Path(tmp) / "out"), fit=args.fit))
-        total = time.perf_counter() - t
+        total, cpu = time.perf_counter() - t, time.process_time() - c
+        report_bytes = (Path(tmp) / "out" / "report.html").stat().st_size
     ref = _reference_steps_per_s(20_000)
     result = {"logs": args.logs, "seconds_per_log": args.seconds, "fit": s["fit"],
               "windows": len(s["windows"]), "wall_s": total, "split_s": s["timing_s"],
+              # CPU seconds of this process (all its threads): on a shared machine the wall
+              # time is inflated by other jobs, this is not (idle 2 cores: wall ~ cpu / 2 in
+              # the threaded rollouts, ~ cpu elsewhere)
+              "cpu_s": cpu, "report_html_bytes": report_bytes,
               "function_evaluations": s["function_evaluations"],
               "reference_mj_step_per_s": ref, "goal_s": 300.0,
               "recovered": {k: v["value"] for k, v in s["parameters"].items()},

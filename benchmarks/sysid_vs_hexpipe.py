@@ -44,7 +44,8 @@ def _record(path: Path, seconds: float, freq: float, true) -> Path:
 
 
 def _sysid_fit(ws, model, scene: Path, delay_s: float, max_iters: int,
-               eps: float | None, optimizer: str = "mujoco") -> tuple[dict, float]:
+               eps: float | None, optimizer: str = "mujoco",
+               gyro: bool = True) -> tuple[dict, float]:
     import copy
 
     import mujoco
@@ -72,7 +73,7 @@ def _sysid_fit(ws, model, scene: Path, delay_s: float, max_iters: int,
 
     ctrl = ws.controls(delay_s)
     dt = ws.dt
-    sensors = [f"{j}_pos" for j in JOINT_NAMES] + ["imu_gyro"]
+    sensors = [f"{j}_pos" for j in JOINT_NAMES] + (["imu_gyro"] if gyro else [])
     inits, controls, measured, seq = [], [], [], []
     for wi, w in enumerate(ws.windows):
         lg, k = ws.logs[w.log], ws.k[w.log]
@@ -81,25 +82,42 @@ def _sysid_fit(ws, model, scene: Path, delay_s: float, max_iters: int,
         steps = (w.n - 1) * k
         u = np.vstack([ctrl[wi, :steps], ctrl[wi, steps - 1:steps]])  # sysid drops the last
         controls.append(sysid.TimeSeries.from_control_names(np.arange(steps + 1) * dt, u, model))
-        data = np.hstack([lg.joint_pos[w.i0 + idx], lg.gyro[w.i0 + idx]])
-        measured.append(sysid.TimeSeries.from_names(idx * k * dt, data, model, sensors))
+        # sysid indexes the predicted sensordata with the measured mapping's columns: the
+        # measured array has the model's full sensor layout, the unused sensors are masked out
+        # by enabled_observations below
+        data = np.zeros((len(idx), model.nsensordata))
+        for name, vals in [(f"{j}_pos", lg.joint_pos[w.i0 + idx, c])
+                           for c, j in enumerate(JOINT_NAMES)] + \
+                ([("imu_gyro", lg.gyro[w.i0 + idx])] if gyro else []):
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            adr, dim = model.sensor_adr[sid], model.sensor_dim[sid]
+            data[:, adr:adr + dim] = np.asarray(vals).reshape(len(idx), dim)
+        measured.append(sysid.TimeSeries.from_names(idx * k * dt, data, model))
         inits.append(ws.init_states[wi])
         seq.append(f"w{wi}")
     # the scene's spec (sysid compiles it once for its checks; build_model writes each
     # candidate through hexpipe's apply_params on a copy of the same compiled model)
     ms = sysid.ModelSequences("hexapod", mujoco.MjSpec.from_file(str(scene)), seq, inits,
-                              controls, measured, allow_missing_sensors=True)
-    fn = sysid.build_residual_fn(models_sequences=[ms], build_model=build_model)
+                              controls, measured)
+    fn = sysid.build_residual_fn(
+        models_sequences=[ms], build_model=build_model,
+        enabled_observations=[(n, sysid.SignalType.MjSensor) for n in sensors])
     from absl import logging as absl_logging
 
     absl_logging.set_verbosity(absl_logging.ERROR)  # one "missing sensors" line per window
     kw: dict = {"max_iters": max_iters}
     if eps is not None:
         kw["eps" if optimizer == "mujoco" else "diff_step"] = eps
+    costs = {}
+    for label, x in (("nominal", params.as_vector()),
+                     ("truth", np.array([0.72, 0.72, 0.72, 1.2, 0.45]))):
+        costs[label] = float(np.sum(np.concatenate(fn(x, params.copy())[0]) ** 2))
     t = time.perf_counter()
     opt, _ = sysid.optimize(params, fn, optimizer=optimizer, verbose=False, **kw)
     wall = time.perf_counter() - t
-    return {n: float(opt[n].value[0]) for n in names}, wall
+    x = np.array([float(opt[n].value[0]) for n in names])
+    costs["fitted"] = float(np.sum(np.concatenate(fn(x, params.copy())[0]) ** 2))
+    return {n: float(opt[n].value[0]) for n in names} | {"_sysid_cost": costs}, wall
 
 
 def main() -> None:
@@ -109,6 +127,8 @@ def main() -> None:
                     help="sysid finite-difference step (default: mujoco.minimize's 1.5e-8)")
     ap.add_argument("--optimizer", default="mujoco", choices=("mujoco", "scipy_parallel_fd"),
                     help="sysid backend (scipy_parallel_fd: scipy trf + batched FD Jacobian)")
+    ap.add_argument("--no-gyro", action="store_true",
+                    help="sysid residual on the 18 joint angles only (default: + the gyro)")
     ap.add_argument("--skip-hexpipe", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
@@ -151,11 +171,13 @@ def main() -> None:
 
         scene = build("flat", seed=0, out_dir=tmp / "terrain", preview=False)
         vals, wall = _sysid_fit(ws, model, scene, 0.02, args.max_iters, args.eps,
-                                args.optimizer)
+                                args.optimizer, gyro=not args.no_gyro)
+        sysid_cost = vals.pop("_sysid_cost")
         p = C.to_params(vals, 1, None)
         out["mujoco_sysid"] = {"values": vals, "delay_ms": "given: 20", "wall_s": wall,
                                "max_iters": args.max_iters, "eps": args.eps,
-                               "optimizer": args.optimizer,
+                               "optimizer": args.optimizer, "gyro": not args.no_gyro,
+                               "sysid_cost_nominal_truth_fitted": sysid_cost,
                                "holdout_rmse_rad": holdout(p, 0.02)}
     for k in ("hexpipe", "mujoco_sysid"):
         if k in out:
