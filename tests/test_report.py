@@ -130,6 +130,7 @@ def test_findings_name_the_cause(case):
               "offset": ["constant offset", "servo zero"]}[case]
     for e in expect:
         assert e in text, (e, text)
+    assert ("robot calibrate" if case == "offset" else f"--fit kp_{name}") in f[0].action
 
 
 def test_report_window_buttons_and_stride():

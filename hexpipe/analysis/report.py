@@ -400,9 +400,9 @@ def compare_findings(metrics: dict, real: Trajectory, sim: Trajectory,
                 what += (f"; mostly a constant offset (up to "
                          f"{np.degrees(np.max(np.abs(off))):.2f}°)")
                 explain = "servo zero offsets, not physics: recalibrate the servo zeros"
-            out.append(Finding(f"{kind} joints", what, explain,
-                               f"run: hexpipe calibrate LOG --fit kp_{kind},damping_{kind}",
-                               np.degrees(rmse)))
+            action = ("run: hexpipe robot calibrate (servo zeros)" if cause == 0 else
+                      f"run: hexpipe calibrate LOG --fit kp_{kind},damping_{kind}")
+            out.append(Finding(f"{kind} joints", what, explain, action, np.degrees(rmse)))
     al = metrics.get("alignment") or {}
     lag = al.get("lag_s")
     if isinstance(lag, (int, float)) and abs(lag) >= tick_s / 2:
