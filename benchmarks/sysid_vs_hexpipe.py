@@ -51,9 +51,6 @@ def _sysid_fit(ws, model, scene: Path, delay_s: float, max_iters: int,
     import mujoco
     from mujoco import sysid
 
-    if not hasattr(sysid, "optimize"):  # mujoco.sysid imports empty without its extra
-        raise SystemExit('mujoco.sysid needs its extra: pip install "mujoco[sysid]"')
-
     from hexpipe.analysis import calibrate as C
     from hexpipe.robot.names import JOINT_NAMES
     from hexpipe.sim.randomization import NominalModel, apply_params
@@ -135,6 +132,10 @@ def main() -> None:
     ap.add_argument("--skip-hexpipe", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
+    from mujoco import sysid
+
+    if not hasattr(sysid, "optimize"):  # mujoco.sysid imports empty without its extra
+        raise SystemExit('mujoco.sysid needs its extra: pip install "mujoco[sysid]"')
 
     from hexpipe.analysis import calibrate as C
     from hexpipe.analysis.replay import load_replay_model
