@@ -268,7 +268,9 @@ def eval_cmd(
                                        "true velocity); preset robot unless --sensors."),
     config: Path | None = typer.Option(None, "--config", help="Training config (a model's "
                                        "config.yaml or a --config file) whose env section to "
-                                       "use, e.g. open loop under a policy's reward weights."),
+                                       "use, e.g. open loop under a policy's reward weights. "
+                                       "On a course or with --policies: only its reward and "
+                                       "v_tar_mps (one score for every controller)."),
     policies: Path | None = typer.Option(
         None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
                                  "classifier label (e.g. models/); needs --classifier."),
@@ -302,7 +304,8 @@ def eval_cmd(
         from hexpipe.stages import switching_eval
 
         m = switching_eval.run(terrain, policies, classifier, episodes, seed, out, episode_s,
-                               params=params, sensors=sensors, hysteresis=hysteresis)
+                               params=params, sensors=sensors, hysteresis=hysteresis,
+                               config=config)
         c = m["classifier"]
         typer.echo(f"{m['terrain']} (switched): reward {m['mean_episode_reward']:.1f}, speed "
                    f"{m['mean_forward_speed']:.3f} m/s, falls {m['falls']}; classifier "

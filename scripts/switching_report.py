@@ -6,8 +6,10 @@ open-loop CPG, on held-out terrain seeds, with the path plot coloured by the act
 
 Every row is `hexpipe eval` (stages.eval / stages.switching_eval) on the same seeds (episode
 seeds 0..N-1, terrain seeds EVAL_TERRAIN_SEED_BASE + k), nominal physics, the robot's sensor
-preset for every row (the classifier was trained on it). `--terrain` may be given several times
-(e.g. the three single terrains when there is no course).
+preset for every row (the classifier was trained on it), and ONE reward for every row: `--config`
+(default configs/shipped.yaml, the shipped policies' training reward), whose env reward and
+v_tar_mps score each controller (each keeps its own observation). `--terrain` may be given
+several times (e.g. the three single terrains when there is no course).
 """
 
 from __future__ import annotations
@@ -42,6 +44,11 @@ def main() -> None:
     ap.add_argument("--classifier", type=Path,
                     default=ROOT / "models" / "classifier" / "classifier.onnx")
     ap.add_argument("--sensors", default="robot")
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "shipped.yaml",
+                    help="the reward every row is scored with (its env reward, v_tar_mps)")
+    ap.add_argument("--hysteresis", type=int, default=None,
+                    help="switched row: consistent decisions before a switch (default: the "
+                         "classifier's metadata)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
     args = ap.parse_args()
@@ -72,7 +79,11 @@ def main() -> None:
         saved = args.runs / t.replace(":", "_") / _dir(r) / "row.json"
         if not saved.is_file():
             raise SystemExit(f"row {r} on {t} has not been evaluated; run with --rows {r}")
-        results.append(json.loads(saved.read_text()))
+        res = json.loads(saved.read_text())
+        if res.get("reward_config") != str(args.config):
+            raise SystemExit(f"row {r} on {t} was scored with reward config "
+                             f"{res.get('reward_config')}, not {args.config}; run with --rows {r}")
+        results.append(res)
     if args.table_episodes:  # every row on the same first N seeds
         results = [_first_episodes(args, t, r, res, args.table_episodes)
                    for (t, r), res in zip(jobs, results)]
@@ -149,6 +160,8 @@ def _merge_switched_chunks(args, terrain: str) -> None:
                      "mean": float(np.mean(found)) if found else None,
                      "max": float(np.max(found)) if found else None,
                      "within_1s": int(sum(d <= 1.0 for d in found))},
+           "reward_config": ms[0].get("reward_config"),
+           "reward": (ms[0].get("config") or {}).get("reward"),
            "chunks": [str(p.parent.relative_to(ROOT)) if p.parent.is_relative_to(ROOT)
                       else p.parent.name for p in chunks]}
     (base / "row.json").write_text(json.dumps(row, indent=1) + "\n")
@@ -166,7 +179,7 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
 
     runs = args.runs / terrain.replace(":", "_")
     common = dict(episodes=args.episodes, seed=0, episode_s=args.episode_s, progress=False,
-                  sensors=args.sensors)
+                  sensors=args.sensors, config=args.config)
     if row == "switched":
         out = runs / "switched"
         if args.chunks > 1:
@@ -175,21 +188,44 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
             done = out / "metrics.json"
             if done.is_file() and len(json.loads(done.read_text())["per_episode"]) == episodes:
                 return {}  # this chunk ran before (same seeds): reused by the merge
-        m = switching_eval.run(terrain, args.policies, args.classifier, out=out, **common)
+        m = switching_eval.run(terrain, args.policies, args.classifier, out=out,
+                               hysteresis=args.hysteresis, **common)
         return _row("switched (classifier)", m, m["classifier"])
-    if row == "open-loop":
-        m = eval_stage.run(terrain, None, True, out=runs / "open-loop", **common)
-        return _row("open-loop CPG", m)
-    m = eval_stage.run(terrain, args.policies / row / "policy.onnx", False,
-                       out=runs / f"single-{row}", **common)
-    return _row(f"single: {row} policy", m)
+    policy = None if row == "open-loop" else args.policies / row / "policy.onnx"
+    out = runs / _dir(row)
+    if not _is_course(terrain):  # a single terrain's --config is a whole env section: the
+        common["config"] = _scoring_config(args.config, policy, out)  # policy's own + reward
+    m = eval_stage.run(terrain, policy, policy is None, out=out, **common)
+    m["reward_config"] = str(args.config)
+    return _row("open-loop CPG" if policy is None else f"single: {row} policy", m)
+
+
+def _is_course(terrain: str) -> bool:
+    from hexpipe.stages.eval_course import is_course_terrain
+
+    return is_course_terrain(terrain)
+
+
+def _scoring_config(config: Path, policy: Path | None, out: Path) -> Path:
+    """A config whose env is the policy's own (its observation, sensing) with the reward of
+    `config`: what a single-terrain `hexpipe eval --config` takes as its whole env section."""
+    from hexpipe.analysis.rollout import load_policy
+    from hexpipe.config import dump_yaml
+    from hexpipe.stages.eval_course import reward_of_config
+
+    env = {k: v for k, v in load_policy(policy).env_config.items() if k != "terrain"}
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "scoring_config.yaml"
+    dump_yaml({"env": {**env, **reward_of_config(config)}}, path)
+    return path
 
 
 def _row(name: str, m: dict, clf: dict | None = None) -> dict:
     per = m["per_episode"]
     row = {"name": name, "mean_reward": m["mean_episode_reward"],
            "speed": m["mean_forward_speed"], "falls": int(sum(e["falls"] for e in per)),
-           "episodes": len(per)}
+           "episodes": len(per), "reward_config": m.get("reward_config"),
+           "reward": (m.get("config") or {}).get("reward")}
     if clf is not None:
         row.update(accuracy=clf["accuracy"], accuracy_pure=clf["accuracy_pure"],
                    accuracy_pure_per_terrain=clf.get("accuracy_pure_per_terrain"),
@@ -229,6 +265,11 @@ HOW = """## How it works
 """
 
 
+def _rel(path: Path) -> str:
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
 def _slug(terrain: str) -> str:
     return terrain.replace(":", "_").replace(",", "-")
 
@@ -255,10 +296,12 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              f"{_commit(args.classifier)}. Every row: the same "
              f"{args.table_episodes or args.episodes} held-out "
              "terrain seeds, nominal physics, the robot's sensor preset "
-             f"(`--sensors {args.sensors}`), "
+             f"(`--sensors {args.sensors}`), one reward for every row: "
+             f"`{_rel(args.config)}`'s env reward (each controller keeps its own observation), "
              + (f"{args.episode_s:g} s episodes." if args.episode_s else
                 "episodes long enough to reach the last segment (`hexpipe eval` default).")
-             + " Rows: `hexpipe eval --terrain T --policies models --classifier "
+             + " Rows (each with `--sensors robot --config "
+             + _rel(args.config) + "`): `hexpipe eval --terrain T --policies models --classifier "
                "models/classifier/classifier.onnx`, `hexpipe eval --terrain T --policy "
                "models/<terrain>/policy.onnx`, `hexpipe eval --terrain T --open-loop`.", ""]
     lines += HOW.splitlines() + [""]

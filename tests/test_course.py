@@ -392,3 +392,32 @@ def test_open_loop_replay_refuses_a_course(small_course, tmp_path):
     for terrain in ("course", str(out / "scene.xml")):
         with pytest.raises(HexpipeError, match="--closed-loop"):
             load_replay_model(terrain, 0, tmp_path)
+
+
+def test_eval_on_a_course_scores_with_the_reward_of_config(tmp_path):
+    """`--config` on a course: every controller is scored with that config's reward (the whole
+    section, defaults filled in) and keeps its own observation; the rewards then compare."""
+    from hexpipe.stages import eval as stage
+    from hexpipe.stages.eval_course import reward_of_config
+
+    root = Path(__file__).resolve().parents[1]
+    shipped = root / "configs" / "shipped.yaml"
+    rew = reward_of_config(shipped)
+    assert rew["reward"]["lambda_v"] == 50.0 and rew["reward"]["speed_window_s"] == 1.0
+    assert rew["v_tar_mps"] == 0.1 and "fall_penalty" in rew["reward"]
+    kw = dict(episodes=1, seed=0, episode_s=2.0, progress=False)
+    own = stage.run("course:low-grass,rocky:0.5", None, True, out=tmp_path / "a", **kw)
+    scored = stage.run("course:low-grass,rocky:0.5", None, True, out=tmp_path / "b",
+                       config=shipped, **kw)
+    assert scored["config"]["reward"] == rew["reward"]
+    assert own["config"]["reward"] != rew["reward"]  # the open loop's own: the defaults
+    assert scored["config"]["sensors"] == own["config"]["sensors"]  # observation kept
+    assert scored["mean_forward_speed"] == own["mean_forward_speed"]  # same walk, other score
+    assert scored["mean_episode_reward"] != own["mean_episode_reward"]
+    assert scored["reward_config"] == str(shipped)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("steps: 10\n")
+    r = CliRunner().invoke(app, ["eval", "--terrain", "course:low-grass,rocky:0.5",
+                                 "--open-loop", "--config", str(bad), "--out",
+                                 str(tmp_path / "e")])
+    assert r.exit_code == 2 and "no env.reward" in r.output and len(r.output.splitlines()) == 1

@@ -14,7 +14,9 @@ Protocol options:
 - `params`: a fixed physical parameter set (e.g. calibrate's calibration.yaml).
 - `config`: a training config (a run's or model's config.yaml, or a --config file) whose env
   section the episodes use instead of the policy's own: e.g. the open-loop CPG under a
-  policy's reward weights, so the rewards compare.
+  policy's reward weights, so the rewards compare. On a course (and with --policies) only its
+  reward and v_tar_mps are taken (`eval_course.reward_of_config`): every controller keeps its
+  own observation, the score is common.
 """
 
 from __future__ import annotations
@@ -38,11 +40,11 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     from hexpipe.stages import eval_course
 
     if eval_course.is_course_terrain(terrain):  # a mixed-terrain course (issue 14)
-        if start != "walking" or sensing is not None or config is not None:
-            raise HexpipeError("eval on a course supports --start walking only and neither "
-                               "--sensing nor --config; drop them or evaluate a single terrain")
+        if start != "walking" or sensing is not None:
+            raise HexpipeError("eval on a course supports --start walking only and no "
+                               "--sensing; drop them or evaluate a single terrain")
         return eval_course.run(terrain, policy, open_loop, episodes, seed, out, episode_s,
-                               progress, params, sensors)
+                               progress, params, sensors, config)
     if episode_s is None:
         episode_s = 20.0
     import gymnasium as gym

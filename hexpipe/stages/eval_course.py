@@ -71,10 +71,36 @@ class CourseEval:
     params: Any  # a fixed PhysicalParams or None
 
 
+def reward_of_config(config: Path | None) -> dict | None:
+    """The reward a `--config` file scores with: its env `reward` section resolved in full (every
+    field, defaults filled in) and `v_tar_mps`; None without a file.
+
+    On a course every controller keeps its own observation and sensing (the kept rocky policy
+    observes the full quaternion, the grass policies the heading-free one) and only the score
+    is made common, so the rows of a comparison are on one reward scale."""
+    if config is None:
+        return None
+    from hexpipe.config import load_yaml, to_dict
+    from hexpipe.sim.env import resolve_config
+
+    data = load_yaml(config)  # refuses a missing file or a non-mapping in one line
+    env = data.get("resolved_env") or data.get("env") or {}
+    if not isinstance(env, dict):
+        raise HexpipeError(f"--config {config}: its env section is not a mapping")
+    picked = {k: env[k] for k in ("reward", "v_tar_mps") if k in env}
+    if not picked:
+        raise HexpipeError(f"--config {config} has no env.reward or env.v_tar_mps to score "
+                           "with; give a training config such as configs/shipped.yaml")
+    resolved = to_dict(resolve_config(picked))
+    return {"reward": resolved["reward"], "v_tar_mps": resolved["v_tar_mps"]}
+
+
 def prepare(terrain: str, env_config: dict, controller: str, episode_s: float | None,
             out: Path | None, params: Path | None = None,
-            sensors: str | None = None) -> CourseEval:
-    """Validate, resolve the env config (the policy's own, on this course) and make the env."""
+            sensors: str | None = None, reward: dict | None = None) -> CourseEval:
+    """Validate, resolve the env config (the policy's own, on this course) and make the env.
+
+    `reward` (`reward_of_config`) replaces the policy's reward section and v_tar_mps."""
     import gymnasium as gym
 
     import hexpipe.sim  # noqa: F401  (registers the env ids)
@@ -95,6 +121,8 @@ def prepare(terrain: str, env_config: dict, controller: str, episode_s: float | 
 
         fixed = load_params(params)
     base_env = {k: v for k, v in env_config.items() if k not in ("terrain",)}
+    if reward is not None:  # one score for every controller (the whole section, not merged)
+        base_env = {**base_env, **reward}
     v_tar = resolve_config(base_env).v_tar_mps
     if episode_s is None:
         episode_s = default_episode_s(terrain, v_tar)
@@ -195,8 +223,10 @@ def evaluate(ce: CourseEval, source, episodes: int, seed: int, progress: bool = 
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float | None = None, progress: bool = True,
-        params: Path | None = None, sensors: str | None = None) -> dict:
-    """One policy (or the open-loop CPG) on a course."""
+        params: Path | None = None, sensors: str | None = None,
+        config: Path | None = None) -> dict:
+    """One policy (or the open-loop CPG) on a course; `config`: score with its reward
+    (`reward_of_config`)."""
     from hexpipe.analysis.course import SinglePolicy
     from hexpipe.analysis.rollout import load_policy
 
@@ -207,12 +237,15 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     if not 0 <= seed < 2**32 - episodes:
         raise HexpipeError(f"--seed = {seed} is out of range; allowed: 0 .. 2^32-1 (minus "
                            "--episodes)")
+    reward = reward_of_config(config)
     loaded = load_policy(policy)
-    ce = prepare(terrain, loaded.env_config, loaded.controller, episode_s, out, params, sensors)
+    ce = prepare(terrain, loaded.env_config, loaded.controller, episode_s, out, params, sensors,
+                 reward)
     name = "open-loop" if open_loop else (Path(policy).stem if Path(policy).is_file()
                                           else Path(policy).name)
     source = SinglePolicy(loaded, name, ce.env.action_space.shape)
     return evaluate(ce, source, episodes, seed, progress,
                     describe={"policy": loaded.source, "policy_sha256": loaded.sha256,
                               "controller": loaded.controller, "open_loop": open_loop,
-                              "policies": {name: loaded.source}})
+                              "policies": {name: loaded.source},
+                              "reward_config": None if config is None else str(config)})

@@ -230,22 +230,25 @@ def _per_terrain(scores: list[dict], labels: list[str]) -> dict:
 
 def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int, seed: int,
                out: Path | None, episode_s: float | None, progress: bool, params, sensors,
-               hysteresis: int | None) -> dict:
+               hysteresis: int | None, config: Path | None = None) -> dict:
     """Switching on a course: 14a's course eval (segments, crossings, path by active policy)
     with a `SwitchedSource`, plus the classifier / switching scores."""
     from hexpipe.atomic import write_text_atomic
-    from hexpipe.stages.eval_course import evaluate, prepare
+    from hexpipe.stages.eval_course import evaluate, prepare, reward_of_config
     from hexpipe.stages.switching import open_switching
 
+    reward = reward_of_config(config)
     switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis)
     labels = list(switcher.labels)
     first = next(iter(meta["hexpipe.policies"].values()))
     base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
     base_env = _shared_attitude(base_env, spec)
-    ce = prepare(terrain, base_env, "cpg", episode_s, out, params, sensors)
+    ce = prepare(terrain, base_env, "cpg", episode_s, out, params, sensors, reward)
     source = SwitchedSource(switcher, ce.env)
     dt_s = ce.env_cfg.control.policy_dt_s
-    m = evaluate(ce, source, episodes, seed, progress, describe={"policy": "switched"})
+    m = evaluate(ce, source, episodes, seed, progress,
+                 describe={"policy": "switched",
+                           "reward_config": None if config is None else str(config)})
     scores = []
     for ep in m["per_episode"]:
         rec = ep.pop("extra")
@@ -263,23 +266,24 @@ def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int
 def run(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float | None = None, progress: bool = True,
         params: Path | None = None, sensors: str | None = None,
-        hysteresis: int | None = None) -> dict:
+        hysteresis: int | None = None, config: Path | None = None) -> dict:
+    """`config`: score with its reward (`eval_course.reward_of_config`)."""
     from hexpipe.stages.eval_course import is_course_terrain
 
     if episodes < 1:
         raise HexpipeError(f"--episodes must be >= 1, got {episodes}")
     if is_course_terrain(terrain):
         return run_course(terrain, policies_dir, classifier, episodes, seed, out, episode_s,
-                          progress, params, sensors, hysteresis)
+                          progress, params, sensors, hysteresis, config)
     return run_single(terrain, policies_dir, classifier, episodes, seed, out,
                       20.0 if episode_s is None else episode_s, progress, params, sensors,
-                      hysteresis)
+                      hysteresis, config)
 
 
 def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5,
                seed: int = 0, out: Path | None = None, episode_s: float = 20.0,
                progress: bool = True, params: Path | None = None, sensors: str | None = None,
-               hysteresis: int | None = None) -> dict:
+               hysteresis: int | None = None, config: Path | None = None) -> dict:
     import gymnasium as gym
     from rich.progress import Progress
 
@@ -291,6 +295,7 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     from hexpipe.guards import route_mujoco_warnings
     from hexpipe.sim.env import resolve_config
     from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+    from hexpipe.stages.eval_course import reward_of_config
     from hexpipe.stages.switching import open_switching
     from hexpipe.terrain.names import resolve_name
 
@@ -299,6 +304,7 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     if episode_s <= 0:
         raise HexpipeError(f"--episode-s must be positive, got {episode_s}")
     route_mujoco_warnings()
+    reward = reward_of_config(config)
     switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis)
     labels = list(switcher.labels)
     fixed = None
@@ -311,6 +317,8 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
     base_env = _shared_attitude(base_env, spec)
     base_env.pop("terrain", None)
+    if reward is not None:
+        base_env.update(reward)
     overrides: dict = {"terrain": terrain, "episode_s": episode_s,
                        "randomization": {"enabled": False}}
     if sensors is not None:
@@ -346,6 +354,7 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     metrics = {**aggregate(per_episode), "terrain": terrain,
                **_summarise({}, scores, labels, classifier, meta),
         "controller": "cpg", "open_loop": False, "seed": seed, "per_episode": per_episode,
+        "reward_config": None if config is None else str(config),
         "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
     from hexpipe.atomic import write_text_atomic
 
