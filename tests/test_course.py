@@ -51,8 +51,8 @@ def test_course_yaml_says_where_each_segment_is(small_course):
     assert meta["boundaries_m"] == [1.0, 2.0]
     assert [s["drag_pa_s"] for s in segs] == [0.3, 0.0, 3.0]
     assert len({s["seed"] for s in segs}) == 3  # each segment its own draw
-    for name in ("scene.xml", "robot.xml", "heightfield.png", "heightfield_0.png",
-                 "heightfield_2.png", "stalks.stl"):
+    for name in ("scene.xml", "robot.xml", "heightfield.png", "heightfield_0.bin",
+                 "heightfield_2.bin", "stalks.stl"):
         assert (out / name).is_file(), name
     # The compiled model carries the same layout (no files needed at run time) ...
     lay = course_from_model(model)

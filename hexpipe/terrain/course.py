@@ -373,15 +373,14 @@ def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -
     seen = np.empty_like(heights)
     pieces = []
     for k, (j0, j1) in enumerate(_slice_columns(grid, lay)):
-        part = levels[:, j0:j1 + 1]
-        lo, hi = int(part.min()), int(part.max())
-        name = f"heightfield_{k}.png"
-        Image.fromarray(np.flipud(part)).save(tmp / name, optimize=False)
+        # Each piece in MuJoCo's float32 binary format, not 8-bit levels of the whole course:
+        # one 8-bit range spanning the rocks would step a grass segment's surface in ~1 mm
+        # levels (4x a single grass terrain's), and the steps read as roughness to the robot.
+        part = heights[:, j0:j1 + 1].astype(np.float32)
+        name = f"heightfield_{k}.bin"
+        write_hfield_bin(tmp / name, part)
         files["segments"].append(name)
-        pos_z = quant.z_offset_m + float(np.float32(lo) / np.float32(LEVELS)) * quant.z_range_m
-        size_z = (hi - lo) / LEVELS * quant.z_range_m if hi > lo else 0.001
-        unit = ((part.astype(np.float32) - np.float32(lo)) / np.float32(hi - lo) if hi > lo
-                else np.zeros(part.shape, np.float32))
+        pos_z, size_z, unit = hfield_bin_scale(part)
         seen[:, j0:j1 + 1] = pos_z + unit.astype(np.float64) * size_z  # as MuJoCo sees it
         pieces.append({"geom": f"{TERRAIN_GEOM}_{k}", "file": name, "ncol": j1 - j0 + 1,
                        "x_from_m": float(grid.x_back_m + j0 * grid.dx_m),
@@ -419,7 +418,7 @@ def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -
             "z_range_m": quant.z_range_m, "pad_level": quant.pad_level,
             "level_step_m": quant.z_range_m / LEVELS,
             "note": "the whole course (for viewing and height lookups); MuJoCo loads one "
-                    "heightfield_<k>.png per segment (pieces)",
+                    "heightfield_<k>.bin per segment (pieces: float32 heights, exact)",
         },
         "pieces": pieces,
         "z_min_m": float(seen.min()), "z_max_m": float(seen.max()),
@@ -430,6 +429,29 @@ def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -
         "drag_profile": {"x_m": list(lay.drag_x_m), "drag_pa_s": list(lay.drag_knots_pa_s)},
     }
     _write_course_yaml(tmp / TERRAIN_YAML, cfg, lay, params, derived, files, method)
+
+
+def write_hfield_bin(path: Path, heights: np.ndarray) -> None:
+    """MuJoCo's custom heightfield file: int32 nrow, int32 ncol, float32 data (row 0 at -Y)."""
+    heights = np.ascontiguousarray(heights, dtype=np.float32)
+    with open(path, "wb") as f:
+        np.array(heights.shape, dtype=np.int32).tofile(f)
+        heights.tofile(f)
+
+
+def read_hfield_bin(path: Path) -> np.ndarray:
+    raw = Path(path).read_bytes()
+    nrow, ncol = (int(v) for v in np.frombuffer(raw[:8], dtype=np.int32))
+    return np.frombuffer(raw[8:], dtype=np.float32).reshape(nrow, ncol)
+
+
+def hfield_bin_scale(part: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """(geom z, size z, unit heights) MuJoCo makes of float32 heights: it normalises the data
+    to (h - min) / (max - min) in float32; the geom sits at min and spans max - min."""
+    lo, hi = float(part.min()), float(part.max())
+    if hi > lo:
+        return lo, hi - lo, (part - np.float32(lo)) / np.float32(hi - lo)
+    return lo, 0.001, np.zeros(part.shape, np.float32)
 
 
 def _course_stalks(cfg, lay, params, height_map, stalks_stl) -> bytes | None:

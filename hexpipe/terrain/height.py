@@ -77,9 +77,27 @@ def load_height_map(terrain_dir: str | Path) -> HeightMap:
     hf = meta["derived"]["heightfield"]
     if hf is None:
         return HeightMap(heights_m=None)
+    pieces = meta["derived"].get("pieces") or []
+    if pieces and all(str(pc["file"]).endswith(".bin") for pc in pieces):
+        return _course_pieces(terrain_dir, hf, pieces)  # a course: exact float pieces
     image = np.asarray(Image.open(terrain_dir / hf["file"]))
     levels = np.flipud(image)  # the PNG's first row is +Y; MuJoCo's row 0 is -Y
     heights = dequantize(levels, hf["z_range_m"], hf["geom_pos_m"][2])
+    return HeightMap(heights_m=heights, x0_m=hf["x0_m"], y0_m=hf["y0_m"], dx_m=hf["dx_m"],
+                     dy_m=hf["dy_m"])
+
+
+def _course_pieces(terrain_dir: Path, hf: dict, pieces: list[dict]) -> HeightMap:
+    """A course's heights as MuJoCo sees them, from its float32 piece files (edge columns
+    shared: a later piece's edge column is the same heights)."""
+    from hexpipe.terrain.course import hfield_bin_scale, read_hfield_bin
+
+    heights = np.zeros((hf["nrow"], hf["ncol"]))
+    for pc in pieces:
+        part = read_hfield_bin(terrain_dir / pc["file"])
+        pos_z, size_z, unit = hfield_bin_scale(part)
+        j0 = int(round((pc["x_from_m"] - hf["x0_m"]) / hf["dx_m"]))
+        heights[:, j0:j0 + part.shape[1]] = pos_z + unit.astype(np.float64) * size_z
     return HeightMap(heights_m=heights, x0_m=hf["x0_m"], y0_m=hf["y0_m"], dx_m=hf["dx_m"],
                      dy_m=hf["dy_m"])
 

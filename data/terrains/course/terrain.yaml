@@ -21,7 +21,7 @@ segments:
   drag_pa_s: 0.3
   seed: 3619698374
   geom: terrain_0
-  heightfield: heightfield_0.png
+  heightfield: heightfield_0.bin
   params:
     name: low-grass
     seed: 3619698374
@@ -52,7 +52,7 @@ segments:
   drag_pa_s: 0.0
   seed: 1349218077
   geom: terrain_1
-  heightfield: heightfield_1.png
+  heightfield: heightfield_1.bin
   params:
     name: rocky
     seed: 1349218077
@@ -84,7 +84,7 @@ segments:
   drag_pa_s: 3.0
   seed: 286917177
   geom: terrain_2
-  heightfield: heightfield_2.png
+  heightfield: heightfield_2.bin
   params:
     name: tall-grass
     seed: 286917177
@@ -123,33 +123,33 @@ derived:
     z_range_m: 0.2256958707702689
     pad_level: 117
     level_step_m: 0.0008850818461579172
-    note: the whole course (for viewing and height lookups); MuJoCo loads one heightfield_<k>.png per
-      segment (pieces)
+    note: 'the whole course (for viewing and height lookups); MuJoCo loads one heightfield_<k>.bin per
+      segment (pieces: float32 heights, exact)'
   pieces:
   - geom: terrain_0
-    file: heightfield_0.png
+    file: heightfield_0.bin
     ncol: 181
     x_from_m: -1.5
     x_to_m: 3.0
-    size: [2.25, 2.0, 0.07611703876958088, 0.1]
-    pos_z_m: -0.038943598909728844
+    size: [2.25, 2.0, 0.07597201690077782, 0.1]
+    pos_z_m: -0.03949177265167236
   - geom: terrain_1
-    file: heightfield_1.png
+    file: heightfield_1.bin
     ncol: 121
     x_from_m: 3.0
     x_to_m: 6.0
-    size: [1.5, 2.0, 0.2256958707702689, 0.1]
-    pos_z_m: -0.1035545765544037
+    size: [1.5, 2.0, 0.2256958708167076, 0.1]
+    pos_z_m: -0.10390233993530273
   - geom: terrain_2
-    file: heightfield_2.png
+    file: heightfield_2.bin
     ncol: 161
     x_from_m: 6.0
     x_to_m: 10.0
-    size: [2.0, 2.0, 0.08850818461579173, 0.1]
-    pos_z_m: -0.0646109742815443
-  z_min_m: -0.1035545765544037
-  z_max_m: 0.1221412942158652
-  max_rise_15cm_m: 0.069921471768223
+    size: [2.0, 2.0, 0.08892697468400002, 0.1]
+    pos_z_m: -0.0651257261633873
+  z_min_m: -0.10390233993530273
+  z_max_m: 0.12179353088140488
+  max_rise_15cm_m: 0.07045444389681044
   forward_extent_m: 10.0
   spawn_pad:
     center_m: [0.0, 0.0, 0.0]
@@ -162,7 +162,7 @@ files:
   scene: scene.xml
   robot: robot.xml
   heightfield: heightfield.png
-  segments: [heightfield_0.png, heightfield_1.png, heightfield_2.png]
+  segments: [heightfield_0.bin, heightfield_1.bin, heightfield_2.bin]
   stalks: stalks.stl
   preview: preview.png
   render: render.png
