@@ -69,13 +69,26 @@ def test_feature_ring_keeps_the_last_rows_in_order():
 
 
 def test_feature_row_layout():
+    from hexpipe.control.quaternion import remove_yaw
+
     obs = np.arange(46, dtype=np.float32)
-    row = feature_row(obs, np.pi / 2, np.array([0.25, -0.5]))
-    assert row.shape == (N_FEATURES,) and len(FEATURE_NAMES) == N_FEATURES == 50
-    assert np.array_equal(row[:46], obs)
-    assert row[46:].tolist() == pytest.approx([1.0, 0.0, 0.25, -0.5], abs=1e-7)
+    yaw = 0.7  # a level body turned about world z: its heading-free quaternion is identity
+    obs[0:4] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+    row = feature_row(obs, np.pi / 2, np.array([0.25, -0.5]), np.array([0.1, -0.2, 9.8]))
+    assert row.shape == (N_FEATURES,) and len(FEATURE_NAMES) == N_FEATURES == 53
+    assert row[0:4].tolist() == pytest.approx([1.0, 0.0, 0.0, 0.0], abs=1e-7)
+    assert np.array_equal(row[4:46], obs[4:46])
+    assert row[46:].tolist() == pytest.approx([1.0, 0.0, 0.25, -0.5, 0.1, -0.2, 9.8], abs=1e-6)
     assert FEATURE_NAMES[46:] == ("cpg.phase_sin", "cpg.phase_cos", "prev_action.0",
-                                  "prev_action.1")
+                                  "prev_action.1", "imu.accel.x", "imu.accel.y", "imu.accel.z")
+    # a heading-free observation passes unchanged: both policy sets give the classifier one row
+    tilted = np.array([0.9, 0.3, -0.2, 0.25])
+    tilted /= np.linalg.norm(tilted)
+    obs[0:4] = tilted
+    a = feature_row(obs, 0.0, np.zeros(2), np.zeros(3))[0:4]
+    obs[0:4] = remove_yaw(tilted)
+    b = feature_row(obs, 0.0, np.zeros(2), np.zeros(3))[0:4]
+    assert a.tolist() == pytest.approx(b.tolist(), abs=1e-6)
 
 
 def test_hysteresis_needs_n_consistent_decisions():
@@ -100,8 +113,10 @@ def test_switcher_switches_after_hysteresis_and_cross_fades(tmp_path):
     phase = {"v": np.pi / 2}
     pols = {"low-grass": lambda o: np.array([1.0, 0.0]), "rocky": lambda o: np.array([-1.0, 0.0]),
             "tall-grass": lambda o: np.array([0.0, 1.0])}
-    sw = PolicySwitcher(pols, clf, lambda: phase["v"], hysteresis=3, blend_ticks=3)
+    sw = PolicySwitcher(pols, clf, lambda: phase["v"], hysteresis=3, blend_ticks=3,
+                        accel=lambda: np.zeros(3))
     obs = np.zeros(46, np.float32)
+    obs[0] = 1.0
     acts = [sw(obs)[0] for _ in range(6)]
     assert acts == [1.0] * 6 and sw.active == "low-grass" and sw.decision["label"] == "low-grass"
     assert sw.decision["window_full"] and len(sw.decision["probabilities"]) == 3
@@ -144,7 +159,7 @@ def test_missing_policy_for_a_label_is_one_line(tmp_path):
 
 def test_classifier_window_other_than_its_metadata_is_one_line(tmp_path):
     bad = tiny_classifier(tmp_path / "bad.onnx", window=6, meta_window=8)
-    with pytest.raises(HexpipeError, match=r"takes input \[1, 6, 50\] but its metadata says "
+    with pytest.raises(HexpipeError, match=r"takes input \[1, 6, 53\] but its metadata says "
                                            r"window 8") as err:
         TerrainClassifier(bad)
     assert "\n" not in str(err.value)

@@ -5,7 +5,8 @@ Each episode runs the CPG env on one terrain under domain randomization and the 
 runtime's sim backend and the robot use) with one driver: a shipped policy (models/<terrain>)
 or the open-loop CPG (zero action). Every driver walks every terrain, so the classifier cannot
 learn "which policy drives" instead of "which ground". Each tick gives one feature row
-(`hexpipe.runtime.terrain.feature_row`: observation, CPG phase, previous action), the very row
+(`hexpipe.runtime.terrain.feature_row`: observation, CPG phase, previous action, accelerometer),
+the very row
 `PolicySwitcher` builds on the robot.
 """
 
@@ -16,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hexpipe.runtime.terrain import N_FEATURES, cpg_phase_rad, feature_row
+from hexpipe.runtime.terrain import N_FEATURES, PHASE_SLICE, cpg_phase_rad, feature_row
 
 Driver = Callable[[np.ndarray], np.ndarray] | None  # None: open-loop CPG
 
@@ -41,10 +42,12 @@ def env_config(terrain: str, episode_s: float, sensors: str = "robot",
 
 
 def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None = None,
-            label_fn: Callable[[dict], int] | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+            label_fn: Callable[[dict], int] | None = None,
+            positions: list | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
     """One episode of `env` (a HexapodCPGEnv) with `driver`; (features, labels, fell).
 
     `label_fn(info)` gives a per-step label (a course); otherwise every row is `label`.
+    `positions` (a list) gets the torso's x [m] at each row.
     """
     u = getattr(env, "unwrapped", env)
     options = {"terrain_seed": terrain_seed} if terrain_seed is not None else None
@@ -55,8 +58,10 @@ def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None
     current = label if label_fn is None else label_fn(info)
     fell = False
     for _ in range(u.max_steps):
-        rows.append(feature_row(obs, cpg_phase_rad(u.cpg), prev))
+        rows.append(feature_row(obs, cpg_phase_rad(u.cpg), prev, u.pipeline.accel))
         labels.append(current)
+        if positions is not None:
+            positions.append(float(u.data.qpos[0]))
         action = zero if driver is None else np.clip(
             np.asarray(driver(obs), dtype=np.float32).reshape(2), -1.0, 1.0)
         obs, _, term, trunc, info = env.step(action)
@@ -73,9 +78,11 @@ def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None
 
 
 def windows(features: np.ndarray, labels: np.ndarray, window: int, stride: int,
-            pure_only: bool = True) -> tuple[np.ndarray, np.ndarray]:
+            pure_only: bool = True, clear: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
     """Windows (N, window, F) and their labels (the last row's); with `pure_only`, only
-    windows whose rows all carry one label."""
+    windows whose rows all carry one label (and, given `clear` (T,) bool, are all clear of a
+    course's transitions: `CourseLayout.clear_of_transitions`)."""
     n = len(features) - window + 1
     if n <= 0:
         return (np.zeros((0, window, features.shape[1]), np.float32),
@@ -84,6 +91,8 @@ def windows(features: np.ndarray, labels: np.ndarray, window: int, stride: int,
     idx = starts[:, None] + np.arange(window)[None]
     lab = labels[idx]
     keep = (lab == lab[:, -1:]).all(axis=1) if pure_only else np.ones(len(starts), bool)
+    if pure_only and clear is not None:
+        keep &= np.asarray(clear, dtype=bool)[idx].all(axis=1)
     return features[idx[keep]], lab[keep, -1]
 
 
@@ -105,7 +114,7 @@ def spliced_windows(episodes: list[Episode], window: int, count: int,
         return np.zeros((0, window, N_FEATURES), np.float32), np.zeros(0, np.int64)
     xs = np.empty((count, window, N_FEATURES), np.float32)
     ys = np.empty(count, np.int64)
-    ph = slice(N_FEATURES - 4, N_FEATURES - 2)  # sin, cos of the phase
+    ph = PHASE_SLICE  # sin, cos of the phase
     for k in range(count):
         a, b = rng.choice(keys, size=2, replace=False)
         ea = by_label[a][rng.integers(len(by_label[a]))]

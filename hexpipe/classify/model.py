@@ -82,3 +82,16 @@ def export_onnx(net, path: Path, window: int, n_features: int, metadata: dict) -
     return {"opset": OPSET, "ops": sorted({n.op_type for n in model.graph.node}),
             "bytes": path.stat().st_size,
             "parameters": int(sum(p.numel() for p in net.parameters()))}
+
+
+def set_metadata(path: Path, metadata: dict) -> None:
+    """Replace the `hexpipe.classifier` metadata of an exported classifier (the graph as is)."""
+    import onnx
+
+    model = onnx.load(str(path))
+    del model.metadata_props[:]
+    entry = model.metadata_props.add()
+    entry.key, entry.value = METADATA_KEY, jsonio.dumps(metadata, sort_keys=True)
+    tmp = path.with_name(path.name + ".tmp")
+    onnx.save(model, str(tmp))
+    tmp.replace(path)

@@ -29,6 +29,7 @@ from hexpipe.errors import HexpipeError
 from hexpipe.runtime.terrain import (
     FEATURE_NAMES,
     N_FEATURES,
+    PHASE_SLICE,
     FeatureRing,
     SwitchLogic,
     TerrainClassifier,
@@ -36,6 +37,11 @@ from hexpipe.runtime.terrain import (
 
 TERRAINS = ("low-grass", "rocky", "tall-grass")
 HELDOUT_SEED_OFFSET = 1_000_000
+# Bumped when what a part's rollouts record changes (a cache of another version is collected
+# again): terrains 2 = feature rows with the accelerometer and the heading-free quaternion;
+# course 3 = also each segment's heightfield on its own terrain's grid (float32) + the
+# transition mask.
+DATA_VERSION = {"terrains": 2, "course": 3, "course-train": 3}
 
 
 @dataclass(frozen=True)
@@ -61,7 +67,9 @@ class ClassifierConfig:
     demean: bool = True  # subtract each window's mean inside the graph
     dropout: float = bounded(0.3, ge=0, lt=1)
     torch_threads: int = bounded(1, ge=1, le=64)
-    hysteresis: int = bounded(5, ge=1, le=500)  # consistent windows before a switch (runtime default)
+    # consistent windows before a switch (the runtime default, in the ONNX metadata); 0: the
+    # choice of the sweep over the held-out course episodes (`hysteresis_sweep`; 5 without any)
+    hysteresis: int = bounded(0, ge=0, le=500)
     sensors: str = "robot"  # sensor preset of the simulated robot (robot | train)
     policies_dir: str = "models"  # drivers: <dir>/<terrain>/policy.onnx (+ the open-loop CPG)
 
@@ -167,24 +175,31 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
             driver = names[k % len(names)]
             bar.update(task, description=f"{'train' if train else 'heldout'} course ({driver})")
             seed = cfg.seed + k + (4 * HELDOUT_SEED_OFFSET if train else 0)
+            xs: list = []
             feats, lab, fell = rollout(env, drivers[driver], seed, -1,
                                        terrain_seed=None if train
                                        else EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
-                                       label_fn=label_fn)
-            out.append(Episode(cfg.course, driver, seed, feats, lab, fell))
+                                       label_fn=label_fn, positions=xs)
+            clear = env.unwrapped.robot.course.clear_of_transitions(np.asarray(xs))
+            out.append(Episode(cfg.course, driver, seed, feats, lab, fell,
+                               {"clear": clear.astype(np.int8)}))
             bar.advance(task)
     finally:
         env.close()
 
 
-def course_delays(clf: TerrainClassifier, episodes: list, hysteresis: int, dt_s: float
-                  ) -> list[dict]:
+def course_delays(clf: TerrainClassifier, episodes: list, hysteresis: int, dt_s: float,
+                  decided: list | None = None) -> list[dict]:
     """Detection delay at each boundary of held-out course streams: from the first tick on a
-    new segment's terrain to the first tick the active label (hysteresis included) is it."""
+    new segment's terrain to the first tick the active label (hysteresis included) is it.
+    `decided`: each episode's per-tick decisions (`stream_active`), reused when given."""
     out = []
-    for ep in episodes:
-        _, active = stream_active(clf, ep.features, hysteresis,
-                                  initial=clf.labels[int(ep.labels[0])])
+    for i, ep in enumerate(episodes):
+        initial = clf.labels[int(ep.labels[0])]
+        if decided is None:
+            _, active = stream_active(clf, ep.features, hysteresis, initial=initial)
+        else:
+            active = active_labels(decided[i], clf.labels, hysteresis, initial)
         seq = [int(ep.labels[0])]
         k = 1
         while k < len(ep.labels):
@@ -214,7 +229,8 @@ def load_or_collect(cfg: ClassifierConfig, data: Path | None, progress: bool, sa
             continue
         path = None if data is None else (Path(data) if part == "terrains" else
                                           Path(data).with_suffix(f".{part}.npz"))
-        key = {k: v for k, v in to_dict(cfg).items() if k in keys}
+        key = {**{k: v for k, v in to_dict(cfg).items() if k in keys},
+               "data_version": DATA_VERSION[part]}
         got = _load_part(path, key, say)
         if got is None:
             got = collect(cfg, progress, say, parts=(part,))
@@ -237,8 +253,9 @@ def _load_part(path: Path | None, key: dict, say) -> dict[str, list] | None:
             return None
         out: dict[str, list] = {name: [] for name in SPLITS}
         for k, e in enumerate(saved["episodes"]):
+            extra = {"clear": z[f"c{k}"]} if f"c{k}" in z.files else {}
             out[e["split"]].append(Episode(e["terrain"], e["driver"], e["seed"], z[f"f{k}"],
-                                           z[f"l{k}"], e["fell"]))
+                                           z[f"l{k}"], e["fell"], extra))
     say(f"using the rollouts in {path}")
     return out
 
@@ -249,6 +266,8 @@ def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
         for e in episodes:
             k = len(eps)
             arrays[f"f{k}"], arrays[f"l{k}"] = e.features, e.labels
+            if "clear" in e.extra:
+                arrays[f"c{k}"] = e.extra["clear"]
             eps.append({"split": split, "terrain": e.terrain, "driver": e.driver,
                         "seed": e.seed, "fell": bool(e.fell)})
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -314,6 +333,52 @@ def predict(clf: TerrainClassifier, xs: np.ndarray) -> np.ndarray:
     return np.array([int(np.argmax(clf(w[None]))) for w in xs], dtype=np.int64)
 
 
+def active_labels(decided: list, labels, hysteresis: int, initial: str) -> list:
+    """The active label per tick that `SwitchLogic(hysteresis)` makes of these decisions."""
+    logic = SwitchLogic(labels, hysteresis, initial)
+    active = []
+    for label in decided:
+        if label is not None:
+            logic.update(label)
+        active.append(logic.active)
+    return active
+
+
+HYSTERESIS_CHOICES = (3, 5, 8, 12, 16, 20, 25)
+
+
+def hysteresis_sweep(clf: TerrainClassifier, episodes: list, dt_s: float,
+                     choices=HYSTERESIS_CHOICES) -> dict:
+    """Each hysteresis on the held-out course streams (one classifier pass per episode):
+    boundary delays, switches and spurious switches (switches beyond one per segment reached).
+    `chosen`: the one with every boundary detected within 1 s and the fewest spurious switches
+    (then the shorter); else the one with most boundaries within 1 s, then fewest spurious."""
+    decided = [stream_active(clf, ep.features, 1, clf.labels[int(ep.labels[0])])[0]
+               for ep in episodes]
+    rows = []
+    for h in choices:
+        delays = course_delays(clf, episodes, h, dt_s, decided)
+        switches = 0
+        for i, ep in enumerate(episodes):
+            act = active_labels(decided[i], clf.labels, h, clf.labels[int(ep.labels[0])])
+            switches += sum(1 for a, b in zip(act, act[1:]) if a != b)
+        found = [d["delay_s"] for d in delays if d["delay_s"] is not None]
+        rows.append({"hysteresis": h, "boundaries": len(delays),
+                     "missed": len(delays) - len(found),
+                     "within_1s": int(sum(d <= 1.0 for d in found)),
+                     "mean_s": float(np.mean(found)) if found else None,
+                     "max_s": float(np.max(found)) if found else None,
+                     "switches": switches, "spurious_switches": max(0, switches - len(delays))})
+    if not rows or not episodes:
+        return {"rows": rows, "chosen": None}
+    good = [r for r in rows if r["boundaries"] and r["within_1s"] == r["boundaries"]]
+    pick = (min(good, key=lambda r: (r["spurious_switches"], r["hysteresis"])) if good else
+            min(rows, key=lambda r: (-r["within_1s"], r["spurious_switches"], r["hysteresis"])))
+    return {"rows": rows, "chosen": pick["hysteresis"],
+            "rule": "every boundary within 1 s, fewest spurious switches, then the shorter; "
+                    "else most boundaries within 1 s, then fewest spurious"}
+
+
 def stream_active(clf: TerrainClassifier, rows: np.ndarray, hysteresis: int,
                   initial: str | None = None) -> tuple[list, list]:
     """Feed rows (T, F) through the runtime's ring + classifier + hysteresis; per tick the
@@ -339,7 +404,7 @@ def detection_delays(clf: TerrainClassifier, held: list, hysteresis: int, dt_s: 
     from hexpipe.classify.dataset import Episode  # noqa: F401 (type of `held`)
 
     lead, tail = int(lead_s / dt_s), int(tail_s / dt_s)
-    ph = slice(N_FEATURES - 4, N_FEATURES - 2)
+    ph = PHASE_SLICE
     out = []
     labels = list(clf.labels)
     by = {t: [e for e in held if e.terrain == t and len(e.features) >= max(lead, tail + 61)]
@@ -391,11 +456,12 @@ def plot_confusion(conf: np.ndarray, labels: list[str], path: Path, title: str) 
 
 def heldout_scores(clf: TerrainClassifier, episodes: list, window: int) -> dict:
     """Accuracy per terrain and the confusion matrix over every window (stride 1) fully inside
-    one held-out episode."""
+    one terrain of a held-out episode (on a course: every row with one label and the whole robot
+    clear of the blended transitions, `CourseLayout.clear_of_transitions`)."""
     L = len(clf.labels)
     conf = np.zeros((L, L), dtype=np.int64)
     for ep in episodes:
-        xh, yh = windows(ep.features, ep.labels, window, 1)
+        xh, yh = windows(ep.features, ep.labels, window, 1, clear=ep.extra.get("clear"))
         if len(xh):
             np.add.at(conf, (yh, predict(clf, xh)), 1)
     per = {t: float(conf[i, i] / max(conf[i].sum(), 1)) for i, t in enumerate(clf.labels)}
@@ -444,7 +510,7 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
     net, history = _train_net(cfg, x, y, rng, progress)
     meta = {"labels": list(terrains), "window": cfg.window, "n_features": N_FEATURES,
             "features": list(FEATURE_NAMES), "rate_hz": 1.0 / dt_s,
-            "window_s": cfg.window * dt_s, "hysteresis": cfg.hysteresis,
+            "window_s": cfg.window * dt_s, "hysteresis": cfg.hysteresis or 5,
             "input": "window [1, W, F] float32, oldest row first (raw features; the graph "
                      "standardises them)",
             "output": "probs [1, L] (softmax), labels order",
@@ -466,16 +532,23 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
     nom = heldout_scores(clf, held_nom, cfg.window)
     conf = np.array(nom["confusion"]) + np.array(rand["confusion"])
     per = {t: float(conf[i, i] / max(conf[i].sum(), 1)) for i, t in enumerate(terrains)}
-    side_s = max(min(6.0, cfg.episode_s / 2 - 1.5), 2 * cfg.window * dt_s)
-    delays = detection_delays(clf, held_eps + held_nom, cfg.hysteresis, dt_s, rng, side_s,
-                              side_s)
     course = splits["heldout-course"]
+    sweep = hysteresis_sweep(clf, course, dt_s) if course else {"rows": [], "chosen": None}
+    hyst = cfg.hysteresis or sweep["chosen"] or 5
+    if hyst != meta["hysteresis"]:
+        from hexpipe.classify.model import set_metadata
+
+        meta["hysteresis"] = hyst
+        set_metadata(onnx_path, meta)
+        clf = TerrainClassifier(onnx_path)
+    side_s = max(min(6.0, cfg.episode_s / 2 - 1.5), 2 * cfg.window * dt_s)
+    delays = detection_delays(clf, held_eps + held_nom, hyst, dt_s, rng, side_s, side_s)
     course_scores = heldout_scores(clf, course, cfg.window) if course else None
-    cdelays = course_delays(clf, course, cfg.hysteresis, dt_s) if course else []
+    cdelays = course_delays(clf, course, hyst, dt_s) if course else []
 
     def delay_summary(rows: list[dict], source: str) -> dict:
         vals = np.array([d["delay_s"] for d in rows if d["delay_s"] is not None])
-        return {"source": source, "hysteresis": cfg.hysteresis, "n": len(rows),
+        return {"source": source, "hysteresis": hyst, "n": len(rows),
                 "missed": sum(1 for d in rows if d["delay_s"] is None),
                 "mean_s": float(vals.mean()) if len(vals) else None,
                 "p95_s": float(np.percentile(vals, 95)) if len(vals) else None,
@@ -499,6 +572,7 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
         "heldout_course": course_scores,
         "detection_delay": on_course if cdelays else synthetic,
         "detection_delay_synthetic": synthetic,
+        "hysteresis": hyst, "hysteresis_sweep": sweep,
         "train_episodes": len(train_eps), "train_windows": int(len(x)),
         "falls_train": sum(e.fell for e in train_eps),
         "history": history, "onnx_parity_max_abs": parity, "export": export,

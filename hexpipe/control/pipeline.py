@@ -75,6 +75,7 @@ class ObservationPipeline:
         self.quat = np.array([1.0, 0.0, 0.0, 0.0])
         self.lin_vel = np.zeros(3)
         self.stance = np.ones(6, dtype=bool)
+        self.accel = np.zeros(3)  # the last frame's accelerometer [m/s^2] (terrain classifier)
 
     def update(self, frame: SensorFrame, stance: np.ndarray | None) -> np.ndarray:
         """One period: the observation (46,) float32 for `frame`; state kept for the next."""
@@ -101,6 +102,7 @@ class ObservationPipeline:
                 prev_t[idx] = ts
         # Attitude: the device's own quaternion if it has one, else the one filter.
         gyro, accel = frame.gyro_body_radps, frame.accel_body_mps2
+        self.accel = accel
         if frame.quat_wxyz is not None:
             self.quat = np.asarray(frame.quat_wxyz, dtype=np.float64)
         elif not self.attitude.initialized:

@@ -5,9 +5,19 @@ them in the sim env) and on the robot (`PolicySwitcher`, called by the control l
 
 | index  | feature                                            | unit        |
 |--------|----------------------------------------------------|-------------|
-| 0..45  | the policy's observation (control.observation)     | see there   |
+| 0..45  | the policy's observation (control.observation), its quaternion heading-free | see there |
 | 46, 47 | sin, cos of the CPG's gait phase (LF hip, 0 = swing onset) | -    |
 | 48, 49 | the action applied on the previous tick            | [-1, 1]     |
+| 50..52 | the accelerometer (specific force, body frame), the last IMU frame | m/s^2 |
+
+The quaternion slot is made heading-free (`remove_yaw`) whatever the policies observe, so the
+classifier reads the same numbers under a full-quaternion and a heading-free policy set (yaw
+says nothing about the ground). The accelerometer is not in the policy's observation; it is the
+sharpest blind cue for the ground's roughness (per 1 s window, low vs tall grass: d' 0.9-1.3 on
+its std, against <= 0.6 for any observation feature). The commanded-minus-measured joint angle
+was measured and left out: the drag of tall grass shows in the true hip tracking error (d' 2.0
+on its per-window mean) but not through the robot's sensing (round-robin reads, servo
+resolution and noise: d' 0.3, also with each read aligned to the command in force then).
 
 `FeatureRing` keeps the last `window` rows (1-2 gait cycles) contiguous, oldest first, so the
 classifier's input is a view, not a copy. `TerrainClassifier` loads the exported ONNX
@@ -34,10 +44,14 @@ from hexpipe.errors import HexpipeError
 METADATA_KEY = "hexpipe.classifier"
 INPUT_NAME = "window"
 OUTPUT_NAME = "probs"
-N_FEATURES = OBS_SIZE + 4
+PHASE_SLICE = slice(OBS_SIZE, OBS_SIZE + 2)  # sin, cos of the gait phase
+ACTION_SLICE = slice(OBS_SIZE + 2, OBS_SIZE + 4)
+ACCEL_SLICE = slice(OBS_SIZE + 4, OBS_SIZE + 7)
+N_FEATURES = OBS_SIZE + 7
 FEATURE_NAMES: tuple[str, ...] = (
     *(f"obs.{r['field']}.{r['component']}" for r in layout_table()),
-    "cpg.phase_sin", "cpg.phase_cos", "prev_action.0", "prev_action.1")
+    "cpg.phase_sin", "cpg.phase_cos", "prev_action.0", "prev_action.1",
+    "imu.accel.x", "imu.accel.y", "imu.accel.z")
 assert len(FEATURE_NAMES) == N_FEATURES
 
 
@@ -48,14 +62,23 @@ def cpg_phase_rad(cpg) -> float:
 
 
 def feature_row(obs: np.ndarray, phase_rad: float, prev_action: np.ndarray,
-                out: np.ndarray | None = None) -> np.ndarray:
+                accel: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """One feature row (N_FEATURES,) float32 (layout in the module docstring)."""
+    from hexpipe.control.quaternion import remove_yaw
+
     row = np.empty(N_FEATURES, dtype=np.float32) if out is None else out
     row[:OBS_SIZE] = np.asarray(obs).reshape(OBS_SIZE)
+    row[0:4] = remove_yaw(row[0:4])
     row[OBS_SIZE] = math.sin(phase_rad)
     row[OBS_SIZE + 1] = math.cos(phase_rad)
-    row[OBS_SIZE + 2:] = np.asarray(prev_action).reshape(2)
+    row[ACTION_SLICE] = np.asarray(prev_action).reshape(2)
+    row[ACCEL_SLICE] = np.asarray(accel).reshape(3)
     return row
+
+
+def pipeline_accel(pipeline) -> np.ndarray:
+    """The accelerometer of the frame the observation pipeline last saw [m/s^2]."""
+    return pipeline.accel
 
 
 class FeatureRing:
@@ -211,6 +234,8 @@ class PolicySwitcher:
         classifier: a `TerrainClassifier` (or any callable window -> probs with `labels`,
             `window`, `n_features`).
         phase: callable giving the CPG's gait phase [rad] now (`cpg_phase_rad(cpg)`).
+        accel: callable giving the last frame's accelerometer [m/s^2] (`pipeline.accel`);
+            `bind(cpg, pipeline)` sets both from the loop's CPG and observation pipeline.
         hysteresis: consecutive decisions for a new label before the switch.
         blend_ticks: ticks over which the action cross-fades from the old policy to the new.
         initial: the label whose policy acts until the first switch (default: the first label).
@@ -218,7 +243,8 @@ class PolicySwitcher:
 
     def __init__(self, policies: Mapping[str, Callable[[np.ndarray], np.ndarray]], classifier,
                  phase: Callable[[], float], *, hysteresis: int = 5, blend_ticks: int = 10,
-                 initial: str | None = None) -> None:
+                 initial: str | None = None,
+                 accel: Callable[[], np.ndarray] | None = None) -> None:
         labels = tuple(classifier.labels)
         missing = [lab for lab in labels if lab not in policies]
         if missing:
@@ -228,7 +254,7 @@ class PolicySwitcher:
         if blend_ticks < 0:
             raise HexpipeError(f"blend_ticks must be >= 0, got {blend_ticks}")
         self.labels, self.policies, self.classifier = labels, dict(policies), classifier
-        self.phase, self.blend_ticks = phase, int(blend_ticks)
+        self.phase, self.accel, self.blend_ticks = phase, accel, int(blend_ticks)
         self.logic = SwitchLogic(labels, hysteresis, initial)
         self.ring = FeatureRing(classifier.window, classifier.n_features)
         self._row = np.zeros(classifier.n_features, dtype=np.float32)
@@ -237,6 +263,12 @@ class PolicySwitcher:
     @property
     def active(self) -> str:
         return self.logic.active
+
+    def bind(self, cpg, pipeline) -> None:
+        """Read the gait phase from `cpg` and the accelerometer from `pipeline` (the loop's or
+        the env's ObservationPipeline): the one CPG runs on through every switch."""
+        self.phase = lambda: cpg_phase_rad(cpg)
+        self.accel = lambda: pipeline.accel
 
     def reset(self) -> None:
         self.ring.reset()
@@ -249,7 +281,11 @@ class PolicySwitcher:
 
     def observe(self, obs: np.ndarray) -> np.ndarray | None:
         """Push this tick's feature row; the label probabilities once the window is full."""
-        feature_row(obs, self.phase(), self.prev_action, out=self._row)
+        if self.accel is None:
+            raise HexpipeError("PolicySwitcher has no accelerometer source; bind it to the "
+                               "loop's CPG and observation pipeline (switcher.bind(cpg, "
+                               "pipeline))")
+        feature_row(obs, self.phase(), self.prev_action, self.accel(), out=self._row)
         self.ring.push(self._row)
         return self.classifier(self.ring.window()) if self.ring.full else None
 

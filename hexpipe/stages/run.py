@@ -182,10 +182,6 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
         source = "excitation (no policy, no CPG)"
     else:
         nominal_rate_cpm = cpg.gait.rate_cpm
-    if switcher is not None:
-        from hexpipe.runtime.terrain import cpg_phase_rad
-
-        switcher.phase = lambda: cpg_phase_rad(cpg)  # the one CPG runs through every switch
     rate_hz = cfg.rate_hz or 1.0 / spec.control.policy_dt_s
     period_s = 1.0 / rate_hz
     # The policy's own pipeline settings; a velocimeter exists only in sim ("true" falls back
@@ -193,6 +189,8 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
     pipeline = ObservationPipeline(period_s, spec.lin_vel_source, estimator,
                                    attitude_tau_s=spec.sensors.attitude_tau_s,
                                    attitude_obs=spec.sensors.attitude_obs)
+    if switcher is not None:  # the one CPG runs through every switch; the loop's pipeline
+        switcher.bind(cpg, pipeline)  # gives the accelerometer
     backend = _open_backend(cfg, period_s)
     safety_cfg = readback_aware_safety(cfg.safety, backend, period_s)
     safety = SafetyLayer(safety_cfg, rest_pose_rad=JETHEXA.home_joint_rad)

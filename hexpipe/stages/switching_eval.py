@@ -6,7 +6,8 @@ feature rows as on the robot; the one CPG keeps running through every switch. Be
 metrics (analysis.metrics), metrics.json holds
 
 - `classifier.accuracy`: decided label == terrain under the robot, over every tick with a full
-  window; `classifier.accuracy_pure` over windows fully inside one terrain;
+  window; `classifier.accuracy_pure` over windows fully inside one terrain (on a course: every
+  row on one segment and the whole robot clear of the blended transitions);
 - `classifier.confusion`: rows true terrain, columns decided label (ticks with a full window);
 - `switches`: per episode, each switch (tick, time, x, from, to);
 - `boundaries`: per episode, each crossing of a terrain boundary and the delay until the active
@@ -43,7 +44,6 @@ def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, ter
     """One episode with `switcher` acting; (Trajectory, per-tick record dict)."""
     from hexpipe.analysis.trajectory import from_truth_samples
     from hexpipe.guards import check_physics
-    from hexpipe.runtime.terrain import cpg_phase_rad
 
     options: dict = {"terrain_seed": terrain_seed}
     if params is not None:
@@ -51,7 +51,7 @@ def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, ter
     obs, info = env.reset(seed=seed, options=options)
     u = env.unwrapped
     switcher.reset()
-    switcher.phase = lambda: cpg_phase_rad(u.cpg)
+    switcher.bind(u.cpg, u.pipeline)
     samples, rewards = [u.truth()], [0.0]
     truth, decided, active = [], [], []
     current = step_label(info, terrain)
@@ -76,13 +76,15 @@ def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, ter
 
 
 def score_episode(record: dict, labels: list[str], window: int, dt_s: float,
-                  pos_x: np.ndarray, boundaries_m: list[float] | None = None) -> dict:
+                  pos_x: np.ndarray, boundaries_m: list[float] | None = None,
+                  clear: np.ndarray | None = None) -> dict:
     """Classifier accuracy / confusion, switches and boundary delays of one episode.
 
     A boundary counts once, at the first tick the torso's x is past it (a robot that wobbles
     on the line does not make several); its delay runs from there to the first tick the active
     policy is the new terrain's ((hit - crossing + 1) ticks: the decision of the crossing tick
-    acts on it), up to the next boundary's crossing."""
+    acts on it), up to the next boundary's crossing. `clear` (per tick, a course's
+    `clear_of_transitions`): pure windows also need every row clear of the transitions."""
     truth, decided, active = record["truth"], record["decided"], record["active"]
     n = len(truth)
     index = {lab: i for i, lab in enumerate(labels)}
@@ -97,7 +99,8 @@ def score_episode(record: dict, labels: list[str], window: int, dt_s: float,
         hits, total = hits + ok, total + 1
         # the window ending at tick k is pure if its rows k-window+1..k share one terrain
         lo = max(0, k - window + 1)
-        if k - lo + 1 == window and all(t == truth[k] for t in truth[lo:k + 1]):
+        if k - lo + 1 == window and all(t == truth[k] for t in truth[lo:k + 1]) and (
+                clear is None or bool(np.all(clear[lo:k + 1]))):
             pure_hits, pure_total = pure_hits + ok, pure_total + 1
             pure_conf[index[truth[k]], index[decided[k]]] += 1
     boundaries = []
@@ -161,10 +164,9 @@ class SwitchedSource:
     names the active policy, and logs per step the terrain under the robot and the decision."""
 
     def __init__(self, switcher, env) -> None:
-        from hexpipe.runtime.terrain import cpg_phase_rad
 
         self.switcher, self.env = switcher, env
-        switcher.phase = lambda: cpg_phase_rad(env.unwrapped.cpg)
+        switcher.bind(env.unwrapped.cpg, env.unwrapped.pipeline)
         self.record: dict = {}
 
     def reset(self, info: dict) -> None:
@@ -253,8 +255,9 @@ def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     for ep in m["per_episode"]:
         rec = ep.pop("extra")
         x = np.asarray(rec["x"] or [0.0])  # torso x when each tick's observation was taken
+        clear = ce.env.unwrapped.robot.course.clear_of_transitions(x)
         scores.append(score_episode(rec, labels, switcher.classifier.window, dt_s, x,
-                                    rec["boundaries_m"]))
+                                    rec["boundaries_m"], clear))
         ep["classifier_accuracy"] = scores[-1]["hits"] / max(scores[-1]["total"], 1)
         ep["switches"] = scores[-1]["switches"]
         ep["boundaries"] = scores[-1]["boundaries"]

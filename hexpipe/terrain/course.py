@@ -47,6 +47,9 @@ from hexpipe.terrain.scene_xml import scene_tail
 COURSE = "course"
 DEFAULT_SEQUENCE: tuple[str, ...] = (LOW_GRASS, ROCKY, TALL_GRASS)
 MAX_SEGMENTS = 20
+# Half the JetHexa's footprint along x (front to hind feet, standing: ~0.36 m), so a robot
+# whose torso is this far from a transition band has every foot on one segment's own ground.
+BODY_HALF_M = 0.2
 RENDER_PNG = "render.png"  # the course's MuJoCo render (only where offscreen GL works)
 # Names of the <custom> fields a course scene carries (read back by course_from_model).
 CUSTOM_TERRAIN = "hexpipe_terrain"
@@ -170,6 +173,16 @@ class CourseLayout:
 
     def label_at(self, x_m: float) -> str:
         return self.labels[self.segment_at(float(x_m))]
+
+    def clear_of_transitions(self, x_m, body_half_m: float = BODY_HALF_M) -> np.ndarray:
+        """True where the whole robot (torso x +- `body_half_m`) stands on one segment's own
+        ground: outside every blended transition band (`transition_m` / 2 each side of a
+        boundary). What "fully inside one terrain" means on a course."""
+        x = np.asarray(x_m, dtype=np.float64)
+        if not len(self.boundaries_m):
+            return np.ones(x.shape, dtype=bool)
+        gap = np.abs(x[..., None] - self.boundaries_m).min(axis=-1)
+        return gap >= self.transition_m / 2 + body_half_m
 
     def drag_at(self, x_m: float | np.ndarray) -> float | np.ndarray:
         """Vegetation drag [Pa*s] at x (linear ramps over the transitions)."""
@@ -307,7 +320,7 @@ def segment_weights(x: np.ndarray, lay: CourseLayout) -> np.ndarray:
 
 def course_heights(cfg: CourseConfig) -> tuple[np.ndarray, Any, CourseLayout]:
     """Heights [m] on the course grid (MuJoCo row order), flat spawn pad at the origin."""
-    from hexpipe.terrain.heightfield import Grid, apply_pad, raw_heights
+    from hexpipe.terrain.heightfield import apply_pad
 
     grid = course_grid(cfg)
     lay = layout(cfg)
@@ -319,11 +332,40 @@ def course_heights(cfg: CourseConfig) -> tuple[np.ndarray, Any, CourseLayout]:
         j0, j1 = int(cols[0]), int(cols[-1])
         if j1 - j0 < 2:
             j0, j1 = max(0, j0 - 1), min(grid.ncol - 1, j1 + 1)
-        sub = Grid(nrow=grid.nrow, ncol=j1 - j0 + 1, x_back_m=float(x[j0]),
-                   length_m=(j1 - j0) * grid.dx_m, width_m=grid.width_m)
-        heights[:, j0:j1 + 1] += weights[k][None, j0:j1 + 1] * raw_heights(p, sub)
+        heights[:, j0:j1 + 1] += weights[k][None, j0:j1 + 1] * _segment_surface(p, grid, j0, j1)
     first = segment_params(cfg)[0]
     return apply_pad(heights, grid, first.pad_radius_m, first.pad_blend_m), grid, lay
+
+
+def _segment_surface(p: TerrainParams, grid, j0: int, j1: int) -> np.ndarray:
+    """Segment `p`'s raw heights on columns j0..j1 of the common course grid, as the surface
+    its own terrain's grid makes: drawn on `p.cell_m` (e.g. 5 cm for the grasses; the course grid
+    is the finest segment's, 2.5 cm) and sampled with MuJoCo's triangle interpolation, so the
+    ground under the feet is the same surface as on the single terrain. (Drawn on the fine grid
+    instead, a grass segment felt rougher: open-loop accelerometer std on tall grass 0.94 vs
+    0.79 m/s^2 on the same course built on 5 cm.) When the cells do not nest (an integer ratio),
+    the segment is drawn on the common grid."""
+    from hexpipe.terrain.height import HeightMap
+    from hexpipe.terrain.heightfield import Grid, raw_heights
+
+    x, y = grid.axes()
+    ratio = p.cell_m / grid.dx_m
+    r = int(round(ratio))
+    nrow_c = (grid.nrow - 1) / r + 1 if r else 0
+    if r <= 1 or abs(ratio - r) > 1e-9 or abs(nrow_c - round(nrow_c)) > 1e-9:
+        sub = Grid(nrow=grid.nrow, ncol=j1 - j0 + 1, x_back_m=float(x[j0]),
+                   length_m=(j1 - j0) * grid.dx_m, width_m=grid.width_m)
+        return raw_heights(p, sub)
+    c0 = (j0 // r) * r  # coarse columns sit on every r-th fine column (the diagonals nest)
+    c1 = -(-j1 // r) * r
+    cell = r * grid.dx_m
+    coarse = Grid(nrow=int(round(nrow_c)), ncol=(c1 - c0) // r + 1,
+                  x_back_m=float(grid.x_back_m + c0 * grid.dx_m), length_m=(c1 - c0) * grid.dx_m,
+                  width_m=grid.width_m)
+    hm = HeightMap(raw_heights(p, coarse), x0_m=coarse.x_back_m, y0_m=-grid.width_m / 2,
+                   dx_m=cell, dy_m=cell)
+    xx, yy = np.meshgrid(x[j0:j1 + 1], y)
+    return np.asarray(hm.height_at(xx, yy)).reshape(yy.shape)
 
 
 # ---- files -------------------------------------------------------------------------------------
@@ -359,7 +401,7 @@ def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -
         SCENE_XML,
         STALKS_STL,
     )
-    from hexpipe.terrain.height import TERRAIN_YAML, HeightMap
+    from hexpipe.terrain.height import TERRAIN_YAML, piecewise_height_map
     from hexpipe.terrain.heightfield import LEVELS, max_rise_m, quantize
     from hexpipe.terrain.scene_xml import TERRAIN_GEOM, stalks_stl
 
@@ -370,26 +412,33 @@ def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -
     Image.fromarray(np.flipud(levels)).save(tmp / HEIGHTFIELD_PNG, optimize=False)
     files: dict[str, Any] = {"scene": SCENE_XML, "robot": ROBOT_XML,
                              "heightfield": HEIGHTFIELD_PNG, "segments": []}
-    seen = np.empty_like(heights)
+    parts = []
     pieces = []
     for k, (j0, j1) in enumerate(_slice_columns(grid, lay)):
-        # Each piece in MuJoCo's float32 binary format, not 8-bit levels of the whole course:
-        # one 8-bit range spanning the rocks would step a grass segment's surface in ~1 mm
-        # levels (4x a single grass terrain's), and the steps read as roughness to the robot.
-        part = heights[:, j0:j1 + 1].astype(np.float32)
+        # Each piece in MuJoCo's float32 binary format, not 8-bit levels of the whole course
+        # (one 8-bit range spanning the rocks stepped a grass segment in ~1 mm levels), and on
+        # its own terrain's grid: MuJoCo's contacts on a 2.5 cm heightfield differ from a 5 cm
+        # one even for the same surface (open-loop accelerometer std on tall grass: 0.91 on
+        # 2.5 cm, 0.79 on 5 cm, the single terrain 0.84 m/s^2), so a grass segment on the rocks'
+        # grid was not the grass the classifier and the policies know.
+        r = _piece_step(params[k], grid, j0, j1)
+        part = heights[::r, j0:j1 + 1:r].astype(np.float32)
         name = f"heightfield_{k}.bin"
         write_hfield_bin(tmp / name, part)
         files["segments"].append(name)
         pos_z, size_z, unit = hfield_bin_scale(part)
-        seen[:, j0:j1 + 1] = pos_z + unit.astype(np.float64) * size_z  # as MuJoCo sees it
-        pieces.append({"geom": f"{TERRAIN_GEOM}_{k}", "file": name, "ncol": j1 - j0 + 1,
+        parts.append((float(grid.x_back_m + j0 * grid.dx_m), float(grid.x_back_m + j1 * grid.dx_m),
+                      pos_z + unit.astype(np.float64) * size_z))  # as MuJoCo sees it
+        pieces.append({"geom": f"{TERRAIN_GEOM}_{k}", "file": name, "ncol": part.shape[1],
+                       "nrow": part.shape[0], "cell_m": float(r * grid.dx_m),
                        "x_from_m": float(grid.x_back_m + j0 * grid.dx_m),
                        "x_to_m": float(grid.x_back_m + j1 * grid.dx_m),
                        "size": [(j1 - j0) * grid.dx_m / 2, cfg.width_m / 2, size_z,
                                 params[k].base_depth_m],
                        "pos_z_m": pos_z})
-    height_map = HeightMap(seen, x0_m=grid.x_back_m, y0_m=-cfg.width_m / 2, dx_m=grid.dx_m,
-                           dy_m=grid.dy_m)
+    height_map = piecewise_height_map(parts, -cfg.width_m / 2, cfg.width_m,
+                                      (grid.x_back_m, grid.dx_m, grid.ncol))
+    seen = height_map.heights_m
     stl = _course_stalks(cfg, lay, params, height_map, stalks_stl)
     if stl is not None:
         (tmp / STALKS_STL).write_bytes(stl)
@@ -429,6 +478,16 @@ def _write_course(tmp: Path, cfg: CourseConfig, robot_xml: str, preview: bool) -
         "drag_profile": {"x_m": list(lay.drag_x_m), "drag_pa_s": list(lay.drag_knots_pa_s)},
     }
     _write_course_yaml(tmp / TERRAIN_YAML, cfg, lay, params, derived, files, method)
+
+
+def _piece_step(p: TerrainParams, grid, j0: int, j1: int) -> int:
+    """Every how many columns/rows of the common grid segment `p`'s piece takes its points:
+    its own terrain's cell (the common grid is the finest segment's), 1 where they do not nest."""
+    r = int(round(p.cell_m / grid.dx_m))
+    if (r <= 1 or abs(p.cell_m / grid.dx_m - r) > 1e-9 or j0 % r or j1 % r
+            or (grid.nrow - 1) % r):
+        return 1
+    return r
 
 
 def write_hfield_bin(path: Path, heights: np.ndarray) -> None:

@@ -87,19 +87,59 @@ def load_height_map(terrain_dir: str | Path) -> HeightMap:
                      dy_m=hf["dy_m"])
 
 
+@dataclass(frozen=True)
+class PiecewiseHeightMap(HeightMap):
+    """A course: one HeightMap per heightfield piece (each on its own segment's grid), found by
+    x; `heights_m` is the whole course resampled on the finest grid (for plots)."""
+
+    pieces: tuple = ()  # ((x_from_m, x_to_m, HeightMap), ...) along +x
+
+    def height_at(self, x_m, y_m):
+        x = np.asarray(x_m, dtype=np.float64)
+        y = np.asarray(y_m, dtype=np.float64)
+        x, y = np.broadcast_arrays(x, y)
+        out = np.full(x.shape, np.nan)
+        for k, (lo, hi, hm) in enumerate(self.pieces):
+            last = k == len(self.pieces) - 1
+            sel = (x >= lo) & ((x <= hi) if last else (x < hi))
+            if sel.any():
+                out[sel] = hm.height_at(x[sel], y[sel])
+        return float(out) if out.ndim == 0 else out
+
+
+def piecewise_height_map(parts: list[tuple[float, float, np.ndarray]], y0_m: float,
+                         width_m: float, fine: tuple[float, float, int]) -> PiecewiseHeightMap:
+    """`parts`: (x_from_m, x_to_m, heights (nrow, ncol) as MuJoCo sees them) per piece;
+    `fine`: (x0_m, dx_m, ncol) of the grid `heights_m` is resampled on."""
+    pieces = []
+    for lo, hi, h in parts:
+        nrow, ncol = h.shape
+        pieces.append((float(lo), float(hi), HeightMap(h, x0_m=lo, y0_m=y0_m,
+                                                       dx_m=(hi - lo) / (ncol - 1),
+                                                       dy_m=width_m / (nrow - 1))))
+    x0, dx, ncol = fine
+    nrow = int(round(width_m / dx)) + 1
+    xs = x0 + np.arange(ncol) * dx
+    ys = y0_m + np.arange(nrow) * (width_m / (nrow - 1))
+    out = PiecewiseHeightMap(None, x0_m=x0, y0_m=y0_m, dx_m=dx, dy_m=width_m / (nrow - 1),
+                             pieces=tuple(pieces))
+    xx, yy = np.meshgrid(xs, ys)
+    return PiecewiseHeightMap(np.asarray(out.height_at(xx, yy)), x0_m=x0, y0_m=y0_m, dx_m=dx,
+                              dy_m=width_m / (nrow - 1), pieces=tuple(pieces))
+
+
 def _course_pieces(terrain_dir: Path, hf: dict, pieces: list[dict]) -> HeightMap:
-    """A course's heights as MuJoCo sees them, from its float32 piece files (edge columns
-    shared: a later piece's edge column is the same heights)."""
+    """A course's heights as MuJoCo sees them, from its float32 piece files (each on its own
+    segment's grid; neighbours share their edge column's x)."""
     from hexpipe.terrain.course import hfield_bin_scale, read_hfield_bin
 
-    heights = np.zeros((hf["nrow"], hf["ncol"]))
+    parts = []
     for pc in pieces:
         part = read_hfield_bin(terrain_dir / pc["file"])
         pos_z, size_z, unit = hfield_bin_scale(part)
-        j0 = int(round((pc["x_from_m"] - hf["x0_m"]) / hf["dx_m"]))
-        heights[:, j0:j0 + part.shape[1]] = pos_z + unit.astype(np.float64) * size_z
-    return HeightMap(heights_m=heights, x0_m=hf["x0_m"], y0_m=hf["y0_m"], dx_m=hf["dx_m"],
-                     dy_m=hf["dy_m"])
+        parts.append((pc["x_from_m"], pc["x_to_m"], pos_z + unit.astype(np.float64) * size_z))
+    width = hf["dy_m"] * (hf["nrow"] - 1)
+    return piecewise_height_map(parts, hf["y0_m"], width, (hf["x0_m"], hf["dx_m"], hf["ncol"]))
 
 
 def terrain_height(terrain_dir: str | Path, x_m, y_m):

@@ -19,21 +19,21 @@
     <texture type="skybox" builtin="gradient" rgb1="0.4 0.55 0.75" rgb2="0.05 0.05 0.1" width="256" height="256"/>
     <texture type="2d" name="ground_0" builtin="checker" rgb1="0.30 0.45 0.20" rgb2="0.27 0.40 0.18" width="256" height="256"/>
     <material name="ground_0" texture="ground_0" texrepeat="4.5 4" texuniform="false" reflectance="0.05"/>
-    <hfield name="terrain_0" file="heightfield_0.bin" size="2.25 2.0 0.07597201690077782 0.1"/>
+    <hfield name="terrain_0" file="heightfield_0.bin" size="2.25 2.0 0.0779651328921318 0.1"/>
     <texture type="2d" name="ground_1" builtin="checker" rgb1="0.50 0.47 0.42" rgb2="0.45 0.42 0.38" width="256" height="256"/>
     <material name="ground_1" texture="ground_1" texrepeat="3 4" texuniform="false" reflectance="0.05"/>
-    <hfield name="terrain_1" file="heightfield_1.bin" size="1.5 2.0 0.2256958708167076 0.1"/>
+    <hfield name="terrain_1" file="heightfield_1.bin" size="1.5 2.0 0.22495194524526596 0.1"/>
     <texture type="2d" name="ground_2" builtin="checker" rgb1="0.28 0.38 0.18" rgb2="0.25 0.34 0.16" width="256" height="256"/>
     <material name="ground_2" texture="ground_2" texrepeat="4 4" texuniform="false" reflectance="0.05"/>
-    <hfield name="terrain_2" file="heightfield_2.bin" size="2.0 2.0 0.08892697468400002 0.1"/>
+    <hfield name="terrain_2" file="heightfield_2.bin" size="2.0 2.0 0.08280444517731667 0.1"/>
     <mesh name="stalks" file="stalks.stl" inertia="shell"/>
     <material name="stalks" rgba="0.35 0.55 0.2 1"/>
   </asset>
   <worldbody>
     <light name="sun" pos="0 0 4" dir="0.3 0.2 -1" directional="true" diffuse="0.7 0.7 0.7" castshadow="false"/>
-    <geom name="terrain_0" type="hfield" hfield="terrain_0" pos="0.75 0 -0.03949177265167236" material="ground_0" contype="1" conaffinity="1" priority="2" friction="0.9 0.02 0.001" solref="0.03 1.0" solimp="0.9 0.97 0.01"/>
-    <geom name="terrain_1" type="hfield" hfield="terrain_1" pos="4.5 0 -0.10390233993530273" material="ground_1" contype="1" conaffinity="1" priority="2" friction="0.8 0.02 0.001" solref="0.01 1.0" solimp="0.95 0.99 0.001"/>
-    <geom name="terrain_2" type="hfield" hfield="terrain_2" pos="8.0 0 -0.0651257261633873" material="ground_2" contype="1" conaffinity="1" priority="2" friction="0.8 0.02 0.001" solref="0.03 1.0" solimp="0.9 0.97 0.01"/>
+    <geom name="terrain_0" type="hfield" hfield="terrain_0" pos="0.75 0 -0.042965393513441086" material="ground_0" contype="1" conaffinity="1" priority="2" friction="0.9 0.02 0.001" solref="0.03 1.0" solimp="0.9 0.97 0.01"/>
+    <geom name="terrain_1" type="hfield" hfield="terrain_1" pos="4.5 0 -0.10315841436386108" material="ground_1" contype="1" conaffinity="1" priority="2" friction="0.8 0.02 0.001" solref="0.01 1.0" solimp="0.95 0.99 0.001"/>
+    <geom name="terrain_2" type="hfield" hfield="terrain_2" pos="8.0 0 -0.0594857819378376" material="ground_2" contype="1" conaffinity="1" priority="2" friction="0.8 0.02 0.001" solref="0.03 1.0" solimp="0.9 0.97 0.01"/>
     <geom name="stalks" type="mesh" mesh="stalks" material="stalks" group="4" contype="0" conaffinity="0"/>
   </worldbody>
 </mujoco>

@@ -119,37 +119,43 @@ derived:
     dy_m: 0.025
     x0_m: -1.5
     y0_m: -2.0
-    geom_pos_m: [4.25, 0.0, -0.1035545765544037]
-    z_range_m: 0.2256958707702689
+    geom_pos_m: [4.25, 0.0, -0.10321324569786353]
+    z_range_m: 0.22495194454845557
     pad_level: 117
-    level_step_m: 0.0008850818461579172
+    level_step_m: 0.000882164488425316
     note: 'the whole course (for viewing and height lookups); MuJoCo loads one heightfield_<k>.bin per
       segment (pieces: float32 heights, exact)'
   pieces:
   - geom: terrain_0
     file: heightfield_0.bin
-    ncol: 181
+    ncol: 91
+    nrow: 81
+    cell_m: 0.05
     x_from_m: -1.5
     x_to_m: 3.0
-    size: [2.25, 2.0, 0.07597201690077782, 0.1]
-    pos_z_m: -0.03949177265167236
+    size: [2.25, 2.0, 0.0779651328921318, 0.1]
+    pos_z_m: -0.042965393513441086
   - geom: terrain_1
     file: heightfield_1.bin
     ncol: 121
+    nrow: 161
+    cell_m: 0.025
     x_from_m: 3.0
     x_to_m: 6.0
-    size: [1.5, 2.0, 0.2256958708167076, 0.1]
-    pos_z_m: -0.10390233993530273
+    size: [1.5, 2.0, 0.22495194524526596, 0.1]
+    pos_z_m: -0.10315841436386108
   - geom: terrain_2
     file: heightfield_2.bin
-    ncol: 161
+    ncol: 81
+    nrow: 81
+    cell_m: 0.05
     x_from_m: 6.0
     x_to_m: 10.0
-    size: [2.0, 2.0, 0.08892697468400002, 0.1]
-    pos_z_m: -0.0651257261633873
-  z_min_m: -0.10390233993530273
-  z_max_m: 0.12179353088140488
-  max_rise_15cm_m: 0.07045444389681044
+    size: [2.0, 2.0, 0.08280444517731667, 0.1]
+    pos_z_m: -0.0594857819378376
+  z_min_m: -0.10315841436386103
+  z_max_m: 0.12179353088140482
+  max_rise_15cm_m: 0.07045443570140325
   forward_extent_m: 10.0
   spawn_pad:
     center_m: [0.0, 0.0, 0.0]
