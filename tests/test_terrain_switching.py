@@ -348,3 +348,44 @@ def test_mixed_attitude_inputs_share_the_full_quaternion_and_each_policy_sees_it
             if mode == "heading_free":
                 seen[0:4] = remove_yaw(q)
             np.testing.assert_allclose(switcher.policies[lab](obs), own(seen), atol=1e-6)
+
+
+def test_hysteresis_sweep_picks_the_shortest_that_stops_the_flapping(tmp_path):
+    """A stream with one boundary and a stray 4-tick burst of the wrong terrain before it:
+    hysteresis 3 switches on the burst (spurious), 5 does not and still detects the boundary
+    within 1 s; the sweep's choice is 5 (fewest spurious switches, then the shorter)."""
+    from hexpipe.classify.dataset import Episode
+    from hexpipe.classify.train import active_labels, hysteresis_sweep
+
+    w = np.zeros((N_FEATURES, 3), np.float32)
+    w[46, 0] = 50.0  # phase_sin -> low-grass, phase_cos -> rocky
+    w[47, 1] = 50.0
+    clf = TerrainClassifier(tiny_classifier(tmp_path / "c.onnx", window=1, weights=w))
+    rows = np.zeros((100, N_FEATURES), np.float32)
+    rows[:60, 46] = 1.0
+    rows[20:24, 46], rows[20:24, 47] = 0.0, 1.0  # the stray burst
+    rows[60:, 47] = 1.0
+    labels = np.array([0] * 60 + [1] * 40)
+    assert active_labels(["rocky"] * 3, LABELS, 3, "low-grass") == ["low-grass"] * 2 + ["rocky"]
+    sweep = hysteresis_sweep(clf, [Episode("course", "x", 0, rows, labels)], 0.02,
+                             choices=(3, 5, 8))
+    by = {r["hysteresis"]: r for r in sweep["rows"]}
+    assert by[3]["switches"] == 3 and by[3]["spurious_switches"] == 2
+    assert by[5]["switches"] == 1 and by[5]["spurious_switches"] == 0
+    assert by[5]["within_1s"] == 1 and by[5]["mean_s"] == pytest.approx(5 * 0.02)
+    assert sweep["chosen"] == 5
+
+
+def test_course_windows_fully_inside_a_terrain_exclude_the_transitions():
+    from hexpipe.classify.dataset import windows
+    from hexpipe.terrain.course import BODY_HALF_M, layout, make_course_config
+
+    lay = layout(make_course_config("low-grass,rocky", 2.0, transition_m=0.5))
+    x = np.array([0.0, 1.5, 2.0 - 0.25 - BODY_HALF_M + 1e-3, 2.0, 2.0 + 0.45 + 1e-3, 3.0])
+    assert lay.clear_of_transitions(x).tolist() == [True, True, False, False, True, True]
+    feats = np.arange(6, dtype=np.float32)[:, None]
+    lab = np.array([0, 0, 0, 1, 1, 1])
+    _, y = windows(feats, lab, 2, 1)
+    assert y.tolist() == [0, 0, 1, 1]  # label-pure windows
+    xw, y = windows(feats, lab, 2, 1, clear=lay.clear_of_transitions(x))
+    assert y.tolist() == [0, 1] and xw[:, 0, 0].tolist() == [0.0, 4.0]
