@@ -46,7 +46,8 @@ def main() -> None:
     rng = np.random.default_rng(0)
     obs = rng.normal(0, 0.3, size=(args.steps, 46)).astype(np.float32)
     wins = rng.normal(size=(args.steps, 1, clf.window, clf.n_features)).astype(np.float32)
-    switcher = PolicySwitcher({lab: policy for lab in clf.labels}, clf, lambda: 0.3)
+    switcher = PolicySwitcher({lab: policy for lab in clf.labels}, clf, lambda: 0.3,
+                              accel=lambda: np.array([0.1, -0.2, 9.8]))
     for x in obs[:clf.window]:
         switcher(x)  # the ring is full: every timed tick classifies
     runners = {"policy": (policy, obs), "classifier": (clf, wins), "switcher_tick": (switcher, obs)}

@@ -16,7 +16,7 @@ Runners:
   sb3_predict       SB3 model.predict(obs, deterministic=True) (what a naive deploy does)
   classifier        the shipped terrain classifier (models/classifier/classifier.onnx, or
                     --classifier) through hexpipe.runtime.terrain.TerrainClassifier on a full
-                    (1, window, 50) window: what PolicySwitcher calls every tick
+                    (1, window, 53) window: what PolicySwitcher calls every tick
   switcher_tick     PolicySwitcher.__call__ with that classifier and the ort_policy runner as
                     every terrain's policy: feature row + ring buffer + classifier + hysteresis
                     + policy, i.e. the whole per-tick cost of switching
@@ -125,7 +125,8 @@ def main() -> None:
 
             clf = TerrainClassifier(args.classifier)
             win = rng.normal(size=(1, clf.window, clf.n_features)).astype(np.float32)
-            switcher = PolicySwitcher({lab: bound for lab in clf.labels}, clf, lambda: 0.3)
+            switcher = PolicySwitcher({lab: bound for lab in clf.labels}, clf, lambda: 0.3,
+                                      accel=lambda: np.array([0.1, -0.2, 9.8]))
             for x in inputs[:clf.window]:  # fill the ring: every timed call classifies
                 switcher(x)
             runners["classifier"] = lambda _x: clf(win)

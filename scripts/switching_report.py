@@ -113,6 +113,7 @@ def _first_episodes(args, terrain: str, row: str, res: dict, n: int) -> dict:
     return {**res, "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
             "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
             "falls": int(sum(e["falls"] for e in per)), "episodes": n,
+            "finished": int(sum(bool(e.get("finished")) for e in per)),
             "terrain_seeds": [e["terrain_seed"] for e in per]}
 
 
@@ -152,6 +153,7 @@ def _merge_switched_chunks(args, terrain: str) -> None:
            "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
            "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
            "falls": int(sum(e["falls"] for e in per)), "episodes": len(per),
+           "finished": int(sum(bool(e.get("finished")) for e in per)),
            "accuracy": float(np.trace(conf) / max(conf.sum(), 1)),
            "accuracy_pure": float(pure_hits / max(pure_n, 1)),
            "accuracy_pure_per_terrain": per_terrain, "confusion": conf.tolist(),
@@ -224,7 +226,8 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
     per = m["per_episode"]
     row = {"name": name, "mean_reward": m["mean_episode_reward"],
            "speed": m["mean_forward_speed"], "falls": int(sum(e["falls"] for e in per)),
-           "episodes": len(per), "reward_config": m.get("reward_config"),
+           "episodes": len(per), "finished": int(sum(bool(e.get("finished")) for e in per)),
+           "reward_config": m.get("reward_config"),
            "reward": (m.get("config") or {}).get("reward")}
     if clf is not None:
         row.update(accuracy=clf["accuracy"], accuracy_pure=clf["accuracy_pure"],
@@ -237,9 +240,10 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
 HOW = """## How it works
 
 - **Features** (`hexpipe/runtime/terrain.py`, the same code in training and on the robot): each
-  policy tick one row of 50 numbers: the policy's 46-number observation (after the robot's
+  policy tick one row of 53 numbers: the policy's 46-number observation (after the robot's
   sensing: bus round-robin joint reads, IMU through its DLPF, the attitude filter, the
-  leg-odometry estimator), sin/cos of the CPG's gait phase (LF hip) and the previous action.
+  leg-odometry estimator; its quaternion made heading-free), sin/cos of the CPG's gait phase
+  (LF hip), the previous action and the accelerometer (the sharpest blind cue for the ground).
   A ring buffer keeps the last `window` rows contiguous (oldest first), so the classifier's
   input is a view, not a copy.
 - **Classifier** (`hexpipe train-classifier`, `hexpipe/classify/`): a 1-D CNN over the window
@@ -249,7 +253,11 @@ HOW = """## How it works
   nominal physics, the robot's sensor preset; drivers: every shipped policy and the open-loop
   CPG on every terrain (so the classifier cannot learn "who drives" instead of "which ground"),
   plus synthetic terrain changes (the tail of one terrain's stream joined phase-matched to the
-  head of another's, labelled by the new terrain once it fills 40 % of the window).
+  head of another's, labelled by the new terrain once it fills 40 % of the window). The
+  hysteresis in the metadata is chosen on held-out course episodes (`hysteresis_sweep`: every
+  boundary within 1 s, fewest spurious switches).
+- **Accuracy on a course** counts windows fully inside one terrain: every row on one segment
+  and the whole robot (torso x +- 0.2 m) clear of the 0.5 m blended transition bands.
   Scores in `models/classifier/metrics.json` come from the exported ONNX through the runtime
   classes.
 - **Switching** (`PolicySwitcher`): classify every tick; the active policy changes after
@@ -308,9 +316,9 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
     for terrain in terrains:
         base = max((r["mean_reward"] for r in rows[terrain][1:]), default=float("nan"))
         lines += [f"## {terrain}", "",
-                  "| controller | mean reward | vs best single | speed [m/s] | falls | "
+                  "| controller | mean reward | vs best single | speed [m/s] | falls | finished | "
                   "classifier accuracy (pure windows) | switches | boundary delay mean / max [s] |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  "|---|---|---|---|---|---|---|---|---|"]
         for r in rows[terrain]:
             rel = (r["mean_reward"] / base - 1) * 100 if base and base == base else float("nan")
             acc = sw = dl = ""
@@ -322,7 +330,8 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
                       f"{d['mean']:.2f} / {d['max']:.2f} ({d['missed']} missed of {d['n']})"
                       if d["mean"] is not None else f"all {d['n']} missed")
             lines.append(f"| {r['name']} | {r['mean_reward']:.1f} | {rel:+.1f}% | "
-                         f"{r['speed']:.3f} | {r['falls']}/{r['episodes']} | {acc} | {sw} | "
+                         f"{r['speed']:.3f} | {r['falls']}/{r['episodes']} | "
+                         f"{r.get('finished', 0)}/{r['episodes']} | {acc} | {sw} | "
                          f"{dl} |")
         lines += ["", f"![paths on {terrain} coloured by the active policy]"
                       f"(switching_path_{_slug(terrain)}.png)", ""]

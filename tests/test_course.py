@@ -421,3 +421,17 @@ def test_eval_on_a_course_scores_with_the_reward_of_config(tmp_path):
                                  "--open-loop", "--config", str(bad), "--out",
                                  str(tmp_path / "e")])
     assert r.exit_code == 2 and "no env.reward" in r.output and len(r.output.splitlines()) == 1
+
+
+def test_course_episode_ends_at_the_finish_line(tmp_path, monkeypatch):
+    """A robot reaching the far end finishes (not a fall off the heightfield's edge). With the
+    finish line moved to x = 0.1 m, the open loop gets there in about a second."""
+    import hexpipe.analysis.course as course_mod
+    from hexpipe.stages import eval as stage
+
+    monkeypatch.setattr(course_mod, "FINISH_MARGIN_M", 1.9)  # course end 2.0 m -> line 0.1 m
+    m = stage.run("course:low-grass,rocky:0.5", None, True, episodes=1, seed=0,
+                  out=tmp_path / "ev", episode_s=6.0, progress=False)
+    ep = m["per_episode"][0]
+    assert ep["finished"] and m["finished"] == 1 and m["falls"] == 0
+    assert ep["duration_s"] < 4.0

@@ -53,11 +53,20 @@ class CourseEpisode:
     segments: np.ndarray  # (N,) course segment index at each sample
     active: list[str]  # policy whose action led to each sample (sample 0: the first one)
     extra: dict = field(default_factory=dict)  # the source's own per-step log, if any
+    finished: bool = False  # the torso reached the finish line (FINISH_MARGIN_M before the end)
+
+
+# The episode ends (a success, not a fall) once the torso is this close to the course's far
+# end: a robot faster than the target speed would otherwise walk off the heightfield's edge
+# before the default episode length (sized for the target speed) runs out, and that read as
+# a fall on the last segment.
+FINISH_MARGIN_M = 0.5
 
 
 def run_course_episode(env, source: ActionSource, seed: int, terrain_seed: int | None,
                        params=None) -> CourseEpisode:
-    """One deterministic episode on a course env driven by `source`."""
+    """One deterministic episode on a course env driven by `source` (until the episode's end,
+    a fall, or the finish line: FINISH_MARGIN_M before the course's far end)."""
     from hexpipe.guards import check_physics
 
     options = {"terrain_seed": terrain_seed}
@@ -68,7 +77,9 @@ def run_course_episode(env, source: ActionSource, seed: int, terrain_seed: int |
     source.reset(info)
     samples, rewards = [u.truth()], [0.0]
     labels, segments, active = [info.get("terrain_label")], [info.get("segment")], []
-    done, fell = False, False
+    course = getattr(u.robot, "course", None)
+    finish_x = np.inf if course is None else float(course.end_m[-1]) - FINISH_MARGIN_M
+    done, fell, finished = False, False, False
     while not done:
         action, name = source.act(obs, info)
         active.append(str(name))
@@ -79,7 +90,8 @@ def run_course_episode(env, source: ActionSource, seed: int, terrain_seed: int |
         labels.append(info.get("terrain_label"))
         segments.append(info.get("segment"))
         fell = bool(info.get("fell", False))
-        done = term or trunc
+        finished = not fell and float(u.data.qpos[0]) >= finish_x
+        done = term or trunc or finished
     active.insert(0, active[0] if active else "")
 
     traj = from_truth_samples(samples, rewards, fell, u.model,
@@ -87,7 +99,8 @@ def run_course_episode(env, source: ActionSource, seed: int, terrain_seed: int |
     log = getattr(source, "episode_log", None)
     return CourseEpisode(traj=traj, labels=labels,
                          segments=np.array([-1 if s is None else s for s in segments]),
-                         active=active, extra=log() if callable(log) else {})
+                         active=active, extra=log() if callable(log) else {},
+                         finished=finished)
 
 
 # ---- metrics ----------------------------------------------------------------------------------

@@ -4,7 +4,8 @@ Writes what `hexpipe eval` writes (OUT/metrics.json with the paper's metrics agg
 episode, speed.png, stability.png) and, for the course: `course` (segments, boundaries),
 `per_segment` (speed, time, distance, reward, falls per segment, averaged over the episodes that
 reached it), `boundary_crossings` (when the torso crossed each boundary), each episode's own
-`segments` / `boundary_crossings` / `active_share`, and OUT/path.png: the paths coloured by
+`segments` / `boundary_crossings` / `active_share` / `finished` (reached the finish line,
+`analysis.course.FINISH_MARGIN_M` before the far end), and OUT/path.png: the paths coloured by
 segment (plus OUT/path_active.png, coloured by active policy, when more than one policy acted).
 
 The terrain: `course` (low-grass, rocky, tall-grass, 3 m each), `course:SEQUENCE` or
@@ -184,7 +185,8 @@ def evaluate(ce: CourseEval, source, episodes: int, seed: int, progress: bool = 
             cross_rows.append(cross)
             names = list(dict.fromkeys(ep.active))
             per_episode.append({**trajectory_metrics(ep.traj, v_tar_mps=cfg.v_tar_mps),
-                                "terrain_seed": terrain_seed, "segments": segs,
+                                "terrain_seed": terrain_seed, "finished": ep.finished,
+                                "segments": segs,
                                 "boundary_crossings": cross,
                                 "active_share": {n: ep.active[1:].count(n) / max(
                                     1, len(ep.active) - 1) for n in names},
@@ -193,9 +195,10 @@ def evaluate(ce: CourseEval, source, episodes: int, seed: int, progress: bool = 
     pieces = hfield_pieces(env.unwrapped.model)  # the last episode's course
     env.close()
     flat = [{k: v for k, v in m.items() if k not in ("segments", "boundary_crossings",
-                                                      "active_share", "extra")}
+                                                      "active_share", "extra", "finished")}
             for m in per_episode]
     metrics = {**aggregate(flat), "terrain": ce.terrain, **(describe or {}),
+               "finished": int(sum(m["finished"] for m in per_episode)),
                "seed": seed, "course": layout.to_dict(),
                "per_segment": aggregate_segments(seg_rows),
                "boundary_crossings": aggregate_crossings(cross_rows),
