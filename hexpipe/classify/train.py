@@ -39,9 +39,9 @@ TERRAINS = ("low-grass", "rocky", "tall-grass")
 HELDOUT_SEED_OFFSET = 1_000_000
 # Bumped when what a part's rollouts record changes (a cache of another version is collected
 # again): terrains 2 = feature rows with the accelerometer and the heading-free quaternion;
-# course 3 = also each segment's heightfield on its own terrain's grid (float32) + the
-# transition mask.
-DATA_VERSION = {"terrains": 2, "course": 3, "course-train": 3}
+# course 4 = also each segment's heightfield on its own terrain's grid (float32) + the
+# scoring mask (clear of transitions, short of the finish line).
+DATA_VERSION = {"terrains": 2, "course": 4, "course-train": 4}
 
 
 @dataclass(frozen=True)
@@ -148,6 +148,7 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
                     task, train: bool = False) -> None:
     """Held-out course episodes (nominal physics, the eval's terrain seeds), labelled per step
     by the terrain under the torso (`info["terrain_label"]`)."""
+    from hexpipe.analysis.course import FINISH_MARGIN_M
     from hexpipe.classify.dataset import Episode, env_config, rollout
     from hexpipe.sim.env import HexapodCPGEnv
     from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
@@ -180,7 +181,11 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
                                        terrain_seed=None if train
                                        else EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
                                        label_fn=label_fn, positions=xs)
-            clear = env.unwrapped.robot.course.clear_of_transitions(np.asarray(xs))
+            lay = env.unwrapped.robot.course
+            # scored windows: clear of the transitions and short of the finish line (beyond it
+            # the course eval stops; a robot walking on would fall off the heightfield's edge)
+            clear = lay.clear_of_transitions(np.asarray(xs)) & (
+                np.asarray(xs) < lay.end_m[-1] - FINISH_MARGIN_M)
             out.append(Episode(cfg.course, driver, seed, feats, lab, fell,
                                {"clear": clear.astype(np.int8)}))
             bar.advance(task)
@@ -351,8 +356,9 @@ def hysteresis_sweep(clf: TerrainClassifier, episodes: list, dt_s: float,
                      choices=HYSTERESIS_CHOICES) -> dict:
     """Each hysteresis on the held-out course streams (one classifier pass per episode):
     boundary delays, switches and spurious switches (switches beyond one per segment reached).
-    `chosen`: the one with every boundary detected within 1 s and the fewest spurious switches
-    (then the shorter); else the one with most boundaries within 1 s, then fewest spurious."""
+    `chosen`: among the choices that detect within 1 s at most one boundary fewer than the best
+    one does, the one with the fewest spurious switches (then the shorter): a late boundary
+    costs one late switch, flapping costs at every stray run of wrong windows."""
     decided = [stream_active(clf, ep.features, 1, clf.labels[int(ep.labels[0])])[0]
                for ep in episodes]
     rows = []
@@ -371,12 +377,12 @@ def hysteresis_sweep(clf: TerrainClassifier, episodes: list, dt_s: float,
                      "switches": switches, "spurious_switches": max(0, switches - len(delays))})
     if not rows or not episodes:
         return {"rows": rows, "chosen": None}
-    good = [r for r in rows if r["boundaries"] and r["within_1s"] == r["boundaries"]]
-    pick = (min(good, key=lambda r: (r["spurious_switches"], r["hysteresis"])) if good else
-            min(rows, key=lambda r: (-r["within_1s"], r["spurious_switches"], r["hysteresis"])))
+    best = max(r["within_1s"] for r in rows)
+    good = [r for r in rows if r["within_1s"] >= best - 1 and not r["missed"]] or rows
+    pick = min(good, key=lambda r: (r["spurious_switches"], r["hysteresis"]))
     return {"rows": rows, "chosen": pick["hysteresis"],
-            "rule": "every boundary within 1 s, fewest spurious switches, then the shorter; "
-                    "else most boundaries within 1 s, then fewest spurious"}
+            "rule": "no boundary missed and at most one fewer within 1 s than the best choice; "
+                    "of those the fewest spurious switches, then the shorter"}
 
 
 def stream_active(clf: TerrainClassifier, rows: np.ndarray, hysteresis: int,

@@ -3,10 +3,11 @@ classifier:
   - low-grass
   - rocky
   - tall-grass
-  episodes: 16
-  heldout_episodes: 6
-  nominal_episodes: 8
-  course_episodes: 4
+  episodes: 24
+  heldout_episodes: 8
+  nominal_episodes: 12
+  course_episodes: 10
+  course_train_episodes: 0
   course: course
   course_episode_s: 0.0
   seed: 0
@@ -22,7 +23,7 @@ classifier:
   demean: true
   dropout: 0.3
   torch_threads: 1
-  hysteresis: 5
+  hysteresis: 0
   sensors: robot
   policies_dir: models
 metadata:
@@ -31,7 +32,7 @@ metadata:
   - rocky
   - tall-grass
   window: 50
-  n_features: 50
+  n_features: 53
   features:
   - obs.quat_wxyz.w
   - obs.quat_wxyz.x
@@ -83,9 +84,12 @@ metadata:
   - cpg.phase_cos
   - prev_action.0
   - prev_action.1
+  - imu.accel.x
+  - imu.accel.y
+  - imu.accel.z
   rate_hz: 50.0
   window_s: 1.0
-  hysteresis: 5
+  hysteresis: 3
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order
