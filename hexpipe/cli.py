@@ -254,8 +254,8 @@ def eval_cmd(
     episodes: int = typer.Option(5, "--episodes"),
     seed: int = typer.Option(0, "--seed", help="First episode seed (held-out terrain seeds)."),
     episode_s: float | None = typer.Option(None, "--episode-s", help="Episode length [s] "
-                                           "(default 20; a course: long enough to reach its "
-                                           "last segment at the target speed)."),
+                                           "(default 20; a course: the time to its finish "
+                                           "line at 1.25 x the target speed)."),
     out: Path | None = typer.Option(None, "--out", help="Output dir (metrics.json, PNGs)."),
     params: Path | None = typer.Option(None, "--params", help="Physical parameter set "
                                        "(YAML/JSON, e.g. calibration.yaml); default nominal."),

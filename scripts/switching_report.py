@@ -31,7 +31,8 @@ def main() -> None:
     ap.add_argument("--terrain", action="append", default=None)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--episode-s", type=float, default=None,
-                    help="default: 20 s, or on a course long enough to reach its last segment")
+                    help="default: 20 s, or on a course the time to its finish line at 1.25 x "
+                         "the target speed (every controller up to it walks the whole episode)")
     ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
     ap.add_argument("--table-episodes", type=int, default=None, help="the table over each row's "
                     "first N episodes (seeds 0..N-1) only")
@@ -307,7 +308,8 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              f"(`--sensors {args.sensors}`), one reward for every row: "
              f"`{_rel(args.config)}`'s env reward (each controller keeps its own observation), "
              + (f"{args.episode_s:g} s episodes." if args.episode_s else
-                "episodes long enough to reach the last segment (`hexpipe eval` default).")
+                "the `hexpipe eval` default episodes (the time to the finish line at 1.25 x the "
+                "target speed: equal durations for every controller up to that speed).")
              + " Rows (each with `--sensors robot --config "
              + _rel(args.config) + "`): `hexpipe eval --terrain T --policies models --classifier "
                "models/classifier/classifier.onnx`, `hexpipe eval --terrain T --policy "

@@ -28,7 +28,12 @@ from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
-EPISODE_MARGIN = 1.25  # default episode: time to reach the middle of the last segment, x 1.25
+# Default episode: the time a robot at EPISODE_MARGIN x the target speed takes from the spawn
+# point to the finish line. So controllers up to that speed all walk the whole episode (equal
+# durations: their summed rewards compare; a finish line that ends a faster one early would
+# cut its reward, a longer episode walked it off the far edge), and one at the target speed
+# gets 80 % of the way, well into the last segment.
+EPISODE_MARGIN = 1.25
 
 
 def is_course_terrain(terrain: str) -> bool:
@@ -38,7 +43,7 @@ def is_course_terrain(terrain: str) -> bool:
 
 
 def default_episode_s(terrain: str, v_tar_mps: float) -> float:
-    """Long enough to reach the middle of the last segment at the target speed (x 1.25)."""
+    """The time to the finish line at 1.25 x the target speed (see EPISODE_MARGIN)."""
     from hexpipe.terrain.course import is_course, layout, parse_course_spec
 
     if v_tar_mps <= 0:
@@ -49,8 +54,10 @@ def default_episode_s(terrain: str, v_tar_mps: float) -> float:
         lay = _layout_of_scene(terrain)
         if lay is None:
             return 20.0
-    far = lay.begin_m[-1] + (lay.end_m[-1] - lay.begin_m[-1]) / 2
-    return float(round(EPISODE_MARGIN * far / v_tar_mps))
+    from hexpipe.analysis.course import FINISH_MARGIN_M
+
+    far = lay.end_m[-1] - FINISH_MARGIN_M
+    return float(round(far / (EPISODE_MARGIN * v_tar_mps)))
 
 
 def _layout_of_scene(path: str):
