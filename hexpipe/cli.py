@@ -254,8 +254,8 @@ def eval_cmd(
     episodes: int = typer.Option(5, "--episodes"),
     seed: int = typer.Option(0, "--seed", help="First episode seed (held-out terrain seeds)."),
     episode_s: float | None = typer.Option(None, "--episode-s", help="Episode length [s] "
-                                           "(default 20; a course: long enough to reach its "
-                                           "last segment at the target speed)."),
+                                           "(default 20; a course: the time to its finish "
+                                           "line at 1.25 x the target speed)."),
     out: Path | None = typer.Option(None, "--out", help="Output dir (metrics.json, PNGs)."),
     params: Path | None = typer.Option(None, "--params", help="Physical parameter set "
                                        "(YAML/JSON, e.g. calibration.yaml); default nominal."),
@@ -268,7 +268,9 @@ def eval_cmd(
                                        "true velocity); preset robot unless --sensors."),
     config: Path | None = typer.Option(None, "--config", help="Training config (a model's "
                                        "config.yaml or a --config file) whose env section to "
-                                       "use, e.g. open loop under a policy's reward weights."),
+                                       "use, e.g. open loop under a policy's reward weights. "
+                                       "On a course or with --policies: only its reward and "
+                                       "v_tar_mps (one score for every controller)."),
     policies: Path | None = typer.Option(
         None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
                                  "classifier label (e.g. models/); needs --classifier."),
@@ -316,7 +318,8 @@ def eval_cmd(
         from hexpipe.stages import switching_eval
 
         m = switching_eval.run(terrain, policies, classifier, episodes, seed, out, episode_s,
-                               params=params, sensors=sensors, hysteresis=hysteresis)
+                               params=params, sensors=sensors, hysteresis=hysteresis,
+                               config=config)
         c = m["classifier"]
         typer.echo(f"{m['terrain']} (switched): reward {m['mean_episode_reward']:.1f}, speed "
                    f"{m['mean_forward_speed']:.3f} m/s, falls {m['falls']}; classifier "

@@ -6,8 +6,10 @@ open-loop CPG, on held-out terrain seeds, with the path plot coloured by the act
 
 Every row is `hexpipe eval` (stages.eval / stages.switching_eval) on the same seeds (episode
 seeds 0..N-1, terrain seeds EVAL_TERRAIN_SEED_BASE + k), nominal physics, the robot's sensor
-preset for every row (the classifier was trained on it). `--terrain` may be given several times
-(e.g. the three single terrains when there is no course).
+preset for every row (the classifier was trained on it), and ONE reward for every row: `--config`
+(default configs/shipped.yaml, the shipped policies' training reward), whose env reward and
+v_tar_mps score each controller (each keeps its own observation). `--terrain` may be given
+several times (e.g. the three single terrains when there is no course).
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ def main() -> None:
     ap.add_argument("--terrain", action="append", default=None)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--episode-s", type=float, default=None,
-                    help="default: 20 s, or on a course long enough to reach its last segment")
+                    help="default: 20 s, or on a course the time to its finish line at 1.25 x "
+                         "the target speed (every controller up to it walks the whole episode)")
     ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
     ap.add_argument("--table-episodes", type=int, default=None, help="the table over each row's "
                     "first N episodes (seeds 0..N-1) only")
@@ -42,6 +45,11 @@ def main() -> None:
     ap.add_argument("--classifier", type=Path,
                     default=ROOT / "models" / "classifier" / "classifier.onnx")
     ap.add_argument("--sensors", default="robot")
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "shipped.yaml",
+                    help="the reward every row is scored with (its env reward, v_tar_mps)")
+    ap.add_argument("--hysteresis", type=int, default=None,
+                    help="switched row: consistent decisions before a switch (default: the "
+                         "classifier's metadata)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
     args = ap.parse_args()
@@ -72,7 +80,11 @@ def main() -> None:
         saved = args.runs / t.replace(":", "_") / _dir(r) / "row.json"
         if not saved.is_file():
             raise SystemExit(f"row {r} on {t} has not been evaluated; run with --rows {r}")
-        results.append(json.loads(saved.read_text()))
+        res = json.loads(saved.read_text())
+        if res.get("reward_config") != str(args.config):
+            raise SystemExit(f"row {r} on {t} was scored with reward config "
+                             f"{res.get('reward_config')}, not {args.config}; run with --rows {r}")
+        results.append(res)
     if args.table_episodes:  # every row on the same first N seeds
         results = [_first_episodes(args, t, r, res, args.table_episodes)
                    for (t, r), res in zip(jobs, results)]
@@ -102,6 +114,7 @@ def _first_episodes(args, terrain: str, row: str, res: dict, n: int) -> dict:
     return {**res, "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
             "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
             "falls": int(sum(e["falls"] for e in per)), "episodes": n,
+            "finished": int(sum(bool(e.get("finished")) for e in per)),
             "terrain_seeds": [e["terrain_seed"] for e in per]}
 
 
@@ -141,6 +154,7 @@ def _merge_switched_chunks(args, terrain: str) -> None:
            "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
            "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
            "falls": int(sum(e["falls"] for e in per)), "episodes": len(per),
+           "finished": int(sum(bool(e.get("finished")) for e in per)),
            "accuracy": float(np.trace(conf) / max(conf.sum(), 1)),
            "accuracy_pure": float(pure_hits / max(pure_n, 1)),
            "accuracy_pure_per_terrain": per_terrain, "confusion": conf.tolist(),
@@ -149,6 +163,8 @@ def _merge_switched_chunks(args, terrain: str) -> None:
                      "mean": float(np.mean(found)) if found else None,
                      "max": float(np.max(found)) if found else None,
                      "within_1s": int(sum(d <= 1.0 for d in found))},
+           "reward_config": ms[0].get("reward_config"),
+           "reward": (ms[0].get("config") or {}).get("reward"),
            "chunks": [str(p.parent.relative_to(ROOT)) if p.parent.is_relative_to(ROOT)
                       else p.parent.name for p in chunks]}
     (base / "row.json").write_text(json.dumps(row, indent=1) + "\n")
@@ -166,7 +182,7 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
 
     runs = args.runs / terrain.replace(":", "_")
     common = dict(episodes=args.episodes, seed=0, episode_s=args.episode_s, progress=False,
-                  sensors=args.sensors)
+                  sensors=args.sensors, config=args.config)
     if row == "switched":
         out = runs / "switched"
         if args.chunks > 1:
@@ -175,21 +191,45 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
             done = out / "metrics.json"
             if done.is_file() and len(json.loads(done.read_text())["per_episode"]) == episodes:
                 return {}  # this chunk ran before (same seeds): reused by the merge
-        m = switching_eval.run(terrain, args.policies, args.classifier, out=out, **common)
+        m = switching_eval.run(terrain, args.policies, args.classifier, out=out,
+                               hysteresis=args.hysteresis, **common)
         return _row("switched (classifier)", m, m["classifier"])
-    if row == "open-loop":
-        m = eval_stage.run(terrain, None, True, out=runs / "open-loop", **common)
-        return _row("open-loop CPG", m)
-    m = eval_stage.run(terrain, args.policies / row / "policy.onnx", False,
-                       out=runs / f"single-{row}", **common)
-    return _row(f"single: {row} policy", m)
+    policy = None if row == "open-loop" else args.policies / row / "policy.onnx"
+    out = runs / _dir(row)
+    if not _is_course(terrain):  # a single terrain's --config is a whole env section: the
+        common["config"] = _scoring_config(args.config, policy, out)  # policy's own + reward
+    m = eval_stage.run(terrain, policy, policy is None, out=out, **common)
+    m["reward_config"] = str(args.config)
+    return _row("open-loop CPG" if policy is None else f"single: {row} policy", m)
+
+
+def _is_course(terrain: str) -> bool:
+    from hexpipe.stages.eval_course import is_course_terrain
+
+    return is_course_terrain(terrain)
+
+
+def _scoring_config(config: Path, policy: Path | None, out: Path) -> Path:
+    """A config whose env is the policy's own (its observation, sensing) with the reward of
+    `config`: what a single-terrain `hexpipe eval --config` takes as its whole env section."""
+    from hexpipe.analysis.rollout import load_policy
+    from hexpipe.config import dump_yaml
+    from hexpipe.stages.eval_course import reward_of_config
+
+    env = {k: v for k, v in load_policy(policy).env_config.items() if k != "terrain"}
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "scoring_config.yaml"
+    dump_yaml({"env": {**env, **reward_of_config(config)}}, path)
+    return path
 
 
 def _row(name: str, m: dict, clf: dict | None = None) -> dict:
     per = m["per_episode"]
     row = {"name": name, "mean_reward": m["mean_episode_reward"],
            "speed": m["mean_forward_speed"], "falls": int(sum(e["falls"] for e in per)),
-           "episodes": len(per)}
+           "episodes": len(per), "finished": int(sum(bool(e.get("finished")) for e in per)),
+           "reward_config": m.get("reward_config"),
+           "reward": (m.get("config") or {}).get("reward")}
     if clf is not None:
         row.update(accuracy=clf["accuracy"], accuracy_pure=clf["accuracy_pure"],
                    accuracy_pure_per_terrain=clf.get("accuracy_pure_per_terrain"),
@@ -201,9 +241,10 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
 HOW = """## How it works
 
 - **Features** (`hexpipe/runtime/terrain.py`, the same code in training and on the robot): each
-  policy tick one row of 50 numbers: the policy's 46-number observation (after the robot's
+  policy tick one row of 53 numbers: the policy's 46-number observation (after the robot's
   sensing: bus round-robin joint reads, IMU through its DLPF, the attitude filter, the
-  leg-odometry estimator), sin/cos of the CPG's gait phase (LF hip) and the previous action.
+  leg-odometry estimator; its quaternion made heading-free), sin/cos of the CPG's gait phase
+  (LF hip), the previous action and the accelerometer (the sharpest blind cue for the ground).
   A ring buffer keeps the last `window` rows contiguous (oldest first), so the classifier's
   input is a view, not a copy.
 - **Classifier** (`hexpipe train-classifier`, `hexpipe/classify/`): a 1-D CNN over the window
@@ -213,7 +254,11 @@ HOW = """## How it works
   nominal physics, the robot's sensor preset; drivers: every shipped policy and the open-loop
   CPG on every terrain (so the classifier cannot learn "who drives" instead of "which ground"),
   plus synthetic terrain changes (the tail of one terrain's stream joined phase-matched to the
-  head of another's, labelled by the new terrain once it fills 40 % of the window).
+  head of another's, labelled by the new terrain once it fills 40 % of the window). The
+  hysteresis in the metadata is chosen on held-out course episodes (`hysteresis_sweep`: every
+  boundary within 1 s, fewest spurious switches).
+- **Accuracy on a course** counts windows fully inside one terrain: every row on one segment
+  and the whole robot (torso x +- 0.2 m) clear of the 0.5 m blended transition bands.
   Scores in `models/classifier/metrics.json` come from the exported ONNX through the runtime
   classes.
 - **Switching** (`PolicySwitcher`): classify every tick; the active policy changes after
@@ -227,6 +272,11 @@ HOW = """## How it works
   --classifier FILE` ships `policies/<label>.onnx` + `classifier.onnx` in one bundle (manifest,
   `runtime.yaml` `switching:` section, runner command with `--policies/--classifier`).
 """
+
+
+def _rel(path: Path) -> str:
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def _slug(terrain: str) -> str:
@@ -255,19 +305,22 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              f"{_commit(args.classifier)}. Every row: the same "
              f"{args.table_episodes or args.episodes} held-out "
              "terrain seeds, nominal physics, the robot's sensor preset "
-             f"(`--sensors {args.sensors}`), "
+             f"(`--sensors {args.sensors}`), one reward for every row: "
+             f"`{_rel(args.config)}`'s env reward (each controller keeps its own observation), "
              + (f"{args.episode_s:g} s episodes." if args.episode_s else
-                "episodes long enough to reach the last segment (`hexpipe eval` default).")
-             + " Rows: `hexpipe eval --terrain T --policies models --classifier "
+                "the `hexpipe eval` default episodes (the time to the finish line at 1.25 x the "
+                "target speed: equal durations for every controller up to that speed).")
+             + " Rows (each with `--sensors robot --config "
+             + _rel(args.config) + "`): `hexpipe eval --terrain T --policies models --classifier "
                "models/classifier/classifier.onnx`, `hexpipe eval --terrain T --policy "
                "models/<terrain>/policy.onnx`, `hexpipe eval --terrain T --open-loop`.", ""]
     lines += HOW.splitlines() + [""]
     for terrain in terrains:
         base = max((r["mean_reward"] for r in rows[terrain][1:]), default=float("nan"))
         lines += [f"## {terrain}", "",
-                  "| controller | mean reward | vs best single | speed [m/s] | falls | "
+                  "| controller | mean reward | vs best single | speed [m/s] | falls | finished | "
                   "classifier accuracy (pure windows) | switches | boundary delay mean / max [s] |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  "|---|---|---|---|---|---|---|---|---|"]
         for r in rows[terrain]:
             rel = (r["mean_reward"] / base - 1) * 100 if base and base == base else float("nan")
             acc = sw = dl = ""
@@ -279,7 +332,8 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
                       f"{d['mean']:.2f} / {d['max']:.2f} ({d['missed']} missed of {d['n']})"
                       if d["mean"] is not None else f"all {d['n']} missed")
             lines.append(f"| {r['name']} | {r['mean_reward']:.1f} | {rel:+.1f}% | "
-                         f"{r['speed']:.3f} | {r['falls']}/{r['episodes']} | {acc} | {sw} | "
+                         f"{r['speed']:.3f} | {r['falls']}/{r['episodes']} | "
+                         f"{r.get('finished', 0)}/{r['episodes']} | {acc} | {sw} | "
                          f"{dl} |")
         lines += ["", f"![paths on {terrain} coloured by the active policy]"
                       f"(switching_path_{_slug(terrain)}.png)", ""]

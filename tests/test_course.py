@@ -51,8 +51,8 @@ def test_course_yaml_says_where_each_segment_is(small_course):
     assert meta["boundaries_m"] == [1.0, 2.0]
     assert [s["drag_pa_s"] for s in segs] == [0.3, 0.0, 3.0]
     assert len({s["seed"] for s in segs}) == 3  # each segment its own draw
-    for name in ("scene.xml", "robot.xml", "heightfield.png", "heightfield_0.png",
-                 "heightfield_2.png", "stalks.stl"):
+    for name in ("scene.xml", "robot.xml", "heightfield.png", "heightfield_0.bin",
+                 "heightfield_2.bin", "stalks.stl"):
         assert (out / name).is_file(), name
     # The compiled model carries the same layout (no files needed at run time) ...
     lay = course_from_model(model)
@@ -393,3 +393,46 @@ def test_open_loop_replay_loads_a_course_with_its_drag(small_course, tmp_path):
     for terrain in ("course:low-grass,rocky,tall-grass:1", str(out / "scene.xml")):
         model, _ = load_replay_model(terrain, 7, tmp_path)
         assert DragField.from_model(model) is not None
+
+
+def test_eval_on_a_course_scores_with_the_reward_of_config(tmp_path):
+    """`--config` on a course: every controller is scored with that config's reward (the whole
+    section, defaults filled in) and keeps its own observation; the rewards then compare."""
+    from hexpipe.stages import eval as stage
+    from hexpipe.stages.eval_course import reward_of_config
+
+    root = Path(__file__).resolve().parents[1]
+    shipped = root / "configs" / "shipped.yaml"
+    rew = reward_of_config(shipped)
+    assert rew["reward"]["lambda_v"] == 50.0 and rew["reward"]["speed_window_s"] == 1.0
+    assert rew["v_tar_mps"] == 0.1 and "fall_penalty" in rew["reward"]
+    kw = dict(episodes=1, seed=0, episode_s=2.0, progress=False)
+    own = stage.run("course:low-grass,rocky:0.5", None, True, out=tmp_path / "a", **kw)
+    scored = stage.run("course:low-grass,rocky:0.5", None, True, out=tmp_path / "b",
+                       config=shipped, **kw)
+    assert scored["config"]["reward"] == rew["reward"]
+    assert own["config"]["reward"] != rew["reward"]  # the open loop's own: the defaults
+    assert scored["config"]["sensors"] == own["config"]["sensors"]  # observation kept
+    assert scored["mean_forward_speed"] == own["mean_forward_speed"]  # same walk, other score
+    assert scored["mean_episode_reward"] != own["mean_episode_reward"]
+    assert scored["reward_config"] == str(shipped)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("steps: 10\n")
+    r = CliRunner().invoke(app, ["eval", "--terrain", "course:low-grass,rocky:0.5",
+                                 "--open-loop", "--config", str(bad), "--out",
+                                 str(tmp_path / "e")])
+    assert r.exit_code == 2 and "no env.reward" in r.output and len(r.output.splitlines()) == 1
+
+
+def test_course_episode_ends_at_the_finish_line(tmp_path, monkeypatch):
+    """A robot reaching the far end finishes (not a fall off the heightfield's edge). With the
+    finish line moved to x = 0.1 m, the open loop gets there in about a second."""
+    import hexpipe.analysis.course as course_mod
+    from hexpipe.stages import eval as stage
+
+    monkeypatch.setattr(course_mod, "FINISH_MARGIN_M", 1.9)  # course end 2.0 m -> line 0.1 m
+    m = stage.run("course:low-grass,rocky:0.5", None, True, episodes=1, seed=0,
+                  out=tmp_path / "ev", episode_s=6.0, progress=False)
+    ep = m["per_episode"][0]
+    assert ep["finished"] and m["finished"] == 1 and m["falls"] == 0
+    assert ep["duration_s"] < 4.0

@@ -69,13 +69,26 @@ def test_feature_ring_keeps_the_last_rows_in_order():
 
 
 def test_feature_row_layout():
+    from hexpipe.control.quaternion import remove_yaw
+
     obs = np.arange(46, dtype=np.float32)
-    row = feature_row(obs, np.pi / 2, np.array([0.25, -0.5]))
-    assert row.shape == (N_FEATURES,) and len(FEATURE_NAMES) == N_FEATURES == 50
-    assert np.array_equal(row[:46], obs)
-    assert row[46:].tolist() == pytest.approx([1.0, 0.0, 0.25, -0.5], abs=1e-7)
+    yaw = 0.7  # a level body turned about world z: its heading-free quaternion is identity
+    obs[0:4] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+    row = feature_row(obs, np.pi / 2, np.array([0.25, -0.5]), np.array([0.1, -0.2, 9.8]))
+    assert row.shape == (N_FEATURES,) and len(FEATURE_NAMES) == N_FEATURES == 53
+    assert row[0:4].tolist() == pytest.approx([1.0, 0.0, 0.0, 0.0], abs=1e-7)
+    assert np.array_equal(row[4:46], obs[4:46])
+    assert row[46:].tolist() == pytest.approx([1.0, 0.0, 0.25, -0.5, 0.1, -0.2, 9.8], abs=1e-6)
     assert FEATURE_NAMES[46:] == ("cpg.phase_sin", "cpg.phase_cos", "prev_action.0",
-                                  "prev_action.1")
+                                  "prev_action.1", "imu.accel.x", "imu.accel.y", "imu.accel.z")
+    # a heading-free observation passes unchanged: both policy sets give the classifier one row
+    tilted = np.array([0.9, 0.3, -0.2, 0.25])
+    tilted /= np.linalg.norm(tilted)
+    obs[0:4] = tilted
+    a = feature_row(obs, 0.0, np.zeros(2), np.zeros(3))[0:4]
+    obs[0:4] = remove_yaw(tilted)
+    b = feature_row(obs, 0.0, np.zeros(2), np.zeros(3))[0:4]
+    assert a.tolist() == pytest.approx(b.tolist(), abs=1e-6)
 
 
 def test_hysteresis_needs_n_consistent_decisions():
@@ -100,8 +113,10 @@ def test_switcher_switches_after_hysteresis_and_cross_fades(tmp_path):
     phase = {"v": np.pi / 2}
     pols = {"low-grass": lambda o: np.array([1.0, 0.0]), "rocky": lambda o: np.array([-1.0, 0.0]),
             "tall-grass": lambda o: np.array([0.0, 1.0])}
-    sw = PolicySwitcher(pols, clf, lambda: phase["v"], hysteresis=3, blend_ticks=3)
+    sw = PolicySwitcher(pols, clf, lambda: phase["v"], hysteresis=3, blend_ticks=3,
+                        accel=lambda: np.zeros(3))
     obs = np.zeros(46, np.float32)
+    obs[0] = 1.0
     acts = [sw(obs)[0] for _ in range(6)]
     assert acts == [1.0] * 6 and sw.active == "low-grass" and sw.decision["label"] == "low-grass"
     assert sw.decision["window_full"] and len(sw.decision["probabilities"]) == 3
@@ -144,7 +159,7 @@ def test_missing_policy_for_a_label_is_one_line(tmp_path):
 
 def test_classifier_window_other_than_its_metadata_is_one_line(tmp_path):
     bad = tiny_classifier(tmp_path / "bad.onnx", window=6, meta_window=8)
-    with pytest.raises(HexpipeError, match=r"takes input \[1, 6, 50\] but its metadata says "
+    with pytest.raises(HexpipeError, match=r"takes input \[1, 6, 53\] but its metadata says "
                                            r"window 8") as err:
         TerrainClassifier(bad)
     assert "\n" not in str(err.value)
@@ -333,3 +348,44 @@ def test_mixed_attitude_inputs_share_the_full_quaternion_and_each_policy_sees_it
             if mode == "heading_free":
                 seen[0:4] = remove_yaw(q)
             np.testing.assert_allclose(switcher.policies[lab](obs), own(seen), atol=1e-6)
+
+
+def test_hysteresis_sweep_picks_the_shortest_that_stops_the_flapping(tmp_path):
+    """A stream with one boundary and a stray 4-tick burst of the wrong terrain before it:
+    hysteresis 3 switches on the burst (spurious), 5 does not and still detects the boundary
+    within 1 s; the sweep's choice is 5 (fewest spurious switches, then the shorter)."""
+    from hexpipe.classify.dataset import Episode
+    from hexpipe.classify.train import active_labels, hysteresis_sweep
+
+    w = np.zeros((N_FEATURES, 3), np.float32)
+    w[46, 0] = 50.0  # phase_sin -> low-grass, phase_cos -> rocky
+    w[47, 1] = 50.0
+    clf = TerrainClassifier(tiny_classifier(tmp_path / "c.onnx", window=1, weights=w))
+    rows = np.zeros((100, N_FEATURES), np.float32)
+    rows[:60, 46] = 1.0
+    rows[20:24, 46], rows[20:24, 47] = 0.0, 1.0  # the stray burst
+    rows[60:, 47] = 1.0
+    labels = np.array([0] * 60 + [1] * 40)
+    assert active_labels(["rocky"] * 3, LABELS, 3, "low-grass") == ["low-grass"] * 2 + ["rocky"]
+    sweep = hysteresis_sweep(clf, [Episode("course", "x", 0, rows, labels)], 0.02,
+                             choices=(3, 5, 8))
+    by = {r["hysteresis"]: r for r in sweep["rows"]}
+    assert by[3]["switches"] == 3 and by[3]["spurious_switches"] == 2
+    assert by[5]["switches"] == 1 and by[5]["spurious_switches"] == 0
+    assert by[5]["within_1s"] == 1 and by[5]["mean_s"] == pytest.approx(5 * 0.02)
+    assert sweep["chosen"] == 5
+
+
+def test_course_windows_fully_inside_a_terrain_exclude_the_transitions():
+    from hexpipe.classify.dataset import windows
+    from hexpipe.terrain.course import BODY_HALF_M, layout, make_course_config
+
+    lay = layout(make_course_config("low-grass,rocky", 2.0, transition_m=0.5))
+    x = np.array([0.0, 1.5, 2.0 - 0.25 - BODY_HALF_M + 1e-3, 2.0, 2.0 + 0.45 + 1e-3, 3.0])
+    assert lay.clear_of_transitions(x).tolist() == [True, True, False, False, True, True]
+    feats = np.arange(6, dtype=np.float32)[:, None]
+    lab = np.array([0, 0, 0, 1, 1, 1])
+    _, y = windows(feats, lab, 2, 1)
+    assert y.tolist() == [0, 0, 1, 1]  # label-pure windows
+    xw, y = windows(feats, lab, 2, 1, clear=lay.clear_of_transitions(x))
+    assert y.tolist() == [0, 1] and xw[:, 0, 0].tolist() == [0.0, 4.0]

@@ -4,7 +4,8 @@ Writes what `hexpipe eval` writes (OUT/metrics.json with the paper's metrics agg
 episode, speed.png, stability.png) and, for the course: `course` (segments, boundaries),
 `per_segment` (speed, time, distance, reward, falls per segment, averaged over the episodes that
 reached it), `boundary_crossings` (when the torso crossed each boundary), each episode's own
-`segments` / `boundary_crossings` / `active_share`, and OUT/path.png: the paths coloured by
+`segments` / `boundary_crossings` / `active_share` / `finished` (reached the finish line,
+`analysis.course.FINISH_MARGIN_M` before the far end), and OUT/path.png: the paths coloured by
 segment (plus OUT/path_active.png, coloured by active policy, when more than one policy acted).
 
 The terrain: `course` (low-grass, rocky, tall-grass, 3 m each), `course:SEQUENCE` or
@@ -27,7 +28,12 @@ from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
-EPISODE_MARGIN = 1.25  # default episode: time to reach the middle of the last segment, x 1.25
+# Default episode: the time a robot at EPISODE_MARGIN x the target speed takes from the spawn
+# point to the finish line. So controllers up to that speed all walk the whole episode (equal
+# durations: their summed rewards compare; a finish line that ends a faster one early would
+# cut its reward, a longer episode walked it off the far edge), and one at the target speed
+# gets 80 % of the way, well into the last segment.
+EPISODE_MARGIN = 1.25
 
 
 def is_course_terrain(terrain: str) -> bool:
@@ -37,7 +43,7 @@ def is_course_terrain(terrain: str) -> bool:
 
 
 def default_episode_s(terrain: str, v_tar_mps: float) -> float:
-    """Long enough to reach the middle of the last segment at the target speed (x 1.25)."""
+    """The time to the finish line at 1.25 x the target speed (see EPISODE_MARGIN)."""
     from hexpipe.terrain.course import is_course, layout, parse_course_spec
 
     if v_tar_mps <= 0:
@@ -48,8 +54,10 @@ def default_episode_s(terrain: str, v_tar_mps: float) -> float:
         lay = _layout_of_scene(terrain)
         if lay is None:
             return 20.0
-    far = lay.begin_m[-1] + (lay.end_m[-1] - lay.begin_m[-1]) / 2
-    return float(round(EPISODE_MARGIN * far / v_tar_mps))
+    from hexpipe.analysis.course import FINISH_MARGIN_M
+
+    far = lay.end_m[-1] - FINISH_MARGIN_M
+    return float(round(far / (EPISODE_MARGIN * v_tar_mps)))
 
 
 def _layout_of_scene(path: str):
@@ -71,10 +79,36 @@ class CourseEval:
     params: Any  # a fixed PhysicalParams or None
 
 
+def reward_of_config(config: Path | None) -> dict | None:
+    """The reward a `--config` file scores with: its env `reward` section resolved in full (every
+    field, defaults filled in) and `v_tar_mps`; None without a file.
+
+    On a course every controller keeps its own observation and sensing (the kept rocky policy
+    observes the full quaternion, the grass policies the heading-free one) and only the score
+    is made common, so the rows of a comparison are on one reward scale."""
+    if config is None:
+        return None
+    from hexpipe.config import load_yaml, to_dict
+    from hexpipe.sim.env import resolve_config
+
+    data = load_yaml(config)  # refuses a missing file or a non-mapping in one line
+    env = data.get("resolved_env") or data.get("env") or {}
+    if not isinstance(env, dict):
+        raise HexpipeError(f"--config {config}: its env section is not a mapping")
+    picked = {k: env[k] for k in ("reward", "v_tar_mps") if k in env}
+    if not picked:
+        raise HexpipeError(f"--config {config} has no env.reward or env.v_tar_mps to score "
+                           "with; give a training config such as configs/shipped.yaml")
+    resolved = to_dict(resolve_config(picked))
+    return {"reward": resolved["reward"], "v_tar_mps": resolved["v_tar_mps"]}
+
+
 def prepare(terrain: str, env_config: dict, controller: str, episode_s: float | None,
             out: Path | None, params: Path | None = None,
-            sensors: str | None = None) -> CourseEval:
-    """Validate, resolve the env config (the policy's own, on this course) and make the env."""
+            sensors: str | None = None, reward: dict | None = None) -> CourseEval:
+    """Validate, resolve the env config (the policy's own, on this course) and make the env.
+
+    `reward` (`reward_of_config`) replaces the policy's reward section and v_tar_mps."""
     import gymnasium as gym
 
     import hexpipe.sim  # noqa: F401  (registers the env ids)
@@ -95,6 +129,8 @@ def prepare(terrain: str, env_config: dict, controller: str, episode_s: float | 
 
         fixed = load_params(params)
     base_env = {k: v for k, v in env_config.items() if k not in ("terrain",)}
+    if reward is not None:  # one score for every controller (the whole section, not merged)
+        base_env = {**base_env, **reward}
     v_tar = resolve_config(base_env).v_tar_mps
     if episode_s is None:
         episode_s = default_episode_s(terrain, v_tar)
@@ -156,7 +192,8 @@ def evaluate(ce: CourseEval, source, episodes: int, seed: int, progress: bool = 
             cross_rows.append(cross)
             names = list(dict.fromkeys(ep.active))
             per_episode.append({**trajectory_metrics(ep.traj, v_tar_mps=cfg.v_tar_mps),
-                                "terrain_seed": terrain_seed, "segments": segs,
+                                "terrain_seed": terrain_seed, "finished": ep.finished,
+                                "segments": segs,
                                 "boundary_crossings": cross,
                                 "active_share": {n: ep.active[1:].count(n) / max(
                                     1, len(ep.active) - 1) for n in names},
@@ -165,9 +202,10 @@ def evaluate(ce: CourseEval, source, episodes: int, seed: int, progress: bool = 
     pieces = hfield_pieces(env.unwrapped.model)  # the last episode's course
     env.close()
     flat = [{k: v for k, v in m.items() if k not in ("segments", "boundary_crossings",
-                                                      "active_share", "extra")}
+                                                      "active_share", "extra", "finished")}
             for m in per_episode]
     metrics = {**aggregate(flat), "terrain": ce.terrain, **(describe or {}),
+               "finished": int(sum(m["finished"] for m in per_episode)),
                "seed": seed, "course": layout.to_dict(),
                "per_segment": aggregate_segments(seg_rows),
                "boundary_crossings": aggregate_crossings(cross_rows),
@@ -195,8 +233,10 @@ def evaluate(ce: CourseEval, source, episodes: int, seed: int, progress: bool = 
 
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float | None = None, progress: bool = True,
-        params: Path | None = None, sensors: str | None = None) -> dict:
-    """One policy (or the open-loop CPG) on a course."""
+        params: Path | None = None, sensors: str | None = None,
+        config: Path | None = None) -> dict:
+    """One policy (or the open-loop CPG) on a course; `config`: score with its reward
+    (`reward_of_config`)."""
     from hexpipe.analysis.course import SinglePolicy
     from hexpipe.analysis.rollout import load_policy
 
@@ -207,12 +247,15 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     if not 0 <= seed < 2**32 - episodes:
         raise HexpipeError(f"--seed = {seed} is out of range; allowed: 0 .. 2^32-1 (minus "
                            "--episodes)")
+    reward = reward_of_config(config)
     loaded = load_policy(policy)
-    ce = prepare(terrain, loaded.env_config, loaded.controller, episode_s, out, params, sensors)
+    ce = prepare(terrain, loaded.env_config, loaded.controller, episode_s, out, params, sensors,
+                 reward)
     name = "open-loop" if open_loop else (Path(policy).stem if Path(policy).is_file()
                                           else Path(policy).name)
     source = SinglePolicy(loaded, name, ce.env.action_space.shape)
     return evaluate(ce, source, episodes, seed, progress,
                     describe={"policy": loaded.source, "policy_sha256": loaded.sha256,
                               "controller": loaded.controller, "open_loop": open_loop,
-                              "policies": {name: loaded.source}})
+                              "policies": {name: loaded.source},
+                              "reward_config": None if config is None else str(config)})

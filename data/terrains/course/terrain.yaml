@@ -21,7 +21,7 @@ segments:
   drag_pa_s: 0.3
   seed: 3619698374
   geom: terrain_0
-  heightfield: heightfield_0.png
+  heightfield: heightfield_0.bin
   params:
     name: low-grass
     seed: 3619698374
@@ -52,7 +52,7 @@ segments:
   drag_pa_s: 0.0
   seed: 1349218077
   geom: terrain_1
-  heightfield: heightfield_1.png
+  heightfield: heightfield_1.bin
   params:
     name: rocky
     seed: 1349218077
@@ -84,7 +84,7 @@ segments:
   drag_pa_s: 3.0
   seed: 286917177
   geom: terrain_2
-  heightfield: heightfield_2.png
+  heightfield: heightfield_2.bin
   params:
     name: tall-grass
     seed: 286917177
@@ -119,37 +119,43 @@ derived:
     dy_m: 0.025
     x0_m: -1.5
     y0_m: -2.0
-    geom_pos_m: [4.25, 0.0, -0.1035545765544037]
-    z_range_m: 0.2256958707702689
+    geom_pos_m: [4.25, 0.0, -0.10321324569786353]
+    z_range_m: 0.22495194454845557
     pad_level: 117
-    level_step_m: 0.0008850818461579172
-    note: the whole course (for viewing and height lookups); MuJoCo loads one heightfield_<k>.png per
-      segment (pieces)
+    level_step_m: 0.000882164488425316
+    note: 'the whole course (for viewing and height lookups); MuJoCo loads one heightfield_<k>.bin per
+      segment (pieces: float32 heights, exact)'
   pieces:
   - geom: terrain_0
-    file: heightfield_0.png
-    ncol: 181
+    file: heightfield_0.bin
+    ncol: 91
+    nrow: 81
+    cell_m: 0.05
     x_from_m: -1.5
     x_to_m: 3.0
-    size: [2.25, 2.0, 0.07611703876958088, 0.1]
-    pos_z_m: -0.038943598909728844
+    size: [2.25, 2.0, 0.0779651328921318, 0.1]
+    pos_z_m: -0.042965393513441086
   - geom: terrain_1
-    file: heightfield_1.png
+    file: heightfield_1.bin
     ncol: 121
+    nrow: 161
+    cell_m: 0.025
     x_from_m: 3.0
     x_to_m: 6.0
-    size: [1.5, 2.0, 0.2256958707702689, 0.1]
-    pos_z_m: -0.1035545765544037
+    size: [1.5, 2.0, 0.22495194524526596, 0.1]
+    pos_z_m: -0.10315841436386108
   - geom: terrain_2
-    file: heightfield_2.png
-    ncol: 161
+    file: heightfield_2.bin
+    ncol: 81
+    nrow: 81
+    cell_m: 0.05
     x_from_m: 6.0
     x_to_m: 10.0
-    size: [2.0, 2.0, 0.08850818461579173, 0.1]
-    pos_z_m: -0.0646109742815443
-  z_min_m: -0.1035545765544037
-  z_max_m: 0.1221412942158652
-  max_rise_15cm_m: 0.069921471768223
+    size: [2.0, 2.0, 0.08280444517731667, 0.1]
+    pos_z_m: -0.0594857819378376
+  z_min_m: -0.10315841436386103
+  z_max_m: 0.12179353088140482
+  max_rise_15cm_m: 0.07045443570140325
   forward_extent_m: 10.0
   spawn_pad:
     center_m: [0.0, 0.0, 0.0]
@@ -162,7 +168,7 @@ files:
   scene: scene.xml
   robot: robot.xml
   heightfield: heightfield.png
-  segments: [heightfield_0.png, heightfield_1.png, heightfield_2.png]
+  segments: [heightfield_0.bin, heightfield_1.bin, heightfield_2.bin]
   stalks: stalks.stl
   preview: preview.png
   render: render.png
