@@ -1,12 +1,13 @@
 # Training config of the shipped policies (models/<terrain>/): the paper's SAC (Table 1) on the
 # CPG env with domain randomization, under the robot's own sensing: joints read round-robin on
 # the LX bus (sensors.bus lx115200), the `train` sensor preset (the robot's IMU with wider noise
-# and biases), the attitude filter's orientation with its yaw removed (attitude_obs
-# heading_free: the filter's yaw is the integral of a biased gyro) and the IMU + leg-odometry
+# and biases), the attitude filter's orientation on a gyro whose bias was averaged from
+# stationary readings before the walk, yaw relative to the walk's start heading (attitude_obs
+# heading_relative, docs/method.md "Heading-relative attitude") and the IMU + leg-odometry
 # body velocity (not ground truth), so the policy learns to walk on what the robot will see.
 # Reward: docs/method.md "Reward weights of the shipped policies" (r_v on the speed averaged
-# over one nominal gait period, a small action-rate term).
-steps: 60000
+# over one nominal gait period with a sharper peak at v_tar, a small action-rate term).
+steps: 50000
 env:
   randomization:
     enabled: true
@@ -15,9 +16,10 @@ env:
     preset: train
     bus: lx115200
     lin_vel_source: estimated
-    attitude_obs: heading_free
+    attitude_obs: heading_relative
   reward:
-    lambda_v: 50.0
+    lambda_v: 7.0
+    speed_scale_mps: 0.05
     lambda_theta: 3.0
     fall_penalty: 50.0
     speed_window_s: 1.0

@@ -27,11 +27,12 @@ from hexpipe.control.attitude import AttitudeFilter
 from hexpipe.control.estimator import BodyVelocityEstimator, EstimatorConfig
 from hexpipe.control.frame import SensorFrame, joint_stamps
 from hexpipe.control.observation import build_observation
-from hexpipe.control.quaternion import remove_yaw
+from hexpipe.control.quaternion import heading_twist, quat_conj, quat_mul, remove_yaw
 
 N_JOINTS = 18
 LinVelSource = Literal["true", "estimated"]
-AttitudeObs = Literal["quat", "heading_free"]
+AttitudeObs = Literal["quat", "heading_free", "heading_relative"]
+ATTITUDE_OBS = ("quat", "heading_free", "heading_relative")
 
 
 class ObservationPipeline:
@@ -46,17 +47,32 @@ class ObservationPipeline:
         attitude_tau_s: attitude filter time constant [s].
         attitude_obs: what the observation's quaternion slot holds: "quat" the filter's
             orientation (its yaw the integral of the biased gyro), "heading_free" the same
-            with the yaw removed (`quaternion.remove_yaw`: roll and pitch only, z slot 0).
+            with the yaw removed (`quaternion.remove_yaw`: roll and pitch only, z slot 0),
+            "heading_relative" the filter's orientation on the gyro less a bias averaged from
+            stationary readings (`set_gyro_bias`, called once per run before the walk), its
+            yaw relative to the heading at the first frame after `reset`.
+        gyro_bias_samples: heading_relative: how many stationary readings the caller
+            averages (`needs_gyro_bias` tells it to).
+
+    Heading-relative attitude, one code path: the env (training) draws the stationary
+    readings from the sensor model (`SimRobot.stationary_gyro`: the episode's bias + white
+    noise), `ControlLoop` asks the backend (`stationary_gyro(n)`: the `sim` backend the same
+    SimRobot draw, the robot n real IMU samples while it stands still before the walk), and
+    both hand them to `set_gyro_bias`.
     """
 
     def __init__(self, period_s: float, lin_vel_source: LinVelSource = "estimated",
                  estimator: EstimatorConfig | None = None, attitude_tau_s: float = 1.0,
-                 attitude_obs: AttitudeObs = "quat") -> None:
+                 attitude_obs: AttitudeObs = "quat", gyro_bias_samples: int = 100) -> None:
         if lin_vel_source not in ("true", "estimated"):
             raise ValueError(f"lin_vel_source {lin_vel_source!r} is not 'true' or 'estimated'")
-        if attitude_obs not in ("quat", "heading_free"):
-            raise ValueError(f"attitude_obs {attitude_obs!r} is not 'quat' or 'heading_free'")
+        if attitude_obs not in ATTITUDE_OBS:
+            raise ValueError(f"attitude_obs {attitude_obs!r} is not one of "
+                             f"{', '.join(ATTITUDE_OBS)}")
+        self.attitude_obs = attitude_obs
         self.heading_free = attitude_obs == "heading_free"
+        self.heading_relative = attitude_obs == "heading_relative"
+        self.gyro_bias_samples = int(gyro_bias_samples)
         self.period_s = float(period_s)
         self.lin_vel_source = lin_vel_source
         self.estimator = BodyVelocityEstimator(self.period_s, estimator)
@@ -75,6 +91,22 @@ class ObservationPipeline:
         self.quat = np.array([1.0, 0.0, 0.0, 0.0])
         self.lin_vel = np.zeros(3)
         self.stance = np.ones(6, dtype=bool)
+        self.gyro_bias = np.zeros(3)
+        self._heading_ref: np.ndarray | None = None  # heading_relative: conj(start heading)
+
+    @property
+    def needs_gyro_bias(self) -> bool:
+        """Whether the caller should hand `set_gyro_bias` stationary readings after `reset`."""
+        return self.heading_relative
+
+    def set_gyro_bias(self, stationary_gyro_radps: np.ndarray) -> np.ndarray:
+        """The gyro bias the attitude filter subtracts (heading_relative): the mean of
+        `stationary_gyro_radps` (n, 3), readings of the robot at rest. Returns it."""
+        samples = np.asarray(stationary_gyro_radps, dtype=np.float64).reshape(-1, 3)
+        if len(samples) == 0 or not np.isfinite(samples).all():
+            raise ValueError("stationary gyro readings must be finite and at least one")
+        self.gyro_bias = samples.mean(axis=0)
+        return self.gyro_bias.copy()
 
     def update(self, frame: SensorFrame, stance: np.ndarray | None) -> np.ndarray:
         """One period: the observation (46,) float32 for `frame`; state kept for the next."""
@@ -101,6 +133,7 @@ class ObservationPipeline:
                 prev_t[idx] = ts
         # Attitude: the device's own quaternion if it has one, else the one filter.
         gyro, accel = frame.gyro_body_radps, frame.accel_body_mps2
+        gyro_att = gyro - self.gyro_bias if self.heading_relative else gyro
         if frame.quat_wxyz is not None:
             self.quat = np.asarray(frame.quat_wxyz, dtype=np.float64)
         elif not self.attitude.initialized:
@@ -109,7 +142,7 @@ class ObservationPipeline:
         else:
             dt_imu = frame.imu_stamp_s - self._prev_imu_stamp
             if dt_imu > 0:
-                self.quat = self.attitude.update(gyro, accel, dt_imu)
+                self.quat = self.attitude.update(gyro_att, accel, dt_imu)
         self._prev_imu_stamp = frame.imu_stamp_s
         self.stance = (np.ones(6, dtype=bool) if stance is None
                        else np.asarray(stance, dtype=bool).reshape(6))
@@ -124,5 +157,14 @@ class ObservationPipeline:
             q_now = q + self.joint_vel * np.where(np.isfinite(age), age, 0.0)
             self.lin_vel = self.estimator.update(gyro, accel, self.quat, q_now, self.stance,
                                                  dt_s=dt if dt < np.inf else None)
-        quat_obs = remove_yaw(self.quat) if self.heading_free else self.quat
+        if self.heading_free:
+            quat_obs = remove_yaw(self.quat)
+        elif self.heading_relative:
+            if self._heading_ref is None:
+                self._heading_ref = quat_conj(heading_twist(self.quat))
+            quat_obs = quat_mul(self._heading_ref, self.quat)
+            if quat_obs[0] < 0:
+                quat_obs = -quat_obs
+        else:
+            quat_obs = self.quat
         return build_observation(quat_obs, self.lin_vel, gyro, q, self.joint_vel)

@@ -44,3 +44,19 @@ def remove_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
         return np.array([1.0, 0.0, 0.0, 0.0]) if not (x * x + y * y) > 0 else np.array(
             [0.0, x, y, 0.0]) / math.sqrt(x * x + y * y)
     return np.array([sw / n, sx / n, sy / n, 0.0])
+
+
+def heading_twist(quat_wxyz: np.ndarray) -> np.ndarray:
+    """The heading part of an orientation: q = twist_z * swing, returns twist_z (w >= 0)."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=np.float64).reshape(4).tolist()
+    n = math.sqrt(w * w + z * z)
+    if not n > 0:  # upside down exactly: heading undefined
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    s = 1.0 if w >= 0 else -1.0
+    return np.array([s * w / n, 0.0, 0.0, s * z / n])
+
+
+def quat_conj(quat_wxyz: np.ndarray) -> np.ndarray:
+    """The inverse of a unit quaternion."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=np.float64).reshape(4).tolist()
+    return np.array([w, -x, -y, -z])

@@ -104,8 +104,14 @@ class SensorConfig:
     lin_vel_source: Literal["true", "estimated"] = "true"
     attitude_tau_s: float = bounded(1.0, gt=0, le=100)  # attitude filter time constant [s]
     # The observation's quaternion: "quat" the filter's (yaw = integral of the biased gyro),
-    # "heading_free" yaw removed (roll/pitch only; docs/method.md "Heading-free attitude").
-    attitude_obs: Literal["quat", "heading_free"] = "quat"
+    # "heading_free" yaw removed (roll/pitch only; docs/method.md "Heading-free attitude"),
+    # "heading_relative" the filter's on a gyro whose bias was averaged from
+    # `gyro_bias_samples` stationary readings before the walk, yaw relative to the heading at
+    # the walk's start (docs/method.md "Heading-relative attitude").
+    attitude_obs: Literal["quat", "heading_free", "heading_relative"] = "quat"
+    # heading_relative: stationary gyro readings averaged into the bias (100: 0.5 s at the
+    # MPU6050's 200 Hz read rate of MPU6050.calibrate_gyro_bias's default interval)
+    gyro_bias_samples: int = bounded(100, ge=1, le=100_000)
 
     @property
     def noise(self) -> SensorNoise:

@@ -33,6 +33,7 @@ from hexpipe.control.action_mapping import ACTION_SIZE, ActionMapping
 from hexpipe.control.estimator import BodyVelocityEstimator
 from hexpipe.control.frame import joint_stamps  # noqa: F401 - re-exported
 from hexpipe.control.pipeline import ObservationPipeline
+from hexpipe.errors import HexpipeError
 from hexpipe.logs import topics
 from hexpipe.robot.names import JOINT_NAMES
 from hexpipe.runtime.backend import Backend, SensorFrame
@@ -180,6 +181,13 @@ class ControlLoop:
         frame = backend.start()
         self.cpg.reset(self.rng)
         self.pipeline.reset()
+        if self.pipeline.needs_gyro_bias:  # heading_relative: the gyro at rest before the walk
+            stationary = getattr(backend, "stationary_gyro", None)
+            if stationary is None:
+                raise HexpipeError(f"the {backend.name} backend cannot read the gyro at rest, "
+                                   "which this policy's attitude input (heading_relative) needs")
+            self.gyro_bias = self.pipeline.set_gyro_bias(
+                stationary(self.pipeline.gyro_bias_samples))
         self.safety.start(frame.stamp_s, frame.joint_pos_rad)
         t_begin = frame.stamp_s
         self._record_events()

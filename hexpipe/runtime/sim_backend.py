@@ -94,6 +94,10 @@ class SimBackend:
     def advance(self, dt_s: float) -> None:
         self.robot.advance(dt_s)
 
+    def stationary_gyro(self, n: int) -> np.ndarray:
+        """`n` gyro readings at rest (the sensor model's bias + noise; `SimRobot`)."""
+        return self.robot.stationary_gyro(n)
+
     def physics_problem(self) -> str | None:
         """Why the simulation is no longer trustworthy (NaN state, QACC warning), else None."""
         from hexpipe.guards import physics_unstable

@@ -125,7 +125,8 @@ class HexapodEnv(gym.Env):
         self.pipeline = ObservationPipeline(self.dt, self.cfg.sensors.lin_vel_source,
                                             self.cfg.estimator,
                                             attitude_tau_s=self.cfg.sensors.attitude_tau_s,
-                                            attitude_obs=self.cfg.sensors.attitude_obs)
+                                            attitude_obs=self.cfg.sensors.attitude_obs,
+                                            gyro_bias_samples=self.cfg.sensors.gyro_bias_samples)
         self._bind_model()
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.action_size,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
@@ -196,6 +197,8 @@ class HexapodEnv(gym.Env):
         self._speed.reset(float(self.data.qpos[0]))
         self._prev_action = np.zeros(self.action_size)  # the open-loop CPG's command
         self.pipeline.reset()
+        if self.pipeline.needs_gyro_bias:  # the robot stands before it walks (ControlLoop too)
+            self.pipeline.set_gyro_bias(self.robot.stationary_gyro(self.pipeline.gyro_bias_samples))
         obs = self.pipeline.update(frame, self._stance_mask())
         return obs, {"randomization": params.to_dict(), **self._terrain_info()}
 

@@ -2,7 +2,8 @@
 
     r = lambda_v * r_v - lambda_theta * r_theta - fall_penalty * fell
         - lambda_action_rate * |a_t - a_(t-1)|^2            (ours, 0 by default)
-    r_v     = 1 / (|v - v_tar| + 1) - 1 / (v_tar + 1)    (v: forward speed [m/s])
+    r_v     = 1 / (|v - v_tar| / s + 1) - 1 / (v_tar / s + 1)
+              (v: forward speed [m/s]; s = speed_scale_mps, 1 m/s: the paper's form exactly)
     r_theta = 2 arccos(|q_w|)                             (q: body quaternion, w first)
 
 v is the forward speed along the start heading averaged over the last `speed_window_s`
@@ -36,11 +37,16 @@ class RewardConfig:
     fall_penalty: float = 10.0
     speed_window_s: float = bounded(0.0, ge=0, le=60)  # r_v's speed: trailing mean [s]; 0: one step
     lambda_action_rate: float = bounded(0.0, ge=0, le=1e6)  # weight of |a_t - a_(t-1)|^2
+    # r_v's speed scale [m/s]: 1 is the paper's r_v; smaller sharpens its peak at v_tar
+    # (docs/method.md "Reward weights of the shipped policies")
+    speed_scale_mps: float = bounded(1.0, gt=0, le=100)
 
 
-def reward_velocity(v_mps: float, v_tar_mps: float) -> float:
-    """r_v: 1 / (|v - v_tar| + 1) - 1 / (v_tar + 1)."""
-    return 1.0 / (abs(v_mps - v_tar_mps) + 1.0) - 1.0 / (v_tar_mps + 1.0)
+def reward_velocity(v_mps: float, v_tar_mps: float, scale_mps: float = 1.0) -> float:
+    """r_v: 1 / (|v - v_tar| / s + 1) - 1 / (v_tar / s + 1), s = `scale_mps` (1: the paper's)."""
+    if scale_mps == 1.0:  # the paper's form, the same floats as before the scale existed
+        return 1.0 / (abs(v_mps - v_tar_mps) + 1.0) - 1.0 / (v_tar_mps + 1.0)
+    return 1.0 / (abs(v_mps - v_tar_mps) / scale_mps + 1.0) - 1.0 / (v_tar_mps / scale_mps + 1.0)
 
 
 def cost_orientation(quat_wxyz: np.ndarray) -> float:
@@ -53,7 +59,7 @@ def reward_terms(v_mps: float, v_tar_mps: float, quat_wxyz: np.ndarray, fell: bo
     """All terms, weighted; the env's reward is their sum and `info` reports each.
     `v_mps`: the (windowed) forward speed; `action_change_sq`: |a_t - a_(t-1)|^2."""
     return {
-        "velocity": cfg.lambda_v * reward_velocity(v_mps, v_tar_mps),
+        "velocity": cfg.lambda_v * reward_velocity(v_mps, v_tar_mps, cfg.speed_scale_mps),
         "orientation": -cfg.lambda_theta * cost_orientation(quat_wxyz),
         "fall": -cfg.fall_penalty * float(fell),
         "action_rate": -cfg.lambda_action_rate * float(action_change_sq),

@@ -198,6 +198,12 @@ class SimRobot:
                                     maxlen=p.obs_latency_steps + 1)
         return frame
 
+    def stationary_gyro(self, n: int) -> np.ndarray:
+        """`n` gyro readings of the robot standing still (n, 3) [rad/s]: the episode's bias
+        plus the preset's white noise (the true rate is 0), from the robot's own stream --
+        what averaging n real readings at rest before a walk leaves as the bias estimate."""
+        return self._imu_bias[:3] + self.rng.standard_normal((int(n), 3)) * self._imu_std[:3]
+
     def command(self, joint_targets_rad: np.ndarray, move_time_s: float) -> None:
         """Start a servo move (the one commanded `action_latency_steps` calls ago)."""
         targets = np.minimum(np.maximum(joint_targets_rad, self.ctrl_lo), self.ctrl_hi)

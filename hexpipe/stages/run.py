@@ -192,7 +192,8 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
     # to the estimator on the robot, whose frames carry none).
     pipeline = ObservationPipeline(period_s, spec.lin_vel_source, estimator,
                                    attitude_tau_s=spec.sensors.attitude_tau_s,
-                                   attitude_obs=spec.sensors.attitude_obs)
+                                   attitude_obs=spec.sensors.attitude_obs,
+                                   gyro_bias_samples=spec.sensors.gyro_bias_samples)
     backend = _open_backend(cfg, period_s)
     safety_cfg = readback_aware_safety(cfg.safety, backend, period_s)
     safety = SafetyLayer(safety_cfg, rest_pose_rad=JETHEXA.home_joint_rad)

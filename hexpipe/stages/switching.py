@@ -69,6 +69,12 @@ def _one_observation(policies: dict):
     spec = next(iter(specs.values()))
     if len(modes) == 1:
         return policies, spec
-    spec = replace(spec, sensors=replace(spec.sensors, attitude_obs="quat"))
+    # heading_relative (the bias-corrected filter, yaw from the walk's start) when any policy
+    # observes it: the heading-free views remove its yaw, full-quaternion policies get the
+    # same filter on a bias-corrected gyro
+    shared = "heading_relative" if "heading_relative" in modes else "quat"
+    if shared == "heading_relative":
+        spec = next(s for s in specs.values() if s.sensors.attitude_obs == shared)
+    spec = replace(spec, sensors=replace(spec.sensors, attitude_obs=shared))
     return ({lab: (_HeadingFreeView(p) if specs[lab].sensors.attitude_obs == "heading_free"
                    else p) for lab, p in policies.items()}, spec)

@@ -362,4 +362,5 @@ def _shared_attitude(base_env: dict, spec) -> dict:
     attitude inputs the full quaternion, each heading-free policy seeing its own view."""
     sensors = dict(base_env.get("sensors") or {})
     sensors["attitude_obs"] = spec.sensors.attitude_obs
+    sensors["gyro_bias_samples"] = spec.sensors.gyro_bias_samples
     return {**base_env, "sensors": sensors}

@@ -203,6 +203,24 @@ class HiwonderBackend:
             self.worker.start()
         return self._frame()
 
+    def stationary_gyro(self, n: int, interval_s: float = 0.005,
+                        max_std_dps: float = 0.5) -> np.ndarray:
+        """`n` gyro readings (n, 3) [rad/s] of the robot standing still, before the walk (the
+        policy's heading_relative attitude averages them into its gyro bias). Raises
+        HexpipeError without an IMU or when the rate scatters (the robot moved)."""
+        if self.imu is None:
+            raise HexpipeError("no IMU: the policy's attitude input (heading_relative) needs one")
+        rates = []
+        for _ in range(int(n)):
+            rates.append(self.imu.read().gyro_radps)
+            if interval_s > 0:
+                time.sleep(interval_s)
+        rates = np.array(rates)
+        if np.any(np.rad2deg(rates.std(axis=0)) > max_std_dps):
+            raise HexpipeError("the gyro scattered while the robot should stand still before "
+                               "the walk; keep it still and start again")
+        return rates
+
     def read(self) -> SensorFrame:
         """The latest servo positions and one IMU sample (synchronous mode: after
         `reads_per_tick` reads)."""
