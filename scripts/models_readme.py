@@ -46,8 +46,10 @@ def main() -> None:
            "One CPG+SAC policy per terrain, trained with `hexpipe train --config "
            "configs/shipped.yaml` on this project's 2-core, no-GPU machine under the robot's own "
            "sensing (joints read round-robin on the LX bus, the `train` sensor preset, the "
-           "attitude filter's orientation -- heading-free, yaw removed, where the config says "
-           "`attitude heading_free` -- and the IMU + leg-odometry body velocity). Each folder "
+           "attitude filter's orientation -- `attitude heading_free`: yaw removed; "
+           "`attitude heading_relative`: on a gyro whose bias was averaged at standstill before "
+           "the walk, yaw from the walk's start heading -- and the IMU + leg-odometry body "
+           "velocity). Each folder "
            "holds `policy.zip` (SB3, the best deterministic eval checkpoint), `config.yaml` (the "
            "resolved training config: everything needed to reproduce it from the seed), "
            "`metrics.json` (`hexpipe eval --episodes 10 --sensing robot`: 10 held-out terrain "
@@ -60,7 +62,8 @@ def main() -> None:
            "checked) for the robot.", "",
            "Ship a run: `bash scripts/ship_model.sh runs/<run> <terrain>`; regenerate this page: "
            "`.venv/bin/python scripts/models_readme.py`. Time to v_tar: the first time the "
-           "forward speed (0.5 s centred mean) is within 10 % of v_tar and stays there for 1 s. "
+           "forward speed (1 s centred mean: one nominal gait period) is within 10 % of v_tar and "
+           "stays there for 1 s. "
            "At ~0.1 m/s a 20 s episode travels about 2 m, so the first-2-m lateral deviation "
            "covers about the paper's 2 m corridor.", ""]
     for model in sorted(p for p in Path("models").iterdir() if (p / "metrics.json").is_file()):
@@ -95,7 +98,8 @@ def main() -> None:
                 f"from {'the IMU + leg-odometry estimator' if vel == 'estimated' else 'ground truth + noise'}, "
                 f"bus {bus}, sensor preset {preset}, attitude "
                 f"{env.get('sensors', {}).get('attitude_obs', 'quat')}, lambda_v "
-                f"{lam.get('lambda_v')}, lambda_theta {lam.get('lambda_theta')}, speed window "
+                f"{lam.get('lambda_v')}, r_v speed scale {lam.get('speed_scale_mps', 1.0)} m/s, "
+                f"lambda_theta {lam.get('lambda_theta')}, speed window "
                 f"{lam.get('speed_window_s', 0.0)} s, lambda_action_rate "
                 f"{lam.get('lambda_action_rate', 0.0)}, standing starts "
                 f"{env.get('standing_start_prob', 0.0)})",

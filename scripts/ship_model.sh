@@ -8,14 +8,19 @@
 #   open_loop_standing_metrics.json its standing start
 # plus the learning curve PNG, eval plots and the ONNX export (parity checked).
 # Usage: [BIN=.venv/bin] bash scripts/ship_model.sh runs/rocky-sac-cpg-robot-s0 rocky
+#        [BIN=.venv/bin] bash scripts/ship_model.sh - rocky    (re-evaluate the shipped policy
+#        only: the metric files and eval plots after a metric change; policy, config, learning
+#        curve and ONNX stay)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=$1; TERRAIN=$2; OUT=models/$TERRAIN; BIN=${BIN:-.venv/bin}
 EVAL=(--terrain "$TERRAIN" --episodes 10 --sensing robot)
 mkdir -p "$OUT"
-cp "$RUN/best_model.zip" "$OUT/policy.zip"
-cp "$RUN/config.yaml" "$OUT/config.yaml"
-cp "$RUN/evaluations.csv" "$OUT/evaluations.csv"
+if [ "$RUN" != "-" ]; then
+  cp "$RUN/best_model.zip" "$OUT/policy.zip"
+  cp "$RUN/config.yaml" "$OUT/config.yaml"
+  cp "$RUN/evaluations.csv" "$OUT/evaluations.csv"
+fi
 tmp=$(mktemp -d)
 $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --out "$tmp/policy"
 $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --start standing --out "$tmp/standing"
@@ -29,6 +34,8 @@ cp "$tmp/standing/speed.png" "$OUT/eval_speed_standing.png"
 cp "$tmp/policy/path.png" "$OUT/eval_path.png"
 cp "$tmp/open_loop/metrics.json" "$OUT/open_loop_metrics.json"
 cp "$tmp/open_loop_standing/metrics.json" "$OUT/open_loop_standing_metrics.json"
-$BIN/hexpipe plot-training "$RUN" --out "$OUT/learning_curve.png" --force
-$BIN/hexpipe export "$OUT" --out "$OUT/policy.onnx" --terrain "$TERRAIN"
+if [ "$RUN" != "-" ]; then
+  $BIN/hexpipe plot-training "$RUN" --out "$OUT/learning_curve.png" --force
+  $BIN/hexpipe export "$OUT" --out "$OUT/policy.onnx" --terrain "$TERRAIN"
+fi
 rm -rf "$tmp"

@@ -89,7 +89,12 @@ def test_time_to_target_on_a_ramp():
     vel = np.zeros((len(t), 3))
     vel[:, 0] = v
     m = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel), v_tar_mps=0.1)
-    assert m["time_to_target_speed_s"] == pytest.approx(0.9, abs=0.05)  # in the 10 % band
+    # the 1 s centred mean (settle_speed_window_s) of this ramp reaches 0.09 at
+    # t = 0.5 + 1 - sqrt(0.2) (the window straddles the ramp's end; the raw ramp: 0.9 s)
+    assert m["time_to_target_speed_s"] == pytest.approx(1.5 - math.sqrt(0.2), abs=0.011)
+    raw = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel), v_tar_mps=0.1,
+                             settle_speed_window_s=0.0)
+    assert raw["time_to_target_speed_s"] == pytest.approx(0.9, abs=0.011)
     assert m["mean_forward_speed"] == pytest.approx(np.mean(v))
     # Passing through the band is not reaching the target: it must stay (settle_hold_s).
     over = vel.copy()
@@ -99,7 +104,8 @@ def test_time_to_target_on_a_ramp():
     back = vel.copy()
     back[:, 0] = np.where(t < 3.0, np.clip(0.1 * t, 0.0, 0.2), 0.1)  # overshoot, then settle
     assert trajectory_metrics(_still(len(t), lin_vel_world_mps=back), v_tar_mps=0.1)[
-        "time_to_target_speed_s"] == pytest.approx(3.0, abs=0.3)  # 0.5 s centred smoothing
+        "time_to_target_speed_s"] == pytest.approx(3.4, abs=0.011)  # 1 s centred mean: the
+    # 0.2 m/s part is under a tenth of the window from t = 3 + 0.5 - 0.1
     # Never reaching the target gives None, not a number.
     m2 = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel * 0.1), v_tar_mps=0.1)
     assert m2["time_to_target_speed_s"] is None and m2["speed_rms_error"] is None
@@ -209,3 +215,15 @@ def test_plots_write_pngs(tmp_path):
     ]
     for p in paths:
         assert p.exists() and p.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_time_to_target_smooths_over_one_gait_period():
+    """A gait whose speed swings +-30 % at the 1 Hz stride rate around v_tar has reached v_tar:
+    the 1 s (one gait period) mean settles at once, the 0.5 s one never does."""
+    t = np.arange(800) * DT
+    vel = np.zeros((len(t), 3))
+    vel[:, 0] = 0.1 * (1 + 0.3 * np.sin(2 * np.pi * 1.0 * t))
+    traj = _still(len(t), lin_vel_world_mps=vel)
+    assert trajectory_metrics(traj, v_tar_mps=0.1)["time_to_target_speed_s"] < 0.6
+    assert trajectory_metrics(traj, v_tar_mps=0.1,
+                              settle_speed_window_s=0.5)["time_to_target_speed_s"] is None

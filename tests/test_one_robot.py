@@ -27,11 +27,13 @@ OPEN = SafetyConfig(joint_lower_rad=(-10.0,) * 18, joint_upper_rad=(10.0,) * 18,
                     stale_timeout_s=100.0)
 
 
-def _env_observations(bus: str, lin_vel_source: str, actions: np.ndarray):
+def _env_observations(bus: str, lin_vel_source: str, actions: np.ndarray,
+                      attitude_obs: str = "quat"):
     from hexpipe.sim.env import HexapodCPGEnv
 
     env = HexapodCPGEnv(terrain="flat", config={"sensors": {
-        "preset": "robot", "bus": bus, "lin_vel_source": lin_vel_source}})
+        "preset": "robot", "bus": bus, "lin_vel_source": lin_vel_source,
+        "attitude_obs": attitude_obs}})
     obs = [env.reset(seed=11, options={"params": PARAMS})[0]]
     for a in actions[:STEPS]:
         obs.append(env.step(a)[0])
@@ -59,7 +61,9 @@ def _loop_observations(cfg, seeds, actions: np.ndarray) -> np.ndarray:
         backend, controller_from_config(to_dict(cfg.cpg), cfg.control.cpg_dt_s),
         SafetyLayer(OPEN, JETHEXA.home_joint_rad),
         ObservationPipeline(period, cfg.sensors.lin_vel_source,
-                            attitude_tau_s=cfg.sensors.attitude_tau_s),
+                            attitude_tau_s=cfg.sensors.attitude_tau_s,
+                            attitude_obs=cfg.sensors.attitude_obs,
+                            gyro_bias_samples=cfg.sensors.gyro_bias_samples),
         rate_hz=1.0 / period, nominal_rate_cpm=cfg.cpg.rate_cpm, policy=policy,
         mapping=ActionMapping(**dataclasses.asdict(cfg.action_mapping)),
         duration_s=(STEPS + 0.5) * period, realtime=False,
@@ -69,12 +73,14 @@ def _loop_observations(cfg, seeds, actions: np.ndarray) -> np.ndarray:
     return np.array(seen[:STEPS + 1])
 
 
-@pytest.mark.parametrize("bus,lin_vel_source", [("lx115200", "estimated"),
-                                                ("ideal", "estimated"),
-                                                ("lx115200", "true")])
-def test_env_and_control_loop_see_the_same_observations(bus, lin_vel_source):
+@pytest.mark.parametrize("bus,lin_vel_source,attitude_obs", [
+    ("lx115200", "estimated", "quat"), ("ideal", "estimated", "quat"),
+    ("lx115200", "true", "quat"),
+    # the stationary gyro readings: drawn by the env and by ControlLoop from the sim backend
+    ("lx115200", "estimated", "heading_relative")])
+def test_env_and_control_loop_see_the_same_observations(bus, lin_vel_source, attitude_obs):
     actions = np.random.default_rng(5).uniform(-1, 1, (STEPS + 5, 2))
-    env_obs, seeds, cfg = _env_observations(bus, lin_vel_source, actions)
+    env_obs, seeds, cfg = _env_observations(bus, lin_vel_source, actions, attitude_obs)
     loop_obs = _loop_observations(cfg, seeds, actions)
     assert loop_obs.shape == env_obs.shape == (STEPS + 1, 46)
     assert np.max(np.abs(env_obs.astype(np.float64) - loop_obs)) <= 1e-9

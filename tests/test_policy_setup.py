@@ -1,5 +1,6 @@
-"""What the shipped policies train on: heading-free attitude, windowed-speed reward, action-rate
-term, standing starts, the estimator's slip rejection (issue 11)."""
+"""What the shipped policies train on: heading-free and heading-relative attitude, windowed-speed
+reward (and its speed scale), action-rate term, standing starts, the estimator's slip rejection
+(issue 11)."""
 
 import math
 
@@ -11,7 +12,7 @@ import hexpipe.sim  # noqa: F401  (registers the env ids)
 from hexpipe.control.estimator import BodyVelocityEstimator, EstimatorConfig
 from hexpipe.control.quaternion import quat_mul, remove_yaw
 from hexpipe.errors import HexpipeError
-from hexpipe.sim.rewards import RewardConfig, SpeedWindow, reward_terms
+from hexpipe.sim.rewards import RewardConfig, SpeedWindow, reward_terms, reward_velocity
 
 
 def _quat(axis, angle):
@@ -189,3 +190,94 @@ def test_policy_spec_carries_the_attitude_observation_to_the_runtime():
     assert PolicySpec.from_dict(old).sensors.attitude_obs == "quat"
     with pytest.raises(HexpipeError, match="attitude_obs"):
         PolicySpec.from_env({"sensors": {"attitude_obs": "no_yaw"}})
+
+
+def _yaw(q):
+    w, x, y, z = np.asarray(q, dtype=float)
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def test_heading_relative_yaw_follows_the_true_heading_where_the_biased_filter_drifts():
+    """A gyro bias of 0.03 rad/s about z drifts the full quaternion's yaw by ~0.3 rad in 10 s;
+    heading_relative averages the stationary readings (the sensor model's bias + noise) into
+    the bias first, so its yaw follows the true heading change from the walk's start."""
+    params = {"gyro_bias_radps": [0.0, 0.0, 0.03]}
+    err, bias = {}, {}
+    for mode in ("quat", "heading_relative"):
+        env = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", episode_s=10.0, config={
+            "sensors": {"preset": "robot", "bus": "ideal", "attitude_obs": mode}}).unwrapped
+        o, _ = env.reset(seed=3, options={"params": params})
+        yaw0 = _yaw(env.data.qpos[3:7])
+        if mode == "heading_relative":
+            assert abs(o[3]) < 1e-9  # relative: no twist about z at the start
+        for _ in range(500):
+            o, *_ = env.step(np.array([0.0, 0.5]))  # turning: the heading changes
+        true = (_yaw(env.data.qpos[3:7]) - yaw0 + math.pi) % (2 * math.pi) - math.pi
+        err[mode] = abs(_yaw(o[:4]) - true)
+        bias[mode] = env.pipeline.gyro_bias.copy(), env.robot._imu_bias[:3].copy()
+        env.close()
+    assert err["quat"] > 0.2
+    assert err["heading_relative"] < 0.05
+    est, true_bias = bias["heading_relative"]
+    # 100 samples of the robot preset's 0.01 rad/s noise: residual ~0.001 rad/s per axis
+    assert np.max(np.abs(est - true_bias)) < 0.005
+    np.testing.assert_array_equal(bias["quat"][0], 0.0)  # quat mode: no bias estimate
+
+
+def test_set_gyro_bias_is_the_mean_and_refuses_bad_readings():
+    from hexpipe.control.pipeline import ObservationPipeline
+
+    p = ObservationPipeline(0.02, attitude_obs="heading_relative", gyro_bias_samples=7)
+    assert p.needs_gyro_bias and p.gyro_bias_samples == 7
+    assert not ObservationPipeline(0.02, attitude_obs="heading_free").needs_gyro_bias
+    np.testing.assert_allclose(p.set_gyro_bias([[1, 2, 3], [3, 2, 1]]), [2, 2, 2])
+    for bad in ([], [[np.nan, 0, 0]]):
+        with pytest.raises(ValueError, match="stationary gyro"):
+            p.set_gyro_bias(bad)
+    p.reset()
+    np.testing.assert_array_equal(p.gyro_bias, 0.0)  # a new run: estimate again
+
+
+def test_control_loop_refuses_a_backend_that_cannot_read_the_gyro_at_rest():
+    from hexpipe.control.cpg_config import controller_from_config
+    from hexpipe.control.pipeline import ObservationPipeline
+    from hexpipe.robot.spec import JETHEXA
+    from hexpipe.runtime.loop import ControlLoop
+    from hexpipe.runtime.safety import SafetyConfig, SafetyLayer
+    from hexpipe.runtime.sim_backend import SimBackend
+
+    class NoRestReadings:  # a backend without stationary_gyro
+        name = "bare"
+
+        def __init__(self):
+            self._b = SimBackend(None)
+
+        def __getattr__(self, name):
+            if name == "stationary_gyro":
+                raise AttributeError(name)
+            return getattr(self._b, name)
+
+    loop = ControlLoop(NoRestReadings(), controller_from_config({}, 0.02),
+                       SafetyLayer(SafetyConfig(), JETHEXA.home_joint_rad),
+                       ObservationPipeline(0.02, attitude_obs="heading_relative"),
+                       rate_hz=50.0, nominal_rate_cpm=60.0, duration_s=0.1, realtime=False)
+    with pytest.raises(HexpipeError, match="heading_relative"):
+        loop.run()
+
+
+def test_speed_scale_sharpens_r_v_and_scale_1_is_the_papers():
+    for v in (0.0, 0.05, 0.1, 0.13, 0.4):
+        assert reward_velocity(v, 0.1, 1.0) == reward_velocity(v, 0.1)
+        assert reward_velocity(v, 0.1) == 1 / (abs(v - 0.1) + 1) - 1 / 1.1
+    assert reward_velocity(0.0, 0.1, 0.05) == pytest.approx(0.0)
+    assert reward_velocity(0.1, 0.1, 0.05) == pytest.approx(1 - 1 / 3)
+    # 0.02 m/s off the target costs twice the share of the peak of the paper's scale
+    paper = 1 - reward_velocity(0.12, 0.1) / reward_velocity(0.1, 0.1)
+    sharp = 1 - reward_velocity(0.12, 0.1, 0.05) / reward_velocity(0.1, 0.1, 0.05)
+    assert sharp == pytest.approx(3 / 7) and paper == pytest.approx(11 / 51)
+    cfg = RewardConfig(lambda_v=7.0, speed_scale_mps=0.05)
+    assert reward_terms(0.1, 0.1, np.array([1.0, 0, 0, 0]), False, cfg)["velocity"] == \
+        pytest.approx(7.0 * (1 - 1 / 3))
+    with pytest.raises(HexpipeError, match="speed_scale_mps"):
+        gym.make("hexpipe/HexapodCPG-v0", terrain="flat",
+                 config={"reward": {"speed_scale_mps": 0.0}})

@@ -13,10 +13,11 @@ log has no position, a policy-less replay no reward) is None (JSON null), never 
 | speed_rms_error         | m/s     | RMS of (smoothed forward speed - v_tar) after the speed    |
 |                         |         | first reaches 90 % of v_tar (None if it never does)        |
 | time_to_target_speed_s  | s       | from t[0] (the command; with `eval --start standing` the   |
-|                         |         | robot stands still) to the first time the smoothed forward |
-|                         |         | speed is within 10 % of v_tar and stays there for          |
-|                         |         | settle_hold_s (1 s, or to the end); None: never (paper     |
-|                         |         | Fig. 15)                                                   |
+|                         |         | robot stands still) to the first time the forward speed,   |
+|                         |         | averaged over a centred settle_speed_window_s (1 s, one    |
+|                         |         | nominal gait period), is within 10 % of v_tar and stays    |
+|                         |         | there for settle_hold_s (1 s, or to the end); None: never  |
+|                         |         | (paper Fig. 15)                                            |
 | vertical_accel_std      | m/s^2   | std of world-z acceleration (gravity removed), low-passed  |
 | exceedances_per_10s     | 1/10 s  | number of events (rising edges) where abs(vertical accel) |
 |                         |         | goes above accel_threshold_mps2, per 10 s of duration      |
@@ -39,6 +40,12 @@ Choices the paper leaves open, made here:
 - "Smoothed forward speed" is the velocity along the start heading (world frame), averaged over
   a centred `speed_window_s` window (default 0.5 s, about one tripod step) so the gait's
   within-cycle surging does not trigger the 90 % crossing early.
+- Time to target speed smooths over one nominal gait period instead (`settle_speed_window_s`,
+  1 s = 60 cycles/min): with the 0.5 s window the stride-to-stride swing of a tripod gait on
+  rough ground (more than the 10 % band) kept even the open-loop CPG from ever "staying
+  within 10 %" on most episodes; the paper's robot speed is a per-stride figure. A centred
+  mean of a linear ramp equals the ramp, so the smoothing moves the crossing only where the
+  window straddles the ramp's end (a ramp to v_tar in 1 s: 1.05 s instead of 0.9 s).
 - Vertical acceleration and body rates are low-passed at `filter_hz` (default 10 Hz,
   zero-phase Butterworth) before statistics / differentiation: the MPU6050 stack filters its
   IMU output and raw sim contact spikes would otherwise dominate every std.
@@ -179,6 +186,7 @@ def trajectory_metrics(
     speed_window_s: float = 0.5,
     filter_hz: float | None = 10.0,
     settle_hold_s: float = 1.0,
+    settle_speed_window_s: float = 1.0,
 ) -> dict:
     """The metric table of one trajectory (names, units and definitions: module docstring)."""
     sig = trajectory_signals(traj, speed_window_s=speed_window_s, filter_hz=filter_hz)
@@ -204,7 +212,10 @@ def trajectory_metrics(
         if len(reached):
             k = int(reached[0])
             m["speed_rms_error"] = float(np.sqrt(np.mean((speed[k:] - v_tar_mps) ** 2)))
-        settled = settle_index(t, speed, v_tar_mps, 0.1, settle_hold_s)
+        vel = _velocity_world(traj)
+        settle_speed = moving_average(vel[:, :2] @ forward,
+                                      max(1, round(settle_speed_window_s / traj.dt_s)))
+        settled = settle_index(t, settle_speed, v_tar_mps, 0.1, settle_hold_s)
         if settled is not None:
             m["time_to_target_speed_s"] = float(t[settled] - t[0])
 
