@@ -308,9 +308,10 @@ def test_runtime_terrain_imports_no_heavy_packages():
 
 
 def test_mixed_attitude_inputs_share_the_full_quaternion_and_each_policy_sees_its_own():
-    """The shipped set mixes attitude inputs (rocky: the filter's quaternion; the grasses: its
-    heading-free part). The shared pipeline must observe the full quaternion and a heading-free
-    policy must act exactly as on its own pipeline's observation."""
+    """The shipped set may mix attitude inputs (the filter's quaternion, heading-relative or
+    its heading-free part). The shared pipeline must observe the full (or heading-relative)
+    quaternion and a heading-free policy must act exactly as on its own pipeline's observation
+    (the swing of a heading-relative quaternion is the swing of the filter's)."""
     from hexpipe.control.quaternion import remove_yaw
     from hexpipe.runtime.policy import OnnxPolicy
     from hexpipe.stages.switching import open_switching
@@ -320,7 +321,9 @@ def test_mixed_attitude_inputs_share_the_full_quaternion_and_each_policy_sees_it
     if len(set(modes.values())) == 1:
         pytest.skip(f"the shipped policies share one attitude input ({modes})")
     switcher, spec, _ = open_switching(MODELS, MODELS / "classifier" / "classifier.onnx")
-    assert spec.sensors.attitude_obs == "quat"
+    # heading_relative (a bias-corrected filter) where any policy observes it, else the quat
+    shared = "heading_relative" if "heading_relative" in modes.values() else "quat"
+    assert spec.sensors.attitude_obs == shared
     rng = np.random.default_rng(0)
     for lab, mode in modes.items():
         own = OnnxPolicy(MODELS / lab / "policy.onnx")
