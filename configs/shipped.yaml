@@ -7,7 +7,9 @@
 # body velocity (not ground truth), so the policy learns to walk on what the robot will see.
 # Reward: docs/method.md "Reward weights of the shipped policies" (r_v on the speed averaged
 # over one nominal gait period with a sharper peak at v_tar, a small action-rate term).
-steps: 50000
+# The shipped low-grass and rocky runs trained 50 000 steps, then resumed to 80 000 (`hexpipe
+# train --resume` on a copy with steps 80000); a straight run of this file trains 80 000.
+steps: 80000
 env:
   randomization:
     enabled: true

@@ -1,7 +1,7 @@
 terrain: rocky
 algo: sac
 controller: cpg
-steps: 45000
+steps: 80000
 seed: 0
 n_envs: 1
 torch_threads: 1
@@ -14,14 +14,19 @@ success_speed_tolerance: 0.2
 env:
   randomization:
     enabled: true
+  standing_start_prob: 0.2
   sensors:
     preset: train
     bus: lx115200
     lin_vel_source: estimated
+    attitude_obs: heading_relative
   reward:
-    lambda_v: 30.0
+    lambda_v: 7.0
+    speed_scale_mps: 0.05
     lambda_theta: 3.0
-    fall_penalty: 30.0
+    fall_penalty: 50.0
+    speed_window_s: 1.0
+    lambda_action_rate: 1.0
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -47,6 +52,22 @@ ppo:
   net_arch:
   - 256
   - 256
+crossq:
+  learning_rate: 0.001
+  batch_size: 256
+  buffer_size: 1000000
+  gamma: 0.99
+  ent_coef: auto
+  policy_delay: 3
+  actor_net_arch:
+  - 256
+  - 256
+  critic_net_arch:
+  - 256
+  - 256
+  learning_starts: 1000
+  train_freq: 1
+  gradient_steps: 1
 resolved_env:
   terrain: rocky
   terrain_seed: 0
@@ -54,6 +75,7 @@ resolved_env:
   episode_s: 20.0
   v_tar_mps: 0.1
   vary_terrain_seed: true
+  standing_start_prob: 0.2
   joint_action_scale_rad: 0.5
   control:
     sim_dt_s: 0.002
@@ -68,9 +90,12 @@ resolved_env:
     rate_span: 0.5
     turn_span: 0.4
   reward:
-    lambda_v: 30.0
+    lambda_v: 7.0
     lambda_theta: 3.0
-    fall_penalty: 30.0
+    fall_penalty: 50.0
+    speed_window_s: 1.0
+    lambda_action_rate: 1.0
+    speed_scale_mps: 0.05
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
@@ -79,11 +104,14 @@ resolved_env:
     bus: lx115200
     lin_vel_source: estimated
     attitude_tau_s: 1.0
+    attitude_obs: heading_relative
+    gyro_bias_samples: 100
   estimator:
     leg_tau_s: 0.08
     leak_tau_s: 1.0
     gravity_mps2: 9.81
     max_leg_speed_mps: 1.5
+    slip_tol_mps: 0.0
   randomization:
     enabled: true
     friction:
@@ -126,4 +154,6 @@ resolved_env:
     terrain_seed_range:
     - 0
     - 1000000
+    center: null
+    center_source: null
 hexpipe_version: 0.1.0
