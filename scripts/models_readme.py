@@ -66,7 +66,9 @@ def main() -> None:
            "stays there for 1 s. "
            "At ~0.1 m/s a 20 s episode travels about 2 m, so the first-2-m lateral deviation "
            "covers about the paper's 2 m corridor.", ""]
-    for model in sorted(p for p in Path("models").iterdir() if (p / "metrics.json").is_file()):
+    # policy folders (models/classifier has metrics.json too, but no open-loop baseline)
+    for model in sorted(p for p in Path("models").iterdir()
+                        if (p / "open_loop_metrics.json").is_file()):
         cfg = yaml.safe_load((model / "config.yaml").read_text())
         pol = json.loads((model / "metrics.json").read_text())
         ol = json.loads((model / "open_loop_metrics.json").read_text())

@@ -16,18 +16,17 @@ STABILITY = ("vertical_accel_std", "roll_angular_accel_std", "pitch_angular_acce
 # standstill [s] (Fig. 15; our time_to_target_speed_s under `eval --start standing`).
 PAPER_LATERAL_M = {"low-grass": 0.0938, "rocky": 0.2836, "tall-grass": 0.2856}
 PAPER_TIME_TO_TARGET_S = {"low-grass": 1.2, "rocky": 1.9, "tall-grass": 2.7}
-# Kept from the previous session: the policy retrained under configs/shipped.yaml was not better
-# on the acceptance metrics (docs/method.md "The shipped models").
-KEPT_PREVIOUS = {"rocky"}
+# Kept from the previous round (heading_free, lambda_v 50, 60 000 steps): the policy retrained
+# under today's configs/shipped.yaml was not better on the acceptance metrics (docs/method.md
+# "The shipped models").
+KEPT_PREVIOUS = {"tall-grass"}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
-    "low-grass": {"speed within 0.005 of v_tar", "stability no worse than open-loop",
-                  "lateral below open-loop", "lateral below the paper",
-                  "time from standstill within the paper's", "reward above open-loop"},
+    "low-grass": {"stability no worse than open-loop", "time from standstill within the paper's"},
     "rocky": {"speed within 0.005 of v_tar", "stability no worse than open-loop",
-              "lateral below the paper", "time from standstill within the paper's"},
+              "time from standstill within the paper's"},
     "tall-grass": {"stability no worse than open-loop", "lateral below open-loop",
-                   "time from standstill within the paper's", "reward above open-loop"},
+                   "reward above open-loop"},
 }
 
 
@@ -67,10 +66,10 @@ def test_shipped_model_files_and_training_setup(terrain):
     # Trained under the robot's sensing with the shipped reward (configs/shipped.yaml).
     env = cfg["resolved_env"]
     assert env["randomization"]["enabled"] is True
-    if terrain in KEPT_PREVIOUS:  # the previous session's setup (lambda_v 30, per-step speed)
+    if terrain in KEPT_PREVIOUS:  # the previous round's setup (heading_free, lambda_v 50)
         assert env["sensors"] == {**env["sensors"], "bus": "lx115200", "preset": "train",
-                                  "lin_vel_source": "estimated"}
-        assert env["reward"]["lambda_v"] == 30.0 and cfg["steps"] == 45000
+                                  "lin_vel_source": "estimated", "attitude_obs": "heading_free"}
+        assert env["reward"]["lambda_v"] == 50.0 and cfg["steps"] == 60000
     else:
         shipped = yaml.safe_load((MODELS.parent / "configs" / "shipped.yaml").read_text())
         assert env["sensors"] == {**env["sensors"], **shipped["env"]["sensors"]}
@@ -89,7 +88,7 @@ def test_shipped_model_files_and_training_setup(terrain):
                                           "bus": "lx115200", "lin_vel_source": "estimated"}
         # the policy's reward weights (keys added since it trained at their defaults, 0)
         assert m["config"]["reward"] == {"speed_window_s": 0.0, "lambda_action_rate": 0.0,
-                                         **env["reward"]}
+                                         "speed_scale_mps": 1.0, **env["reward"]}
         assert m["config"]["randomization"]["enabled"] is False
         assert [e["terrain_seed"] for e in m["per_episode"]] == \
             [e["terrain_seed"] for e in walk["per_episode"]]
