@@ -155,7 +155,7 @@ def test_eval_sensing_sets_bus_and_velocity_source(tmp_path):
                       **kw)
     assert ideal["config"]["sensors"] | {"attitude_tau_s": 0} == {
         "preset": "robot", "bus": "ideal", "lin_vel_source": "true", "attitude_tau_s": 0,
-        "attitude_obs": "quat"}
+        "attitude_obs": "quat", "gyro_bias_samples": 100}
     assert robot["config"]["sensors"]["bus"] == "lx115200"
     assert robot["config"]["sensors"]["lin_vel_source"] == "estimated"
     assert robot["config"]["sensors"]["preset"] == "train"  # --sensors still picks the preset
@@ -182,7 +182,8 @@ def test_eval_config_gives_the_open_loop_a_policys_env(tmp_path):
     shipped = Path(__file__).resolve().parents[1] / "configs" / "shipped.yaml"
     m = stage.run("flat", None, True, episodes=1, out=tmp_path, episode_s=0.5, progress=False,
                   config=shipped, sensing="robot")
-    assert m["config"]["reward"]["lambda_v"] == 50.0
+    assert m["config"]["reward"]["lambda_v"] == 7.0
+    assert m["config"]["reward"]["speed_scale_mps"] == 0.05
     assert m["config"]["reward"]["speed_window_s"] == 1.0
-    assert m["config"]["sensors"]["attitude_obs"] == "heading_free"
+    assert m["config"]["sensors"]["attitude_obs"] == "heading_relative"
     assert m["config"]["randomization"]["enabled"] is False  # eval is always nominal

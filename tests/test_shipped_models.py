@@ -16,17 +16,16 @@ STABILITY = ("vertical_accel_std", "roll_angular_accel_std", "pitch_angular_acce
 # standstill [s] (Fig. 15; our time_to_target_speed_s under `eval --start standing`).
 PAPER_LATERAL_M = {"low-grass": 0.0938, "rocky": 0.2836, "tall-grass": 0.2856}
 PAPER_TIME_TO_TARGET_S = {"low-grass": 1.2, "rocky": 1.9, "tall-grass": 2.7}
-# Kept from the previous round (heading_free, lambda_v 50, 60 000 steps): the policy retrained
-# under today's configs/shipped.yaml was not better on the acceptance metrics (docs/method.md
-# "The shipped models").
-KEPT_PREVIOUS = {"tall-grass"}
+# Policies kept from the previous round (heading_free, lambda_v 50, 60 000 steps) because the
+# one retrained under today's configs/shipped.yaml was not better (docs/method.md "The shipped
+# models"): none this round, all three are retrained.
+KEPT_PREVIOUS: set[str] = set()
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
     "low-grass": {"stability no worse than open-loop", "time from standstill within the paper's"},
     "rocky": {"speed within 0.005 of v_tar", "stability no worse than open-loop",
               "time from standstill within the paper's"},
-    "tall-grass": {"stability no worse than open-loop", "lateral below open-loop",
-                   "reward above open-loop"},
+    "tall-grass": {"stability no worse than open-loop"},
 }
 
 

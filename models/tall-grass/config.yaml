@@ -1,7 +1,7 @@
 terrain: tall-grass
 algo: sac
 controller: cpg
-steps: 60000
+steps: 80000
 seed: 0
 n_envs: 1
 torch_threads: 1
@@ -19,9 +19,10 @@ env:
     preset: train
     bus: lx115200
     lin_vel_source: estimated
-    attitude_obs: heading_free
+    attitude_obs: heading_relative
   reward:
-    lambda_v: 50.0
+    lambda_v: 7.0
+    speed_scale_mps: 0.05
     lambda_theta: 3.0
     fall_penalty: 50.0
     speed_window_s: 1.0
@@ -89,11 +90,12 @@ resolved_env:
     rate_span: 0.5
     turn_span: 0.4
   reward:
-    lambda_v: 50.0
+    lambda_v: 7.0
     lambda_theta: 3.0
     fall_penalty: 50.0
     speed_window_s: 1.0
     lambda_action_rate: 1.0
+    speed_scale_mps: 0.05
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
@@ -102,7 +104,8 @@ resolved_env:
     bus: lx115200
     lin_vel_source: estimated
     attitude_tau_s: 1.0
-    attitude_obs: heading_free
+    attitude_obs: heading_relative
+    gyro_bias_samples: 100
   estimator:
     leg_tau_s: 0.08
     leak_tau_s: 1.0
@@ -151,4 +154,6 @@ resolved_env:
     terrain_seed_range:
     - 0
     - 1000000
+    center: null
+    center_source: null
 hexpipe_version: 0.1.0
