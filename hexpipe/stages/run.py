@@ -188,7 +188,8 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
     # to the estimator on the robot, whose frames carry none).
     pipeline = ObservationPipeline(period_s, spec.lin_vel_source, estimator,
                                    attitude_tau_s=spec.sensors.attitude_tau_s,
-                                   attitude_obs=spec.sensors.attitude_obs)
+                                   attitude_obs=spec.sensors.attitude_obs,
+                                   gyro_bias_samples=spec.sensors.gyro_bias_samples)
     if switcher is not None:  # the one CPG runs through every switch; the loop's pipeline
         switcher.bind(cpg, pipeline)  # gives the accelerometer
     backend = _open_backend(cfg, period_s)
