@@ -89,7 +89,7 @@ metadata:
   - imu.accel.z
   rate_hz: 50.0
   window_s: 1.0
-  hysteresis: 12
+  hysteresis: 5
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order
