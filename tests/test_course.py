@@ -404,7 +404,8 @@ def test_eval_on_a_course_scores_with_the_reward_of_config(tmp_path):
     root = Path(__file__).resolve().parents[1]
     shipped = root / "configs" / "shipped.yaml"
     rew = reward_of_config(shipped)
-    assert rew["reward"]["lambda_v"] == 50.0 and rew["reward"]["speed_window_s"] == 1.0
+    shipped_reward = yaml.safe_load(shipped.read_text())["env"]["reward"]
+    assert all(rew["reward"][k] == v for k, v in shipped_reward.items())  # the file's own terms
     assert rew["v_tar_mps"] == 0.1 and "fall_penalty" in rew["reward"]
     kw = dict(episodes=1, seed=0, episode_s=2.0, progress=False)
     own = stage.run("course:low-grass,rocky:0.5", None, True, out=tmp_path / "a", **kw)
