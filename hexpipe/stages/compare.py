@@ -251,7 +251,8 @@ def _render_video(cfg: CompareConfig, pair, labels, path: Path, progress: bool,
         except HexpipeError as exc:
             raise HexpipeError(f"--video: cannot build the scene to render ({exc})") from None
     with _Progress(progress, "rendering video") as bar:
-        info = render_pair(model, pair, labels, path, progress=bar.update, max_s=max_s,
+        # the pair is (a, b, valid) since the report module; the video draws the two sides
+        info = render_pair(model, pair[:2], labels, path, progress=bar.update, max_s=max_s,
                            layout=layout)
     return {"path": str(path), **info, "bytes": path.stat().st_size,
             "left": labels[0], "right": labels[1]}
