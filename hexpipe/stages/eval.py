@@ -31,6 +31,7 @@ from pathlib import Path
 from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+from hexpipe.stages.eval_env import eval_env_config, make_out_dir
 
 STARTS = ("walking", "standing")
 # What each `sensing` sets in the env's sensors section (the preset comes from `sensors`).
@@ -64,8 +65,7 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     from hexpipe.analysis.metrics import aggregate, trajectory_metrics
     from hexpipe.analysis.plots import plot_path_topview, plot_speed, plot_stability
     from hexpipe.analysis.rollout import heightmap, load_policy, run_episode
-    from hexpipe.config import merge, to_dict
-    from hexpipe.sim.env import resolve_config
+    from hexpipe.config import to_dict
     from hexpipe.terrain.names import resolve_name
 
     if open_loop == (policy is not None):
@@ -108,19 +108,13 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
 
         train_cfg = load_yaml(config)  # refuses a missing file or a non-mapping in one line
         env_source = train_cfg.get("resolved_env") or train_cfg.get("env") or {}
-    base_env = {k: v for k, v in env_source.items() if k not in ("terrain",)}
-    overrides: dict = {"terrain": terrain, "episode_s": episode_s,
-                       "randomization": {"enabled": False}}
+    sensor_overrides = None
     if sensing is not None:  # the robot's sensing or an ideal one, robot preset by default
-        overrides["sensors"] = {**SENSING[sensing], "preset": sensors or "robot"}
+        sensor_overrides = {**SENSING[sensing], "preset": sensors or "robot"}
     elif sensors is not None:  # the sensor preset to evaluate under (e.g. the robot's own)
-        overrides["sensors"] = {"preset": sensors}
-    env_cfg = resolve_config(merge(base_env, overrides))
-    out = Path(out) if out is not None else Path("runs") / f"eval-{terrain}"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HexpipeError(f"cannot create output directory '{out}': {exc.strerror}") from None
+        sensor_overrides = {"preset": sensors}
+    env_cfg = eval_env_config(env_source, terrain, episode_s, sensor_overrides)
+    out = make_out_dir(out, Path("runs") / f"eval-{terrain}")
     env_id = ("hexpipe/HexapodCPG-v0" if loaded.controller == "cpg"
               else "hexpipe/HexapodJoints-v0")
     env = gym.make(env_id, config=env_cfg, max_episode_steps=int(round(

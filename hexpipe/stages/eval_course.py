@@ -27,6 +27,7 @@ from typing import Any
 from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+from hexpipe.stages.eval_env import eval_env_config, make_out_dir
 
 # Default episode: the time a robot at EPISODE_MARGIN x the target speed takes from the spawn
 # point to the finish line. So controllers up to that speed all walk the whole episode (equal
@@ -112,7 +113,6 @@ def prepare(terrain: str, env_config: dict, controller: str, episode_s: float | 
     import gymnasium as gym
 
     import hexpipe.sim  # noqa: F401  (registers the env ids)
-    from hexpipe.config import merge
     from hexpipe.guards import route_mujoco_warnings
     from hexpipe.sim.env import resolve_config
     from hexpipe.terrain.course import is_course, parse_course_spec
@@ -136,17 +136,10 @@ def prepare(terrain: str, env_config: dict, controller: str, episode_s: float | 
         episode_s = default_episode_s(terrain, v_tar)
     if episode_s <= 0:
         raise HexpipeError(f"--episode-s must be positive, got {episode_s}")
-    overrides: dict = {"terrain": terrain, "episode_s": episode_s,
-                       "randomization": {"enabled": False}}
-    if sensors is not None:
-        overrides["sensors"] = {"preset": sensors}
-    env_cfg = resolve_config(merge(base_env, overrides))
+    env_cfg = eval_env_config(base_env, terrain, episode_s,
+                              {"preset": sensors} if sensors is not None else None)
     name = "course" if is_course(terrain) else Path(terrain).parent.name or "course"
-    out = Path(out) if out is not None else Path("runs") / f"eval-{name}"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HexpipeError(f"cannot create output directory '{out}': {exc.strerror}") from None
+    out = make_out_dir(out, Path("runs") / f"eval-{name}")
     env_id = "hexpipe/HexapodCPG-v0" if controller == "cpg" else "hexpipe/HexapodJoints-v0"
     env = gym.make(env_id, config=env_cfg, max_episode_steps=int(round(
         env_cfg.episode_s / env_cfg.control.policy_dt_s)))

@@ -26,6 +26,7 @@ import numpy as np
 
 from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
+from hexpipe.stages.eval_env import eval_env_config, make_out_dir
 
 COLORS = {"low-grass": "tab:green", "rocky": "tab:brown", "tall-grass": "tab:olive"}
 
@@ -294,9 +295,8 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     import hexpipe.sim  # noqa: F401  (registers the env ids)
     from hexpipe.analysis.metrics import aggregate, trajectory_metrics
     from hexpipe.analysis.rollout import heightmap
-    from hexpipe.config import merge, to_dict
+    from hexpipe.config import to_dict
     from hexpipe.guards import route_mujoco_warnings
-    from hexpipe.sim.env import resolve_config
     from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
     from hexpipe.stages.eval_course import reward_of_config
     from hexpipe.stages.switching import open_switching
@@ -322,16 +322,9 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     base_env.pop("terrain", None)
     if reward is not None:
         base_env.update(reward)
-    overrides: dict = {"terrain": terrain, "episode_s": episode_s,
-                       "randomization": {"enabled": False}}
-    if sensors is not None:
-        overrides["sensors"] = {"preset": sensors}
-    env_cfg = resolve_config(merge(base_env, overrides))
-    out = Path(out) if out is not None else Path("runs") / f"eval-{terrain}-switched"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HexpipeError(f"cannot create output directory '{out}': {exc.strerror}") from None
+    env_cfg = eval_env_config(base_env, terrain, episode_s,
+                              {"preset": sensors} if sensors is not None else None)
+    out = make_out_dir(out, Path("runs") / f"eval-{terrain}-switched")
     dt_s = env_cfg.control.policy_dt_s
     env = gym.make("hexpipe/HexapodCPG-v0", config=env_cfg,
                    max_episode_steps=int(round(env_cfg.episode_s / dt_s)))

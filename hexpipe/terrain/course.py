@@ -538,7 +538,7 @@ def course_scene_xml(cfg: CourseConfig, lay: CourseLayout, params: list[TerrainP
                      pieces: list[dict], stalks_file: str | None,
                      robot_file: str = "robot.xml") -> str:
     """The course's scene document (deterministic)."""
-    from hexpipe.terrain.scene_xml import _LOOK, STALKS_GEOM, STALKS_GROUP, _g
+    from hexpipe.terrain.scene_xml import _LOOK, _g, add_stalks
 
     assets = [('    <texture type="skybox" builtin="gradient" rgb1="0.4 0.55 0.75" '
                'rgb2="0.05 0.05 0.1" width="256" height="256"/>')]
@@ -564,11 +564,7 @@ def course_scene_xml(cfg: CourseConfig, lay: CourseLayout, params: list[TerrainP
                      f'pos="{_g(x_center)} 0 {_g(piece["pos_z_m"])}" material="ground_{k}" '
                      f'contype="1" conaffinity="1" {contact}/>')
     if stalks_file is not None:
-        assets.append(f'    <mesh name="{STALKS_GEOM}" file="{stalks_file}" inertia="shell"/>')
-        assets.append(f'    <material name="{STALKS_GEOM}" rgba="0.35 0.55 0.2 1"/>')
-        world.append(f'    <geom name="{STALKS_GEOM}" type="mesh" mesh="{STALKS_GEOM}" '
-                     f'material="{STALKS_GEOM}" group="{STALKS_GROUP}" contype="0" '
-                     'conaffinity="0"/>')
+        add_stalks(assets, world, stalks_file)
     bounds = list(lay.begin_m) + [lay.end_m[-1]]
     custom = [
         "  <custom>",

@@ -71,11 +71,7 @@ def scene_xml(p: TerrainParams, grid: Grid | None, quant: Quantized | None,
                      f'pos="{_g(x_center)} 0 {_g(quant.z_offset_m)}" material="ground" '
                      f'contype="1" conaffinity="1" {contact}/>')
     if stalks_file is not None:
-        assets.append(f'    <mesh name="{STALKS_GEOM}" file="{stalks_file}" inertia="shell"/>')
-        assets.append(f'    <material name="{STALKS_GEOM}" rgba="0.35 0.55 0.2 1"/>')
-        world.append(f'    <geom name="{STALKS_GEOM}" type="mesh" mesh="{STALKS_GEOM}" '
-                     f'material="{STALKS_GEOM}" group="{STALKS_GROUP}" contype="0" '
-                     'conaffinity="0"/>')
+        add_stalks(assets, world, stalks_file)
     option = ""
     if p.effective_drag_pa_s > 0:
         option = (f'  <!-- vegetation drag [Pa*s]: viscous medium, no buoyancy -->\n'
@@ -142,3 +138,12 @@ def scene_tail(assets: list[str], world: list[str]) -> list[str]:
         "</mujoco>",
         "",
     ]
+
+
+def add_stalks(assets: list[str], world: list[str], stalks_file: str) -> None:
+    """The visual grass stalks mesh (no contacts: grass is resistance, not an obstacle)."""
+    assets.append(f'    <mesh name="{STALKS_GEOM}" file="{stalks_file}" inertia="shell"/>')
+    assets.append(f'    <material name="{STALKS_GEOM}" rgba="0.35 0.55 0.2 1"/>')
+    world.append(f'    <geom name="{STALKS_GEOM}" type="mesh" mesh="{STALKS_GEOM}" '
+                 f'material="{STALKS_GEOM}" group="{STALKS_GROUP}" contype="0" '
+                 'conaffinity="0"/>')
