@@ -28,12 +28,12 @@ OPEN = SafetyConfig(joint_lower_rad=(-10.0,) * 18, joint_upper_rad=(10.0,) * 18,
 
 
 def _env_observations(bus: str, lin_vel_source: str, actions: np.ndarray,
-                      attitude_obs: str = "quat"):
+                      attitude_obs: str = "quat", filter_alpha: float = 1.0):
     from hexpipe.sim.env import HexapodCPGEnv
 
     env = HexapodCPGEnv(terrain="flat", config={"sensors": {
         "preset": "robot", "bus": bus, "lin_vel_source": lin_vel_source,
-        "attitude_obs": attitude_obs}})
+        "attitude_obs": attitude_obs}, "action_mapping": {"filter_alpha": filter_alpha}})
     obs = [env.reset(seed=11, options={"params": PARAMS})[0]]
     for a in actions[:STEPS]:
         obs.append(env.step(a)[0])
@@ -73,14 +73,18 @@ def _loop_observations(cfg, seeds, actions: np.ndarray) -> np.ndarray:
     return np.array(seen[:STEPS + 1])
 
 
-@pytest.mark.parametrize("bus,lin_vel_source,attitude_obs", [
-    ("lx115200", "estimated", "quat"), ("ideal", "estimated", "quat"),
-    ("lx115200", "true", "quat"),
+@pytest.mark.parametrize("bus,lin_vel_source,attitude_obs,filter_alpha", [
+    ("lx115200", "estimated", "quat", 1.0), ("ideal", "estimated", "quat", 1.0),
+    ("lx115200", "true", "quat", 1.0),
     # the stationary gyro readings: drawn by the env and by ControlLoop from the sim backend
-    ("lx115200", "estimated", "heading_relative")])
-def test_env_and_control_loop_see_the_same_observations(bus, lin_vel_source, attitude_obs):
+    ("lx115200", "estimated", "heading_relative", 1.0),
+    # the action low-pass (action_mapping.filter_alpha): one filter in both
+    ("lx115200", "estimated", "heading_relative", 0.1)])
+def test_env_and_control_loop_see_the_same_observations(bus, lin_vel_source, attitude_obs,
+                                                        filter_alpha):
     actions = np.random.default_rng(5).uniform(-1, 1, (STEPS + 5, 2))
-    env_obs, seeds, cfg = _env_observations(bus, lin_vel_source, actions, attitude_obs)
+    env_obs, seeds, cfg = _env_observations(bus, lin_vel_source, actions, attitude_obs,
+                                            filter_alpha)
     loop_obs = _loop_observations(cfg, seeds, actions)
     assert loop_obs.shape == env_obs.shape == (STEPS + 1, 46)
     assert np.max(np.abs(env_obs.astype(np.float64) - loop_obs)) <= 1e-9
@@ -239,3 +243,19 @@ def test_policy_spec_round_trips_and_refuses_a_newer_one():
         PolicySpec.from_metadata({SPEC_KEY: newer})
     with pytest.raises(HexpipeError, match="lin_vel_source"):
         PolicySpec.from_env({"sensors": {"lin_vel_source": "estimate"}})
+
+
+def test_action_filter_is_a_first_order_low_pass_and_alpha_one_is_identity():
+    from hexpipe.control.action_mapping import ActionFilter
+
+    raw = np.array([0.3, -2.0])
+    assert ActionFilter(1.0)(raw) is raw  # unfiltered policies: the same numbers, not a copy
+    f = ActionFilter(0.25)
+    ys = [f(np.array([1.0, -1.0])) for _ in range(3)]
+    np.testing.assert_allclose(ys[0], [0.25, -0.25])
+    np.testing.assert_allclose(ys[2], [1 - 0.75**3, -(1 - 0.75**3)])
+    np.testing.assert_allclose(f(np.array([5.0, 0.0]))[0], ys[2][0] + 0.25 * (1 - ys[2][0]))
+    f.reset()
+    np.testing.assert_array_equal(f.value, [0.0, 0.0])
+    with pytest.raises(ValueError, match="filter_alpha"):
+        ActionFilter(0.0)

@@ -13,6 +13,14 @@ a = (0, 0) is the open-loop CPG (the baseline every policy must beat). a1 > 0 le
 right legs' stride, which yaws the robot to the left (counter-clockwise seen from above).
 Speed is roughly proportional to N (stride length times step frequency) and heading rate to d,
 so the two outputs are close to decoupled. Actions are clipped to [-1, 1].
+
+`filter_alpha` < 1 puts a first-order low-pass (`ActionFilter`) between the policy and the
+mapping: y_k = y_(k-1) + alpha (a_k - y_(k-1)), from y = 0 (the open-loop command) at the start.
+Both CPG parameters are gait-level quantities (a cycle is 1 s at 60 cycles/min), and a SAC policy
+sampled at 50 Hz changes them every 20 ms: the shipped policies of 2026-12-15 moved a by 0.24
+(std) from one period to the next, and that jitter alone made their roll / pitch angular
+accelerations larger than the open-loop CPG's (docs/method.md "Action filter"). alpha 1 (the
+default) passes the action through unchanged, the behaviour of every policy trained before.
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ import numpy as np
 from hexpipe.cpg.command import CPGCommand
 from hexpipe.robot.names import LEFT_LEGS, RIGHT_LEGS
 
-__all__ = ["ACTION_SIZE", "ActionMapping", "CPGCommand"]
+__all__ = ["ACTION_SIZE", "ActionFilter", "ActionMapping", "CPGCommand"]
 
 ACTION_SIZE = 2
 _LEFT_MASK = np.isin(np.arange(6), LEFT_LEGS).astype(np.float64)
@@ -36,6 +44,11 @@ _SIDE_SIGN = _RIGHT_MASK - _LEFT_MASK  # -1 left, +1 right
 class ActionMapping:
     rate_span: float = 0.5  # a0 = +-1 -> N0 * (1 +- 0.5)
     turn_span: float = 0.4  # a1 = +-1 -> stride 1 -+ 0.4 on the left, 1 +- 0.4 on the right
+    filter_alpha: float = 1.0  # ActionFilter gain per policy period; 1: no filter
+
+    def make_filter(self) -> ActionFilter:
+        """The low-pass this mapping's actions go through (one per episode / run; `reset` it)."""
+        return ActionFilter(self.filter_alpha)
 
     def apply(self, action: np.ndarray, nominal_rate_cpm: float) -> CPGCommand:
         a0, a1 = np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE).tolist()
@@ -48,6 +61,35 @@ class ActionMapping:
 
     def to_dict(self) -> dict:
         return {"type": "rate_and_turn", "rate_span": self.rate_span,
-                "turn_span": self.turn_span,
+                "turn_span": self.turn_span, "filter_alpha": self.filter_alpha,
                 "a0": "gait rate N = N0 * (1 + rate_span * a0)",
-                "a1": "hip stride scale left 1 - turn_span * a1, right 1 + turn_span * a1"}
+                "a1": "hip stride scale left 1 - turn_span * a1, right 1 + turn_span * a1",
+                "filter": "a -> y += filter_alpha * (clip(a) - y) per period, y = 0 at start"}
+
+
+class ActionFilter:
+    """First-order low-pass on the clipped policy action (module docstring): the command the
+    CPG sees is y_k = y_(k-1) + alpha (clip(a_k) - y_(k-1)), y = 0 after `reset`. alpha 1 returns
+    the action itself, so an unfiltered policy's numbers are unchanged to the last bit."""
+
+    def __init__(self, alpha: float = 1.0) -> None:
+        alpha = float(alpha)
+        if not 0.0 < alpha <= 1.0:
+            raise ValueError(f"action filter_alpha must be in (0, 1], got {alpha}")
+        self.alpha = alpha
+        self._y = np.zeros(ACTION_SIZE)
+
+    def reset(self) -> None:
+        self._y = np.zeros(ACTION_SIZE)
+
+    @property
+    def value(self) -> np.ndarray:
+        """The filtered action now (what the mapping received last)."""
+        return self._y.copy()
+
+    def __call__(self, action: np.ndarray) -> np.ndarray:
+        if self.alpha == 1.0:
+            return action
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE), -1.0, 1.0)
+        self._y = self._y + self.alpha * (a - self._y)
+        return self._y.copy()

@@ -150,6 +150,7 @@ class ControlLoop:
             raise ValueError("rate_hz must be positive")
         self.backend, self.cpg, self.safety = backend, cpg, safety
         self.policy, self.mapping = policy, mapping or ActionMapping()
+        self.action_filter = self.mapping.make_filter()
         self.period_s = 1.0 / rate_hz
         if isinstance(estimator, BodyVelocityEstimator):  # the estimator alone: default pipeline
             pipeline = ObservationPipeline(self.period_s, "estimated", estimator.config)
@@ -180,6 +181,7 @@ class ControlLoop:
         backend = self.backend
         frame = backend.start()
         self.cpg.reset(self.rng)
+        self.action_filter.reset()
         self.pipeline.reset()
         if self.pipeline.needs_gyro_bias:  # heading_relative: the gyro at rest before the walk
             stationary = getattr(backend, "stationary_gyro", None)
@@ -239,7 +241,7 @@ class ControlLoop:
                         self.safety.trip(now, "nan_action", action=action.tolist())
                         action = np.zeros(ACTION_SIZE)
                 self.timing.policy_s.append(self.clock() - t_pol)
-                command = self.mapping.apply(action, self.nominal_rate_cpm)
+                command = self.mapping.apply(self.action_filter(action), self.nominal_rate_cpm)
                 # The CPG integrates one loop period at its own cpg_dt (as the sim env does).
                 targets = self.cpg.step(self.period_s, command)
                 safe = self.safety.filter(targets, now, self.period_s)

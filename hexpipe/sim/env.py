@@ -290,16 +290,18 @@ class HexapodCPGEnv(HexapodEnv):
         super().__init__(*args, **kwargs)
         self.cpg = controller_from_config(to_dict(self.cfg.cpg), self.cfg.control.cpg_dt_s)
         self.mapping = ActionMapping(**dataclasses.asdict(self.cfg.action_mapping))
+        self.action_filter = self.mapping.make_filter()
 
     def _reset_controller(self, rng: np.random.Generator) -> None:
         # The servos start where the keyframe put them; the first command ramps them onto
         # the CPG's limit cycle (as `hexpipe run` does on the robot).
         self.cpg.reset(rng)
+        self.action_filter.reset()
         if self.start == "standing":  # at rest: the legs start from home and grow the gait
             self.cpg.network.scale_radius(STANDING_RADIUS_FRAC)
 
     def _joint_targets(self, action: np.ndarray) -> np.ndarray:
-        command = self.mapping.apply(action, self.cfg.cpg.rate_cpm)
+        command = self.mapping.apply(self.action_filter(action), self.cfg.cpg.rate_cpm)
         return self.cpg.step(self.dt, command)
 
     def _stance_mask(self) -> np.ndarray | None:

@@ -37,6 +37,8 @@ class TerminationConfig:
 class ActionMappingConfig:
     rate_span: float = bounded(0.5, ge=0, lt=1)  # gait rate N0 (1 +- rate_span)
     turn_span: float = bounded(0.4, ge=0, lt=1)  # hip stride 1 -+ turn_span left / right
+    # low-pass on the action per policy period (control.action_mapping.ActionFilter); 1: none
+    filter_alpha: float = bounded(1.0, gt=0, le=1)
 
 
 @dataclass(frozen=True)
