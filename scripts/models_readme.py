@@ -9,6 +9,8 @@ from pathlib import Path
 
 import yaml
 
+from hexpipe.analysis import acceptance
+
 ROWS = [("mean_episode_reward", "reward (20 s)", "{:.1f}"),
         ("mean_forward_speed", "forward speed [m/s]", "{:.3f}"),
         ("max_lateral_deviation_m", "max lateral deviation, first 2 m [m]", "{:.3f}"),
@@ -21,11 +23,11 @@ ROWS = [("mean_episode_reward", "reward (20 s)", "{:.1f}"),
         ("cost_of_transport", "cost of transport", "{:.2f}")]
 
 
-STABILITY = ("vertical_accel_std", "roll_angular_accel_std", "pitch_angular_accel_std")
 # The paper's numbers (Wang et al. 2025): max lateral deviation over 2 m (Figs. 19-21) and time
-# to the target speed from standstill (Fig. 15).
-PAPER_LATERAL_M = {"low-grass": 0.0938, "rocky": 0.2836, "tall-grass": 0.2856}
-PAPER_TIME_TO_TARGET_S = {"low-grass": 1.2, "rocky": 1.9, "tall-grass": 2.7}
+# to the target speed from standstill (Fig. 15); one definition in hexpipe.analysis.acceptance.
+STABILITY = acceptance.STABILITY
+PAPER_LATERAL_M = acceptance.PAPER_LATERAL_M
+PAPER_TIME_TO_TARGET_S = acceptance.PAPER_TIME_TO_TARGET_S
 
 
 def load_json(path: Path) -> dict:

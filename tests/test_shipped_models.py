@@ -8,14 +8,11 @@ from pathlib import Path
 import pytest
 import yaml
 
+from hexpipe.analysis import acceptance
+
 MODELS = Path(__file__).resolve().parents[1] / "models"
 TERRAINS = ("low-grass", "rocky", "tall-grass")
-STABILITY = ("vertical_accel_std", "roll_angular_accel_std", "pitch_angular_accel_std")
-# The paper's max lateral deviation over 2 m of travel [m] (Figs. 19-21; our
-# max_lateral_deviation_m: forward progress within [0, 2 m]) and time to the target speed from
-# standstill [s] (Fig. 15; our time_to_target_speed_s under `eval --start standing`).
-PAPER_LATERAL_M = {"low-grass": 0.0938, "rocky": 0.2836, "tall-grass": 0.2856}
-PAPER_TIME_TO_TARGET_S = {"low-grass": 1.2, "rocky": 1.9, "tall-grass": 2.7}
+STABILITY = acceptance.STABILITY
 # Policies kept from the previous round (heading_free, lambda_v 50, 60 000 steps) because the
 # one retrained under today's configs/shipped.yaml was not better (docs/method.md "The shipped
 # models"): none this round, all three are retrained.
@@ -38,19 +35,7 @@ def _load(terrain, prefix=""):
 def missed_targets(terrain: str) -> set[str]:
     pol, ol = _load(terrain)
     stand, _ = _load(terrain, "standing_")
-    ttt = stand["time_to_target_speed_s"]
-    every = stand.get("time_to_target_speed_s_n", stand["episodes"]) == stand["episodes"]
-    checks = {
-        "speed within 0.005 of v_tar": abs(pol["mean_forward_speed"] - 0.1) <= 0.005,
-        "no falls": pol["falls"] == 0 and stand["falls"] == 0,
-        "stability no worse than open-loop": all(pol[k] <= ol[k] for k in STABILITY),
-        "lateral below open-loop": pol["max_lateral_deviation_m"] < ol["max_lateral_deviation_m"],
-        "lateral below the paper": pol["max_lateral_deviation_m"] < PAPER_LATERAL_M[terrain],
-        "time from standstill within the paper's": every and ttt is not None
-        and ttt <= PAPER_TIME_TO_TARGET_S[terrain],
-        "reward above open-loop": pol["mean_episode_reward"] > ol["mean_episode_reward"],
-    }
-    return {name for name, ok in checks.items() if not ok}
+    return acceptance.missed(terrain, pol, stand, ol)
 
 
 @pytest.mark.parametrize("terrain", TERRAINS)

@@ -197,3 +197,19 @@ def test_callbacks_leave_training_bit_identical(tmp_path):
     assert all(np.array_equal(trained[k].numpy(), plain[k].numpy()) for k in trained)
     evals = (tmp_path / "run" / "evaluations.csv").read_text().splitlines()[1:]
     assert [int(r.split(",")[0]) for r in evals] == [140, 280]
+
+
+def test_keep_snapshots_keeps_each_checkpoint_policy(tmp_path):
+    from stable_baselines3 import SAC
+
+    config = tmp_path / "train.yaml"
+    config.write_text(yaml.safe_dump({**TINY, "keep_snapshots": True}))
+    out = tmp_path / "run"
+    r = hexpipe("train", "--terrain", "flat", "--steps", "700", "--config", str(config),
+                "--out", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    snaps = sorted((out / "snapshots").glob("model_*.zip"))
+    steps = sorted(int(p.stem.split("_")[1]) for p in snaps)
+    assert steps[:2] == [300, 600], steps  # checkpoint_every 300
+    assert not list((out / "snapshots").glob("*.tmp.zip"))
+    assert SAC.load(out / "snapshots" / "model_300.zip", device="cpu").num_timesteps in (299, 300)

@@ -80,6 +80,9 @@ class TrainConfig:
     torch_threads: int = bounded(1, ge=1, le=256)  # 2 cores: one for physics, one for the gradient (see benchmark)
     # env steps between checkpoints (model + replay buffer)
     checkpoint_every: int = bounded(10_000, ge=1, le=1_000_000_000)
+    # also keep every checkpoint's policy as snapshots/model_<steps>.zip (no replay buffer):
+    # what benchmarks/bench_train.py scores against the acceptance, step count by step count
+    keep_snapshots: bool = False
     eval_every: int = bounded(5_000, ge=1, le=1_000_000_000)  # env steps between deterministic evaluations
     eval_episodes: int = bounded(3, ge=1, le=1000)
     eval_episode_s: float = bounded(10.0, gt=0, le=3600)

@@ -19,6 +19,7 @@ Run directory layout:
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -215,6 +216,14 @@ class Trainer:
         finally:
             model.num_timesteps = counted  # the live run goes on with SB3's own count
         tmp.replace(self.ckpt_dir / "model.zip")
+        if self.cfg.keep_snapshots:
+            snaps = self.run_dir / "snapshots"
+            snaps.mkdir(exist_ok=True)
+            # named by the callback's step count (the eval rows' steps; the zip inside keeps
+            # the buffer-consistent count, `stored_timesteps`)
+            part = snaps / f"model_{counted}.tmp.zip"
+            shutil.copyfile(self.ckpt_dir / "model.zip", part)
+            part.replace(snaps / f"model_{counted}.zip")
         if getattr(model, "replay_buffer", None) is not None:
             save_buffer(model.replay_buffer, self.ckpt_dir / "replay_buffer.npz")
         self.state["num_timesteps"] = steps
