@@ -92,7 +92,16 @@ def test_shipped_model_acceptance(terrain):
 @pytest.mark.slow
 @pytest.mark.parametrize("terrain", TERRAINS)
 def test_shipped_metrics_reproduce_from_the_committed_policy(terrain, tmp_path):
+    from hexpipe.platform_info import platform_info, same_platform
     from hexpipe.stages import eval as stage
+
+    recorded = json.loads((MODELS / terrain / "metrics.json").read_text()).get("platform")
+    if not same_platform(recorded):
+        # A policy's forward pass picks its kernels by CPU (hexpipe/platform_info.py): exact
+        # reproduction is a claim about the platform the metrics were computed on.
+        pytest.skip(f"committed metrics come from {recorded and recorded['cpu']} "
+                    f"{recorded and recorded['packages']}; this is {platform_info()['cpu']} "
+                    f"{platform_info()['packages']}")
 
     for name, keys in (("metrics.json", ("mean_episode_reward", "mean_forward_speed",
                                           "max_lateral_deviation_m", *STABILITY)),

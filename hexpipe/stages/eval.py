@@ -66,6 +66,7 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     from hexpipe.analysis.plots import plot_path_topview, plot_speed, plot_stability
     from hexpipe.analysis.rollout import heightmap, load_policy, run_episode
     from hexpipe.config import to_dict
+    from hexpipe.platform_info import platform_info
     from hexpipe.terrain.names import resolve_name
 
     if open_loop == (policy is not None):
@@ -150,7 +151,8 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
                "policy_sha256": loaded.sha256, "controller": loaded.controller,
                "open_loop": open_loop, "seed": seed, "start": start, "sensing": sensing,
                "per_episode": per_episode,
-               "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__}
+               "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__,
+               "platform": platform_info()}  # a policy's exact numbers hold on this platform
     if video is not None:
         metrics["video"] = {"path": str(video), "episodes": video_episodes,
                             "frames": writer.frames, "fps": writer.fps,
