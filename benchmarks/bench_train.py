@@ -13,7 +13,7 @@ first snapshot that meets the whole acceptance of issue 11 (hexpipe.analysis.acc
 held-out seeds x 20 s, nominal physics, robot sensing, walking and standing starts, against the
 open-loop CPG on the same seeds), with the run's wall-clock at that step (evaluations.csv).
 Run: .venv/bin/python benchmarks/bench_train.py [--steps 1500] [--threads 1] [--runs runs/*]
-     [--acceptance-episodes 10] [--no-throughput] [--out bench_train.json]
+     [--acceptance-episodes 10] [--ship-filter-alpha 0.2] [--no-throughput] [--out F.json]
 """
 
 from __future__ import annotations
@@ -67,8 +67,11 @@ def _wall_at(run: Path, steps: int) -> float | None:
     return None
 
 
-def acceptance_curve(run: Path, episodes: int, scratch: Path) -> dict | None:
-    """Each snapshot of `run` against issue 11's acceptance; None without snapshots."""
+def acceptance_curve(run: Path, episodes: int, scratch: Path,
+                     ship_filter_alpha: float | None = None) -> dict | None:
+    """Each snapshot of `run` against issue 11's acceptance; None without snapshots.
+    `ship_filter_alpha`: the action filter set on each snapshot as when shipping a model
+    (scripts/set_action_filter.py), None: the run's own."""
     import yaml
 
     from hexpipe.analysis.acceptance import missed
@@ -80,6 +83,12 @@ def acceptance_curve(run: Path, episodes: int, scratch: Path) -> dict | None:
     config = run / "config.yaml"
     cfg = yaml.safe_load(config.read_text())
     terrain = cfg["terrain"]
+    if ship_filter_alpha is not None:
+        env = cfg["resolved_env"]
+        env["action_mapping"] = {**(env.get("action_mapping") or {}),
+                                 "filter_alpha": float(ship_filter_alpha)}
+        config = scratch / "config.yaml"
+        config.write_text(yaml.safe_dump(cfg))
     open_loop = _eval(terrain, None, config, episodes, "walking", scratch / "open_loop")
     rows, first = [], None
     for snap in snaps:
@@ -97,6 +106,7 @@ def acceptance_curve(run: Path, episodes: int, scratch: Path) -> dict | None:
             first = row
         print(f"  {run.name} {steps:>6} steps: {'all met' if not miss else 'missed ' + ', '.join(miss)}")
     return {"algo": cfg["algo"], "seed": cfg["seed"], "terrain": terrain,
+            "ship_filter_alpha": ship_filter_alpha,
             "open_loop_stability": [open_loop[k] for k in ("vertical_accel_std",
                                                            "roll_angular_accel_std",
                                                            "pitch_angular_accel_std")],
@@ -112,6 +122,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--acceptance-episodes", type=int, default=10)
     parser.add_argument("--no-throughput", action="store_true")
+    parser.add_argument("--ship-filter-alpha", type=float, default=None,
+                        help="action filter set on each snapshot, as when shipping a model")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     setups = {
@@ -143,7 +155,8 @@ def main() -> None:
             import tempfile
 
             with tempfile.TemporaryDirectory(prefix="bench-train-") as tmp:
-                curve = acceptance_curve(Path(run), args.acceptance_episodes, Path(tmp))
+                curve = acceptance_curve(Path(run), args.acceptance_episodes, Path(tmp),
+                                         args.ship_filter_alpha)
             if curve is not None:
                 row["acceptance"] = curve
                 hit = curve["first_all_met"]

@@ -5,19 +5,21 @@
 # stationary readings before the walk, yaw relative to the walk's start heading (attitude_obs
 # heading_relative, docs/method.md "Heading-relative attitude") and the IMU + leg-odometry
 # body velocity (not ground truth), so the policy learns to walk on what the robot will see.
-# Action filter: a first-order low-pass on the policy's action per period (action_mapping
-# filter_alpha 0.1, time constant ~0.19 s, a fifth of a gait cycle; docs/method.md "Action
-# filter"): the policies of 2026-12-15 changed their CPG command by ~0.24 every 20 ms, and that
-# jitter made them less steady than the open loop.
+# Action filter: the shipped policies train without it and ship with action_mapping
+# filter_alpha 0.2 (a first-order low-pass on the action, time constant 0.09 s), set after
+# training by `scripts/set_action_filter.py models/<terrain> 0.2` (recorded under `shipping:` in
+# each model's config.yaml): with it every stability metric is below the open-loop CPG's; the
+# same recipe trained with the filter in the loop (alpha 0.1, 60 000 steps) turned worse
+# (docs/method.md "Action filter").
 # Reward: docs/method.md "Reward weights of the shipped policies" (r_v on the speed averaged
 # over one nominal gait period with a sharper peak at v_tar, a small action-rate term).
-steps: 60000
+# The shipped low-grass and rocky runs trained 50 000 steps, then resumed to 80 000 (`hexpipe
+# train --resume` on a copy with steps 80000); a straight run of this file trains 80 000.
+steps: 80000
 env:
   randomization:
     enabled: true
   standing_start_prob: 0.2
-  action_mapping:
-    filter_alpha: 0.1
   sensors:
     preset: train
     bus: lx115200

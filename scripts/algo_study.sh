@@ -2,7 +2,8 @@
 # SAC vs CrossQ on rocky, 2 seeds each, 30 000 env steps (issue 11 item 3; configs/algo_study.yaml:
 # the shipped recipe with a kept policy snapshot every 5 000 steps), JOBS at a time (default 4:
 # all four share the machine alike, so their wall-clocks compare), then every snapshot scored
-# against the whole acceptance (benchmarks/bench_train.py --runs; JSON to runs/algo_study.json).
+# against the whole acceptance with the shipped action filter (benchmarks/bench_train.py --runs
+# --ship-filter-alpha 0.2; JSON to runs/algo_study.json).
 # Usage: [BIN=.venv/bin] [JOBS=4] bash scripts/algo_study.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,6 +19,6 @@ printf '%s\n' "sac 0" "sac 1" "crossq 0" "crossq 1" | xargs -P "${JOBS:-4}" -L 1
     "$BIN/hexpipe" train --terrain rocky --algo "$0" --seed "$1" --config configs/algo_study.yaml \
       --out "runs/$name" --no-progress > "runs/$name.log" 2>&1
   fi'
-MUJOCO_GL=egl "$BIN/python" benchmarks/bench_train.py --no-throughput \
+MUJOCO_GL=egl "$BIN/python" benchmarks/bench_train.py --no-throughput --ship-filter-alpha 0.2 \
   --runs runs/rocky-sac-study-s0 runs/rocky-sac-study-s1 runs/rocky-crossq-study-s0 \
   runs/rocky-crossq-study-s1 --out runs/algo_study.json

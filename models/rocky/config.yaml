@@ -89,6 +89,7 @@ resolved_env:
   action_mapping:
     rate_span: 0.5
     turn_span: 0.4
+    filter_alpha: 0.2
   reward:
     lambda_v: 7.0
     lambda_theta: 3.0
@@ -157,3 +158,7 @@ resolved_env:
     center: null
     center_source: null
 hexpipe_version: 0.1.0
+shipping:
+  trained_filter_alpha: 1.0
+  filter_alpha: 0.2
+  why: 'set after training: docs/method.md "Action filter"'

@@ -1,0 +1,53 @@
+"""Set a shipped model's action filter (`action_mapping.filter_alpha`) after training.
+
+The filter sits between the policy and the CPG (docs/method.md "Action filter"), so it can be
+set on a trained policy: this writes it into models/<terrain>/config.yaml's `resolved_env` -- the
+env every consumer of the model reads (`hexpipe eval`, `hexpipe export` -> the ONNX PolicySpec ->
+the robot runtime) -- and records the change under `shipping:` (the alpha the policy trained with,
+the alpha it ships with), so the file still says how the policy was trained. Re-evaluate and
+re-export afterwards:
+  PYTHONPATH=. python scripts/set_action_filter.py models/rocky 0.2
+  bash scripts/ship_model.sh - rocky
+  hexpipe export models/rocky --out models/rocky/policy.onnx --terrain rocky
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hexpipe.config import dump_yaml, load_yaml
+from hexpipe.errors import HexpipeError
+
+
+def set_filter(model: Path, alpha: float, why: str) -> dict:
+    if not 0.0 < alpha <= 1.0:
+        raise HexpipeError(f"filter_alpha = {alpha} is out of range; allowed: > 0 and <= 1")
+    path = model / "config.yaml"
+    config = load_yaml(path)
+    env = config.get("resolved_env")
+    if not isinstance(env, dict):
+        raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
+    mapping = dict(env.get("action_mapping") or {})
+    shipping = dict(config.get("shipping") or {})
+    shipping.setdefault("trained_filter_alpha", float(mapping.get("filter_alpha", 1.0)))
+    shipping["filter_alpha"] = float(alpha)
+    shipping["why"] = why
+    env["action_mapping"] = {**mapping, "filter_alpha": float(alpha)}
+    config["shipping"] = shipping
+    dump_yaml(config, path)
+    return shipping
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("model", type=Path)
+    parser.add_argument("alpha", type=float)
+    parser.add_argument("--why", default="set after training: docs/method.md \"Action filter\"")
+    args = parser.parse_args()
+    print(set_filter(args.model, args.alpha, args.why))
+
+
+if __name__ == "__main__":
+    main()
