@@ -279,6 +279,10 @@ def eval_cmd(
     hysteresis: int | None = typer.Option(
         None, "--hysteresis", min=1, max=500,
         help="Consistent decisions before a switch (default: the classifier's)."),
+    oracle: bool = typer.Option(False, "--oracle", help="With --policies: the sim's "
+                                "ground-truth terrain picks the policy instead of the "
+                                "classifier (an upper bound for switching; the classifier "
+                                "file gives the labels)."),
     video: Path | None = typer.Option(None, "--video", help="Render the episode(s) to this "
                                       ".mp4 or .gif (follow camera, 320x240, 25 fps)."),
     video_episodes: int = typer.Option(1, "--video-episodes", help="How many episodes (the "
@@ -311,6 +315,8 @@ def eval_cmd(
     film_s = 0.5 * 25 * video_episodes * wall_s if video is not None else 0.0
     guards.set_wall_limit(60 + 6.0 * episodes * wall_s + film_s,
                           f"eval of {episodes} x {wall_s:g} s episodes ran past its limit")
+    if oracle and policies is None:
+        fail("--oracle needs --policies DIR and --classifier FILE (policy switching)")
     if policies is not None or classifier is not None:  # policy switching (issue 14b)
         if policies is None or classifier is None or policy is not None or open_loop:
             fail("policy switching needs --policies DIR and --classifier FILE, without "
@@ -319,9 +325,9 @@ def eval_cmd(
 
         m = switching_eval.run(terrain, policies, classifier, episodes, seed, out, episode_s,
                                params=params, sensors=sensors, hysteresis=hysteresis,
-                               config=config)
+                               config=config, oracle=oracle)
         c = m["classifier"]
-        typer.echo(f"{m['terrain']} (switched): reward {m['mean_episode_reward']:.1f}, speed "
+        typer.echo(f"{m['terrain']} ({m['policy']}): reward {m['mean_episode_reward']:.1f}, speed "
                    f"{m['mean_forward_speed']:.3f} m/s, falls {m['falls']}; classifier "
                    f"accuracy {c['accuracy'] * 100:.1f}% (pure windows "
                    f"{c['accuracy_pure'] * 100:.1f}%), {m['n_switches']} switches, boundary "

@@ -9,7 +9,10 @@ seeds 0..N-1, terrain seeds EVAL_TERRAIN_SEED_BASE + k), nominal physics, the ro
 preset for every row (the classifier was trained on it), and ONE reward for every row: `--config`
 (default configs/shipped.yaml, the shipped policies' training reward), whose env reward and
 v_tar_mps score each controller (each keeps its own observation). `--terrain` may be given
-several times (e.g. the three single terrains when there is no course).
+several times (e.g. the three single terrains when there is no course). `--oracle` adds the row
+"switched (oracle)": the sim's ground-truth terrain picks the policy (`hexpipe eval --policies
+models --classifier C --oracle`), an upper bound for what a classifier can reach with these
+policies; on a course every row's per-segment reward is tabled too.
 """
 
 from __future__ import annotations
@@ -50,11 +53,13 @@ def main() -> None:
     ap.add_argument("--hysteresis", type=int, default=None,
                     help="switched row: consistent decisions before a switch (default: the "
                          "classifier's metadata)")
+    ap.add_argument("--oracle", action="store_true", help="add the switched (oracle) row: "
+                    "ground-truth terrain instead of the classifier")
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
     args = ap.parse_args()
     terrains = args.terrain or ["course"]
-    all_rows = ["switched", *LABELS, "open-loop"]
+    all_rows = ["switched", *(["oracle"] if args.oracle else []), *LABELS, "open-loop"]
     wanted = args.rows.split(",") if args.rows else all_rows
     jobs = [(t, row) for t in terrains for row in all_rows]
     todo = []
@@ -111,6 +116,12 @@ def _first_episodes(args, terrain: str, row: str, res: dict, n: int) -> dict:
     per = [e for f in files for e in json.loads(f.read_text())["per_episode"]][:n]
     if len(per) < n:
         raise SystemExit(f"row {row} on {terrain} has only {len(per)} episodes (< {n})")
+    segments = [e["segments"] for e in per if e.get("segments")]
+    if segments:
+        from hexpipe.analysis.course import aggregate_segments
+
+        res = {**res, "per_segment": aggregate_segments(segments) if len(segments) == n
+               else None}
     return {**res, "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
             "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
             "falls": int(sum(e["falls"] for e in per)), "episodes": n,
@@ -119,7 +130,7 @@ def _first_episodes(args, terrain: str, row: str, res: dict, n: int) -> dict:
 
 
 def _dir(row: str) -> str:
-    return row if row in ("switched", "open-loop") else f"single-{row}"
+    return row if row in ("switched", "oracle", "open-loop") else f"single-{row}"
 
 
 def _run_row(job) -> dict:
@@ -194,6 +205,10 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
         m = switching_eval.run(terrain, args.policies, args.classifier, out=out,
                                hysteresis=args.hysteresis, **common)
         return _row("switched (classifier)", m, m["classifier"])
+    if row == "oracle":
+        m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / "oracle",
+                               oracle=True, **common)
+        return _row("switched (oracle: true terrain)", m, m["classifier"])
     policy = None if row == "open-loop" else args.policies / row / "policy.onnx"
     out = runs / _dir(row)
     if not _is_course(terrain):  # a single terrain's --config is a whole env section: the
@@ -229,7 +244,8 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
            "speed": m["mean_forward_speed"], "falls": int(sum(e["falls"] for e in per)),
            "episodes": len(per), "finished": int(sum(bool(e.get("finished")) for e in per)),
            "reward_config": m.get("reward_config"),
-           "reward": (m.get("config") or {}).get("reward")}
+           "reward": (m.get("config") or {}).get("reward"),
+           "per_segment": m.get("per_segment")}
     if clf is not None:
         row.update(accuracy=clf["accuracy"], accuracy_pure=clf["accuracy_pure"],
                    accuracy_pure_per_terrain=clf.get("accuracy_pure_per_terrain"),
@@ -274,6 +290,10 @@ HOW = """## How it works
 """
 
 
+def _num(value, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
 def _rel(path: Path) -> str:
     path = Path(path).resolve()
     return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
@@ -316,7 +336,8 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
                "models/<terrain>/policy.onnx`, `hexpipe eval --terrain T --open-loop`.", ""]
     lines += HOW.splitlines() + [""]
     for terrain in terrains:
-        base = max((r["mean_reward"] for r in rows[terrain][1:]), default=float("nan"))
+        base = max((r["mean_reward"] for r in rows[terrain] if "accuracy" not in r),
+                   default=float("nan"))  # the best of the single policies and the open loop
         lines += [f"## {terrain}", "",
                   "| controller | mean reward | vs best single | speed [m/s] | falls | finished | "
                   "classifier accuracy (pure windows) | switches | boundary delay mean / max [s] |",
@@ -335,6 +356,19 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
                          f"{r['speed']:.3f} | {r['falls']}/{r['episodes']} | "
                          f"{r.get('finished', 0)}/{r['episodes']} | {acc} | {sw} | "
                          f"{dl} |")
+        segs = [r for r in rows[terrain] if r.get("per_segment")]
+        if segs:
+            first = segs[0]["per_segment"]
+            lines += ["", "Per segment (means over the episodes that reached it): reward "
+                      "summed over the segment / per second / speed [m/s] (falls):", "",
+                      "| controller | " + " | ".join(f"{s['index']}: {s['label']}"
+                                                     for s in first) + " |",
+                      "|---|" + "---|" * len(first)]
+            for r in segs:
+                cells = [f"{_num(s['reward'], '.0f')} / {_num(s['reward_per_s'], '.1f')} / "
+                         f"{_num(s['mean_forward_speed'], '.3f')} ({s['falls']})"
+                         if s["reached"] else "not reached" for s in r["per_segment"]]
+                lines.append(f"| {r['name']} | " + " | ".join(cells) + " |")
         lines += ["", f"![paths on {terrain} coloured by the active policy]"
                       f"(switching_path_{_slug(terrain)}.png)", ""]
     lines += ["Raw numbers: `docs/switching_results.json`; per run: "

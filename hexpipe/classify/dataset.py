@@ -43,11 +43,13 @@ def env_config(terrain: str, episode_s: float, sensors: str = "robot",
 
 def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None = None,
             label_fn: Callable[[dict], int] | None = None,
-            positions: list | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+            positions: list | None = None, targets: list | None = None
+            ) -> tuple[np.ndarray, np.ndarray, bool]:
     """One episode of `env` (a HexapodCPGEnv) with `driver`; (features, labels, fell).
 
     `label_fn(info)` gives a per-step label (a course); otherwise every row is `label`.
-    `positions` (a list) gets the torso's x [m] at each row.
+    `positions` (a list) gets the torso's x [m] at each row; `targets` (a list) the CPG's
+    joint references (18,) [rad] in force at each row (the last command sent).
     """
     u = getattr(env, "unwrapped", env)
     options = {"terrain_seed": terrain_seed} if terrain_seed is not None else None
@@ -62,6 +64,8 @@ def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None
         labels.append(current)
         if positions is not None:
             positions.append(float(u.data.qpos[0]))
+        if targets is not None:
+            targets.append(u.cpg.joint_targets().astype(np.float32))
         action = zero if driver is None else np.clip(
             np.asarray(driver(obs), dtype=np.float32).reshape(2), -1.0, 1.0)
         obs, _, term, trunc, info = env.step(action)

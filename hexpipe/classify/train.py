@@ -40,8 +40,9 @@ HELDOUT_SEED_OFFSET = 1_000_000
 # Bumped when what a part's rollouts record changes (a cache of another version is collected
 # again): terrains 2 = feature rows with the accelerometer and the heading-free quaternion;
 # course 4 = also each segment's heightfield on its own terrain's grid (float32) + the
-# scoring mask (clear of transitions, short of the finish line).
-DATA_VERSION = {"terrains": 2, "course": 4, "course-train": 4}
+# scoring mask (clear of transitions, short of the finish line); terrains 3, course 5 = also
+# the CPG's joint references at each row (`Episode.extra["targets"]`).
+DATA_VERSION = {"terrains": 3, "course": 5, "course-train": 5}
 
 
 @dataclass(frozen=True)
@@ -131,9 +132,11 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                         if split == "train-nominal":  # nominal physics, still new heightfields
                             tseed = 100_000 + cfg.seed + k
                         bar.update(task, description=f"{split} {terrain} ({driver})")
+                        tg: list = []
                         feats, labels, fell = rollout(env, drivers[driver], seed, li,
-                                                      terrain_seed=tseed)
-                        out[split].append(Episode(terrain, driver, seed, feats, labels, fell))
+                                                      terrain_seed=tseed, targets=tg)
+                        out[split].append(Episode(terrain, driver, seed, feats, labels, fell,
+                                                  {"targets": np.asarray(tg, np.float32)}))
                         bar.advance(task)
                 finally:
                     env.close()
@@ -177,17 +180,19 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
             bar.update(task, description=f"{'train' if train else 'heldout'} course ({driver})")
             seed = cfg.seed + k + (4 * HELDOUT_SEED_OFFSET if train else 0)
             xs: list = []
+            tg: list = []
             feats, lab, fell = rollout(env, drivers[driver], seed, -1,
                                        terrain_seed=None if train
                                        else EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
-                                       label_fn=label_fn, positions=xs)
+                                       label_fn=label_fn, positions=xs, targets=tg)
             lay = env.unwrapped.robot.course
             # scored windows: clear of the transitions and short of the finish line (beyond it
             # the course eval stops; a robot walking on would fall off the heightfield's edge)
             clear = lay.clear_of_transitions(np.asarray(xs)) & (
                 np.asarray(xs) < lay.end_m[-1] - FINISH_MARGIN_M)
             out.append(Episode(cfg.course, driver, seed, feats, lab, fell,
-                               {"clear": clear.astype(np.int8)}))
+                               {"clear": clear.astype(np.int8),
+                                "targets": np.asarray(tg, np.float32)}))
             bar.advance(task)
     finally:
         env.close()
@@ -258,11 +263,15 @@ def _load_part(path: Path | None, key: dict, say) -> dict[str, list] | None:
             return None
         out: dict[str, list] = {name: [] for name in SPLITS}
         for k, e in enumerate(saved["episodes"]):
-            extra = {"clear": z[f"c{k}"]} if f"c{k}" in z.files else {}
+            extra = {name: z[f"{c}{k}"] for c, name in EXTRA_KEYS.items()
+                     if f"{c}{k}" in z.files}
             out[e["split"]].append(Episode(e["terrain"], e["driver"], e["seed"], z[f"f{k}"],
                                            z[f"l{k}"], e["fell"], extra))
     say(f"using the rollouts in {path}")
     return out
+
+
+EXTRA_KEYS = {"c": "clear", "q": "targets"}  # cache array prefix -> Episode.extra key
 
 
 def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
@@ -271,8 +280,9 @@ def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
         for e in episodes:
             k = len(eps)
             arrays[f"f{k}"], arrays[f"l{k}"] = e.features, e.labels
-            if "clear" in e.extra:
-                arrays[f"c{k}"] = e.extra["clear"]
+            for c, name in EXTRA_KEYS.items():
+                if name in e.extra:
+                    arrays[f"{c}{k}"] = e.extra[name]
             eps.append({"split": split, "terrain": e.terrain, "driver": e.driver,
                         "seed": e.seed, "fell": bool(e.fell)})
     path.parent.mkdir(parents=True, exist_ok=True)

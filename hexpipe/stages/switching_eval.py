@@ -40,6 +40,12 @@ def step_label(info: dict, default: str) -> str:
     return default
 
 
+def tell_truth(switcher, label: str) -> None:
+    """An oracle switcher (`OracleClassifier`) decides on the terrain under the robot now."""
+    if hasattr(switcher.classifier, "truth"):
+        switcher.classifier.truth = label
+
+
 def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, terrain: str,
                          params=None):
     """One episode with `switcher` acting; (Trajectory, per-tick record dict)."""
@@ -59,6 +65,7 @@ def run_switched_episode(env, switcher, seed: int, terrain_seed: int | None, ter
     done, info = False, {"fell": False}
     while not done:
         truth.append(current)
+        tell_truth(switcher, current)
         action = switcher(obs)
         decided.append(switcher.decision["label"])
         active.append(switcher.decision["active_policy"])
@@ -179,6 +186,7 @@ class SwitchedSource:
 
     def act(self, obs: np.ndarray, info: dict) -> tuple[np.ndarray, str]:
         self.record["truth"].append(step_label(info, "?"))
+        tell_truth(self.switcher, self.record["truth"][-1])
         self.record["x"].append(float(self.env.unwrapped.data.qpos[0]))
         action = self.switcher(obs)
         self.record["decided"].append(self.switcher.decision["label"])
@@ -196,7 +204,7 @@ def _summarise(metrics: dict, scores: list[dict], labels: list[str], classifier:
     delays = [b["delay_s"] for s in scores for b in s["boundaries"]]
     found = [d for d in delays if d is not None]
     return {
-        "policy": "switched",
+        "policy": "switched (oracle)" if meta["hexpipe.switching"].get("oracle") else "switched",
         "policies": {lab: p["path"] for lab, p in meta["hexpipe.policies"].items()},
         "classifier": {
             "path": str(classifier), "labels": labels,
@@ -233,7 +241,8 @@ def _per_terrain(scores: list[dict], labels: list[str]) -> dict:
 
 def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int, seed: int,
                out: Path | None, episode_s: float | None, progress: bool, params, sensors,
-               hysteresis: int | None, config: Path | None = None) -> dict:
+               hysteresis: int | None, config: Path | None = None,
+               oracle: bool = False) -> dict:
     """Switching on a course: 14a's course eval (segments, crossings, path by active policy)
     with a `SwitchedSource`, plus the classifier / switching scores."""
     from hexpipe.atomic import write_text_atomic
@@ -241,7 +250,7 @@ def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     from hexpipe.stages.switching import open_switching
 
     reward = reward_of_config(config)
-    switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis)
+    switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis, oracle=oracle)
     labels = list(switcher.labels)
     first = next(iter(meta["hexpipe.policies"].values()))
     base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
@@ -250,7 +259,7 @@ def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     source = SwitchedSource(switcher, ce.env)
     dt_s = ce.env_cfg.control.policy_dt_s
     m = evaluate(ce, source, episodes, seed, progress,
-                 describe={"policy": "switched",
+                 describe={"policy": "switched (oracle)" if oracle else "switched",
                            "reward_config": None if config is None else str(config)})
     scores = []
     for ep in m["per_episode"]:
@@ -270,24 +279,27 @@ def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int
 def run(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float | None = None, progress: bool = True,
         params: Path | None = None, sensors: str | None = None,
-        hysteresis: int | None = None, config: Path | None = None) -> dict:
-    """`config`: score with its reward (`eval_course.reward_of_config`)."""
+        hysteresis: int | None = None, config: Path | None = None,
+        oracle: bool = False) -> dict:
+    """`config`: score with its reward (`eval_course.reward_of_config`); `oracle`: the sim's
+    ground-truth terrain picks the policy instead of the classifier (an upper bound)."""
     from hexpipe.stages.eval_course import is_course_terrain
 
     if episodes < 1:
         raise HexpipeError(f"--episodes must be >= 1, got {episodes}")
     if is_course_terrain(terrain):
         return run_course(terrain, policies_dir, classifier, episodes, seed, out, episode_s,
-                          progress, params, sensors, hysteresis, config)
+                          progress, params, sensors, hysteresis, config, oracle)
     return run_single(terrain, policies_dir, classifier, episodes, seed, out,
                       20.0 if episode_s is None else episode_s, progress, params, sensors,
-                      hysteresis, config)
+                      hysteresis, config, oracle)
 
 
 def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int = 5,
                seed: int = 0, out: Path | None = None, episode_s: float = 20.0,
                progress: bool = True, params: Path | None = None, sensors: str | None = None,
-               hysteresis: int | None = None, config: Path | None = None) -> dict:
+               hysteresis: int | None = None, config: Path | None = None,
+               oracle: bool = False) -> dict:
     import gymnasium as gym
     from rich.progress import Progress
 
@@ -308,7 +320,7 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
         raise HexpipeError(f"--episode-s must be positive, got {episode_s}")
     route_mujoco_warnings()
     reward = reward_of_config(config)
-    switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis)
+    switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis, oracle=oracle)
     labels = list(switcher.labels)
     fixed = None
     if params is not None:
