@@ -392,3 +392,53 @@ def test_course_windows_fully_inside_a_terrain_exclude_the_transitions():
     assert y.tolist() == [0, 0, 1, 1]  # label-pure windows
     xw, y = windows(feats, lab, 2, 1, clear=lay.clear_of_transitions(x))
     assert y.tolist() == [0, 1] and xw[:, 0, 0].tolist() == [0.0, 4.0]
+
+
+def test_oracle_switching_follows_the_true_terrain_at_once(tmp_path):
+    """`--oracle`: the ground-truth terrain decides (one-hot, window 1, hysteresis 1): the
+    policy changes on the first tick the eval reports a new terrain, with the usual
+    cross-fade; a label outside the classifier's keeps the last decision."""
+    from hexpipe.stages.switching import OracleClassifier, open_switching
+    from hexpipe.stages.switching_eval import tell_truth
+
+    clf = tiny_classifier(tmp_path / "c.onnx", window=6)
+    sw, _, meta = open_switching(MODELS, clf, hysteresis=7, blend_ticks=2, oracle=True)
+    assert isinstance(sw.classifier, OracleClassifier) and sw.logic.hysteresis == 1
+    assert meta["hexpipe.switching"]["oracle"] is True
+    pols = {lab: (lambda o, v=float(i): np.array([v, 0.0], np.float32))
+            for i, lab in enumerate(LABELS)}  # low-grass acts 0, rocky 1, tall-grass 2
+    sw = PolicySwitcher(pols, sw.classifier, lambda: 0.0, hysteresis=1, blend_ticks=2,
+                        accel=lambda: np.zeros(3))
+    obs = np.zeros(46, np.float32)
+    obs[0] = 1.0
+    truth = ["low-grass"] * 3 + ["rocky"] * 4 + [None, "tall-grass"]
+    acts = []
+    for lab in truth:
+        tell_truth(sw, lab)
+        acts.append(float(sw(obs)[0]))
+        assert sw.decision["label"] == (lab or "rocky")
+    assert sw.switches == [{"tick": 3, "from": "low-grass", "to": "rocky"},
+                           {"tick": 8, "from": "rocky", "to": "tall-grass"}]
+    # the cross-fade over blend_ticks = 2: weights 1/3, 2/3, then the new policy alone
+    assert acts == pytest.approx([0, 0, 0, 1 / 3, 2 / 3, 1, 1, 1, 1 + 1 / 3])
+
+
+def test_eval_oracle_needs_policy_switching(tmp_path):
+    res = _cli("eval", "--terrain", "low-grass", "--open-loop", "--oracle", "--episodes", "1")
+    assert res.exit_code != 0 and "--oracle needs --policies" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+
+
+def test_boundary_windows_of_a_training_course_are_labelled_like_the_splices():
+    """Windows across a real boundary: the newest row's terrain once it fills min_new_frac of
+    the window, else the oldest row's; label-pure windows are left to `windows`."""
+    from hexpipe.classify.dataset import boundary_windows
+
+    feats = np.arange(12, dtype=np.float32)[:, None]
+    lab = np.array([0] * 6 + [1] * 6)
+    xw, y = boundary_windows(feats, lab, 4, 1, 0.5)
+    assert xw[:, 0, 0].tolist() == [3.0, 4.0, 5.0]  # the three windows that hold both
+    assert y.tolist() == [0, 1, 1]  # 1/4 new -> old terrain; 2/4 and 3/4 -> the new one
+    xw, y = boundary_windows(feats, lab, 4, 2, 0.8)
+    assert xw[:, 0, 0].tolist() == [4.0] and y.tolist() == [0]
+    assert boundary_windows(feats[:3], lab[:3], 4, 1, 0.5)[0].shape == (0, 4, 1)

@@ -100,6 +100,24 @@ def windows(features: np.ndarray, labels: np.ndarray, window: int, stride: int,
     return features[idx[keep]], lab[keep, -1]
 
 
+def boundary_windows(features: np.ndarray, labels: np.ndarray, window: int, stride: int,
+                     min_new_frac: float) -> tuple[np.ndarray, np.ndarray]:
+    """The windows `windows(pure_only=True)` leaves out: those across a real boundary (a
+    course episode's rows carry two labels), labelled as the synthetic changes are: the newest
+    row's terrain once it fills at least `min_new_frac` of the window, else the oldest row's.
+    On a course they teach what a boundary really looks like (blended ground, the drag ramp)."""
+    n = len(features) - window + 1
+    if n <= 0:
+        return (np.zeros((0, window, features.shape[1]), np.float32), np.zeros(0, np.int64))
+    idx = np.arange(0, n, stride)[:, None] + np.arange(window)[None]
+    lab = labels[idx]
+    mixed = ~(lab == lab[:, -1:]).all(axis=1)
+    lab = lab[mixed]
+    new_share = (lab == lab[:, -1:]).mean(axis=1)
+    y = np.where(new_share >= min_new_frac, lab[:, -1], lab[:, 0])
+    return features[idx[mixed]], y.astype(np.int64)
+
+
 def spliced_windows(episodes: list[Episode], window: int, count: int,
                     rng: np.random.Generator, min_new_frac: float) -> tuple[np.ndarray,
                                                                            np.ndarray]:

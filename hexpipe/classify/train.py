@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hexpipe import jsonio
-from hexpipe.classify.dataset import spliced_windows, windows
+from hexpipe.classify.dataset import boundary_windows, spliced_windows, windows
 from hexpipe.config import bounded, dump_yaml, to_dict
 from hexpipe.errors import HexpipeError
 from hexpipe.runtime.terrain import (
@@ -487,6 +487,28 @@ def heldout_scores(clf: TerrainClassifier, episodes: list, window: int) -> dict:
                           "ticks": len(e.features), "fell": e.fell} for e in episodes]}
 
 
+def training_windows(cfg: ClassifierConfig, train_eps: list, course_eps: list,
+                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """(x, y, real windows, synthetic ones): every label-pure window of the training episodes
+    (stride `cfg.stride`), the windows across the training courses' real boundaries
+    (`boundary_windows`), and `splice_ratio` x as many synthetic terrain changes."""
+    xs, ys = [], []
+    for ep in train_eps:
+        x, y = windows(ep.features, ep.labels, cfg.window, cfg.stride)
+        xs.append(x)
+        ys.append(y)
+    n_pure = sum(len(v) for v in ys)
+    for ep in course_eps:
+        x, y = boundary_windows(ep.features, ep.labels, cfg.window, cfg.stride,
+                                cfg.splice_min_new_frac)
+        xs.append(x)
+        ys.append(y)
+    xs_s, ys_s = spliced_windows(train_eps, cfg.window, int(cfg.splice_ratio * n_pure), rng,
+                                 cfg.splice_min_new_frac)
+    n_real = sum(len(v) for v in ys)
+    return (np.concatenate([*xs, xs_s]), np.concatenate([*ys, ys_s]), n_real, len(ys_s))
+
+
 def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
         data: Path | None = None) -> dict:
     from hexpipe.atomic import write_text_atomic
@@ -511,18 +533,9 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
     train_eps = splits["train"] + splits["train-nominal"] + splits["train-course"]
     held_eps, held_nom = splits["heldout"], splits["heldout-nominal"]
     t_collect = time.perf_counter() - t0
-    xs, ys = [], []
-    for ep in train_eps:
-        x, y = windows(ep.features, ep.labels, cfg.window, cfg.stride)
-        xs.append(x)
-        ys.append(y)
-    n_pure = sum(len(v) for v in ys)
-    xs_s, ys_s = spliced_windows(train_eps, cfg.window, int(cfg.splice_ratio * n_pure), rng,
-                                 cfg.splice_min_new_frac)
-    x = np.concatenate([*xs, xs_s])
-    y = np.concatenate([*ys, ys_s])
-    say(f"{len(train_eps)} training episodes -> {len(x) - len(xs_s)} windows + "
-        f"{len(xs_s)} synthetic terrain changes ({t_collect:.0f} s of collection)")
+    x, y, n_real, n_spliced = training_windows(cfg, train_eps, splits["train-course"], rng)
+    say(f"{len(train_eps)} training episodes -> {n_real} windows + {n_spliced} synthetic "
+        f"terrain changes ({t_collect:.0f} s of collection)")
     net, history = _train_net(cfg, x, y, rng, progress)
     meta = {"labels": list(terrains), "window": cfg.window, "n_features": N_FEATURES,
             "features": list(FEATURE_NAMES), "rate_hz": 1.0 / dt_s,
