@@ -1147,6 +1147,7 @@ def train_classifier_cmd(
     window: int = typer.Option(50, "--window", help="Window length in policy ticks (50 = one "
                                "gait cycle at 60 cycles/min)."),
     epochs: int = typer.Option(20, "--epochs"),
+    width: int = typer.Option(32, "--width", help="Conv channels of the CNN."),
     policies: Path = typer.Option(Path("models"), "--policies",
                                   help="Driver policies: DIR/<terrain>/policy.onnx."),
     torch_threads: int = typer.Option(1, "--torch-threads"),
@@ -1161,7 +1162,7 @@ def train_classifier_cmd(
 
     options.check("train-classifier", {
         "--episodes": episodes, "--heldout": heldout, "--nominal": nominal, "--seed": seed,
-        "--episode-s": episode_s, "--window": window, "--epochs": epochs,
+        "--episode-s": episode_s, "--window": window, "--epochs": epochs, "--width": width,
         "--torch-threads": torch_threads, "--dropout": dropout,
         "--course-episodes": course_episodes, "--course-train-episodes": course_train_episodes,
         "--course-episode-s": course_episode_s})
@@ -1169,7 +1170,7 @@ def train_classifier_cmd(
                  "nominal_episodes": nominal, "course_episodes": course_episodes,
                  "course_train_episodes": course_train_episodes,
                  "course": course, "course_episode_s": course_episode_s,
-                 "episode_s": episode_s, "window": window, "epochs": epochs,
+                 "episode_s": episode_s, "window": window, "epochs": epochs, "width": width,
                  "policies_dir": str(policies), "torch_threads": torch_threads,
                  "demean": demean, "dropout": dropout}
     m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,

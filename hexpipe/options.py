@@ -31,7 +31,7 @@ RANGES: dict[str, dict[str, dict[str, float]]] = {
     "train-classifier": {"--episodes": {"ge": 1, "le": 2000}, "--heldout": {"ge": 1, "le": 2000},
                          "--nominal": {"ge": 0, "le": 2000}, "--seed": {"ge": 0, "lt": 2**31},
                          "--episode-s": {"ge": 2, "le": 600}, "--window": {"ge": 4, "le": 500},
-                         "--epochs": {"ge": 1, "le": 1000},
+                         "--epochs": {"ge": 1, "le": 1000}, "--width": {"ge": 4, "le": 512},
                          "--torch-threads": {"ge": 1, "le": 64},
                          "--dropout": {"ge": 0, "lt": 1},
                          "--course-episodes": {"ge": 0, "le": 1000},
