@@ -442,3 +442,26 @@ def test_boundary_windows_of_a_training_course_are_labelled_like_the_splices():
     xw, y = boundary_windows(feats, lab, 4, 2, 0.8)
     assert xw[:, 0, 0].tolist() == [4.0] and y.tolist() == [0]
     assert boundary_windows(feats[:3], lab[:3], 4, 1, 0.5)[0].shape == (0, 4, 1)
+
+
+def test_training_windows_add_the_training_courses_boundaries():
+    """Training windows: every label-pure window (single terrains and courses), the windows
+    across the courses' real boundaries, then splice_ratio x the pure count of synthetic
+    changes (made from the single-terrain streams only)."""
+    from hexpipe.classify.dataset import Episode
+    from hexpipe.classify.train import ClassifierConfig, training_windows
+
+    cfg = ClassifierConfig(window=4, stride=1, splice_ratio=0.5, splice_min_new_frac=0.5)
+    t = np.arange(20)
+    rows = np.zeros((20, N_FEATURES), np.float32)
+    rows[:, 46], rows[:, 47] = np.sin(t), np.cos(t)  # a phase to join the splices on
+    singles = [Episode(lab, "x", 0, rows.copy(), np.full(20, i)) for i, lab in
+               enumerate(LABELS[:2])]
+    course = Episode("course", "x", 0, rows.copy(), np.array([0] * 10 + [1] * 10))
+    rng = np.random.default_rng(0)
+    x, y, n_real, n_spliced = training_windows(cfg, singles + [course], [course], rng)
+    n_pure = 2 * 17 + (7 + 7)  # windows of 4 in 20 rows; the course's pure ones each side
+    assert n_real == n_pure + 3 and n_spliced == n_pure // 2
+    assert x.shape == (n_real + n_spliced, 4, N_FEATURES) and len(y) == len(x)
+    _, y0, n0, _ = training_windows(cfg, singles + [course], [], np.random.default_rng(0))
+    assert n0 == n_pure  # without training courses: no boundary windows
