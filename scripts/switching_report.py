@@ -269,14 +269,19 @@ HOW = """## How it works
   layout, hysteresis). Data: sim rollouts on low-grass / rocky / tall-grass, randomized and
   nominal physics, the robot's sensor preset; drivers: every shipped policy and the open-loop
   CPG on every terrain (so the classifier cannot learn "who drives" instead of "which ground"),
-  plus synthetic terrain changes (the tail of one terrain's stream joined phase-matched to the
-  head of another's, labelled by the new terrain once it fills 40 % of the window). The
+  plus training courses (randomized physics, new heightfields: every label-pure window and the
+  windows across their real boundaries) and synthetic terrain changes (the tail of one
+  terrain's stream joined phase-matched to the head of another's); a window across a change is
+  labelled by the new terrain once it fills 40 % of the window. The
   hysteresis in the metadata is chosen on held-out course episodes (`hysteresis_sweep`: every
   boundary within 1 s, fewest spurious switches).
 - **Accuracy on a course** counts windows fully inside one terrain: every row on one segment
   and the whole robot (torso x +- 0.2 m) clear of the 0.5 m blended transition bands.
   Scores in `models/classifier/metrics.json` come from the exported ONNX through the runtime
   classes.
+- **Oracle row** (`--oracle`): the same switcher and cross-fade, but the sim's ground-truth
+  terrain under the torso decides (window 1, hysteresis 1): what switching these policies can
+  reach with a perfect classifier. The per-segment table shows which expert wins where.
 - **Switching** (`PolicySwitcher`): classify every tick; the active policy changes after
   `hysteresis` consecutive decisions for another terrain (default from the classifier's
   metadata); the action cross-fades linearly from the old policy to the new over `blend_ticks`

@@ -465,3 +465,40 @@ def test_training_windows_add_the_training_courses_boundaries():
     assert x.shape == (n_real + n_spliced, 4, N_FEATURES) and len(y) == len(x)
     _, y0, n0, _ = training_windows(cfg, singles + [course], [], np.random.default_rng(0))
     assert n0 == n_pure  # without training courses: no boundary windows
+
+
+def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path):
+    """scripts/switching_report.py: the oracle row sits beside the classifier's, "vs best
+    single" compares against the single policies and the open loop only, and each row's
+    per-segment reward is tabled."""
+    import argparse
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("switching_report",
+                                                  ROOT / "scripts" / "switching_report.py")
+    rep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rep)
+    seg = [{"index": 0, "label": "low-grass", "reached": 2, "reward": 900.0,
+            "reward_per_s": 30.0, "mean_forward_speed": 0.1, "falls": 0},
+           {"index": 1, "label": "rocky", "reached": 0, "reward": None, "reward_per_s": None,
+            "mean_forward_speed": None, "falls": 0}]
+    clf = {"accuracy": 0.9, "accuracy_pure": 0.95, "switches": 2,
+           "delay": {"n": 1, "missed": 0, "mean": 0.5, "max": 0.5, "within_1s": 1}}
+    rows = {"course": [
+        {"name": "switched (classifier)", "mean_reward": 90.0, "speed": 0.1, "falls": 0,
+         "episodes": 2, "per_segment": seg, **clf},
+        {"name": "switched (oracle: true terrain)", "mean_reward": 120.0, "speed": 0.1,
+         "falls": 0, "episodes": 2, "per_segment": seg, **clf},
+        {"name": "single: low-grass policy", "mean_reward": 100.0, "speed": 0.1, "falls": 0,
+         "episodes": 2, "per_segment": seg},
+        {"name": "open-loop CPG", "mean_reward": 80.0, "speed": 0.1, "falls": 0,
+         "episodes": 2, "per_segment": None}]}
+    args = argparse.Namespace(episodes=2, episode_s=None, policies=MODELS,
+                              classifier=SHIPPED, table_episodes=None, sensors="robot",
+                              config=ROOT / "configs" / "shipped.yaml", out=tmp_path)
+    rep._write_md(args, rows, ["course"])
+    md = (tmp_path / "switching.md").read_text()
+    assert "| switched (oracle: true terrain) | 120.0 | +20.0% |" in md
+    assert "| switched (classifier) | 90.0 | -10.0% |" in md
+    assert "| single: low-grass policy | 900 / 30.0 / 0.100 (0) | not reached |" in md
+    assert md.count("/ 30.0 /") == 3  # the open loop has no per-segment row
