@@ -1126,15 +1126,15 @@ def train_classifier_cmd(
     out: Path = typer.Option(Path("models/classifier"), "--out",
                              help="Output folder (classifier.onnx, metrics.json, confusion.png, "
                                   "config.yaml)."),
-    episodes: int = typer.Option(16, "--episodes", help="Training episodes per terrain (the "
+    episodes: int = typer.Option(24, "--episodes", help="Training episodes per terrain (the "
                                  "drivers, shipped policies and the open-loop CPG, take turns)."),
-    heldout: int = typer.Option(6, "--heldout", help="Held-out episodes per terrain and "
+    heldout: int = typer.Option(8, "--heldout", help="Held-out episodes per terrain and "
                                 "physics (randomized, nominal)."),
-    nominal: int = typer.Option(8, "--nominal", help="Extra training episodes per terrain with "
+    nominal: int = typer.Option(12, "--nominal", help="Extra training episodes per terrain with "
                                 "nominal physics (what eval runs)."),
-    course_episodes: int = typer.Option(4, "--course-episodes", help="Held-out course "
+    course_episodes: int = typer.Option(10, "--course-episodes", help="Held-out course "
                                         "episodes (detection delay after each boundary)."),
-    course_train_episodes: int = typer.Option(0, "--course-train-episodes", help="Training "
+    course_train_episodes: int = typer.Option(40, "--course-train-episodes", help="Training "
                                               "course episodes (randomized physics)."),
     course: str = typer.Option("course", "--course", help="Course for the detection delay: "
                                "course[:SEQUENCE[:SEGMENT_M]]."),
@@ -1144,10 +1144,10 @@ def train_classifier_cmd(
                                      "reused when it holds the same collection settings."),
     seed: int = typer.Option(0, "--seed", help="Seed of rollouts, splicing and training."),
     episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
-    window: int = typer.Option(50, "--window", help="Window length in policy ticks (50 = one "
-                               "gait cycle at 60 cycles/min)."),
-    epochs: int = typer.Option(20, "--epochs"),
-    width: int = typer.Option(32, "--width", help="Conv channels of the CNN."),
+    window: int = typer.Option(100, "--window", help="Window length in policy ticks (100 = two "
+                               "gait cycles at 60 cycles/min)."),
+    epochs: int = typer.Option(40, "--epochs"),
+    width: int = typer.Option(48, "--width", help="Conv channels of the CNN."),
     policies: Path = typer.Option(Path("models"), "--policies",
                                   help="Driver policies: DIR/<terrain>/policy.onnx."),
     torch_threads: int = typer.Option(1, "--torch-threads"),

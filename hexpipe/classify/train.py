@@ -48,23 +48,26 @@ DATA_VERSION = {"terrains": 3, "course": 5, "course-train": 5}
 @dataclass(frozen=True)
 class ClassifierConfig:
     terrains: tuple[str, ...] = TERRAINS  # the labels, in output order
-    episodes: int = bounded(16, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
-    heldout_episodes: int = bounded(6, ge=1, le=2000)  # held-out episodes per terrain (each physics)
-    nominal_episodes: int = bounded(8, ge=0, le=2000)  # extra training episodes, nominal physics
-    course_episodes: int = bounded(4, ge=0, le=1000)  # held-out course episodes (detection delay)
-    course_train_episodes: int = bounded(0, ge=0, le=1000)  # training course episodes (randomized)
+    episodes: int = bounded(24, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
+    heldout_episodes: int = bounded(8, ge=1, le=2000)  # held-out episodes per terrain (each physics)
+    nominal_episodes: int = bounded(12, ge=0, le=2000)  # extra training episodes, nominal physics
+    course_episodes: int = bounded(10, ge=0, le=1000)  # held-out course episodes (detection delay)
+    course_train_episodes: int = bounded(40, ge=0, le=1000)  # training course episodes (randomized):
+    # what a real boundary looks like (blended ground, the drag ramp) and the course's own grass
     course: str = "course"  # the course spec (hexpipe.terrain.course): course[:SEQUENCE[:SEGMENT_M]]
     course_episode_s: float = bounded(0.0, ge=0, le=3600)  # 0: long enough for the whole course
     seed: int = bounded(0, ge=0, lt=2**31)
     episode_s: float = bounded(20.0, ge=2, le=600)  # [s] per episode
-    window: int = bounded(50, ge=4, le=500)  # rows = policy ticks (50 = one gait cycle at 60 cpm)
+    window: int = bounded(100, ge=4, le=500)  # rows = policy ticks (100 = two gait cycles at 60
+    # cpm; measured on one rollout set: 50 -> 100 rows lifted randomized held-out low / tall
+    # grass from 94 / 95 % to 96 / 98 %, the low <-> tall-grass confusion is per-window noise)
     stride: int = bounded(5, ge=1, le=500)  # training windows every `stride` ticks
     splice_ratio: float = bounded(0.5, ge=0, le=10)  # synthetic terrain changes per pure window
     splice_min_new_frac: float = bounded(0.4, gt=0, lt=1)  # new terrain share that flips the label
-    epochs: int = bounded(20, ge=1, le=1000)
+    epochs: int = bounded(40, ge=1, le=1000)
     batch_size: int = bounded(256, ge=1, le=65536)
     lr: float = bounded(2e-3, gt=0, le=1)
-    width: int = bounded(32, ge=4, le=512)  # conv channels
+    width: int = bounded(48, ge=4, le=512)  # conv channels
     demean: bool = True  # subtract each window's mean inside the graph
     dropout: float = bounded(0.3, ge=0, lt=1)
     torch_threads: int = bounded(1, ge=1, le=64)
