@@ -19,7 +19,8 @@ was measured and left out: the drag of tall grass shows in the true hip tracking
 on its per-window mean) but not through the robot's sensing (round-robin reads, servo
 resolution and noise: d' 0.3, also with each read aligned to the command in force then; again
 on the issue-14 rollout cache: the CPG reference minus the bus-read angle, per joint, mean / std /
-mean |.| over 1 s windows, d' <= 0.16 against 1.14 for the accelerometer's x std).
+mean |.| over 1 s windows, d' <= 0.16 against 1.14 for the accelerometer's x std:
+`scripts/tracking_error_dprime.py runs/classifier-rollouts.npz`).
 
 `FeatureRing` keeps the last `window` rows (1-2 gait cycles) contiguous, oldest first, so the
 classifier's input is a view, not a copy. `TerrainClassifier` loads the exported ONNX
