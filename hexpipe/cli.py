@@ -279,6 +279,10 @@ def eval_cmd(
     hysteresis: int | None = typer.Option(
         None, "--hysteresis", min=1, max=500,
         help="Consistent decisions before a switch (default: the classifier's)."),
+    oracle: bool = typer.Option(False, "--oracle", help="With --policies: the sim's "
+                                "ground-truth terrain picks the policy instead of the "
+                                "classifier (an upper bound for switching; the classifier "
+                                "file gives the labels)."),
     video: Path | None = typer.Option(None, "--video", help="Render the episode(s) to this "
                                       ".mp4 or .gif (follow camera, 320x240, 25 fps)."),
     video_episodes: int = typer.Option(1, "--video-episodes", help="How many episodes (the "
@@ -311,6 +315,8 @@ def eval_cmd(
     film_s = 0.5 * 25 * video_episodes * wall_s if video is not None else 0.0
     guards.set_wall_limit(60 + 6.0 * episodes * wall_s + film_s,
                           f"eval of {episodes} x {wall_s:g} s episodes ran past its limit")
+    if oracle and policies is None:
+        fail("--oracle needs --policies DIR and --classifier FILE (policy switching)")
     if policies is not None or classifier is not None:  # policy switching (issue 14b)
         if policies is None or classifier is None or policy is not None or open_loop:
             fail("policy switching needs --policies DIR and --classifier FILE, without "
@@ -319,9 +325,9 @@ def eval_cmd(
 
         m = switching_eval.run(terrain, policies, classifier, episodes, seed, out, episode_s,
                                params=params, sensors=sensors, hysteresis=hysteresis,
-                               config=config)
+                               config=config, oracle=oracle)
         c = m["classifier"]
-        typer.echo(f"{m['terrain']} (switched): reward {m['mean_episode_reward']:.1f}, speed "
+        typer.echo(f"{m['terrain']} ({m['policy']}): reward {m['mean_episode_reward']:.1f}, speed "
                    f"{m['mean_forward_speed']:.3f} m/s, falls {m['falls']}; classifier "
                    f"accuracy {c['accuracy'] * 100:.1f}% (pure windows "
                    f"{c['accuracy_pure'] * 100:.1f}%), {m['n_switches']} switches, boundary "
@@ -1120,15 +1126,15 @@ def train_classifier_cmd(
     out: Path = typer.Option(Path("models/classifier"), "--out",
                              help="Output folder (classifier.onnx, metrics.json, confusion.png, "
                                   "config.yaml)."),
-    episodes: int = typer.Option(16, "--episodes", help="Training episodes per terrain (the "
+    episodes: int = typer.Option(24, "--episodes", help="Training episodes per terrain (the "
                                  "drivers, shipped policies and the open-loop CPG, take turns)."),
-    heldout: int = typer.Option(6, "--heldout", help="Held-out episodes per terrain and "
+    heldout: int = typer.Option(8, "--heldout", help="Held-out episodes per terrain and "
                                 "physics (randomized, nominal)."),
-    nominal: int = typer.Option(8, "--nominal", help="Extra training episodes per terrain with "
+    nominal: int = typer.Option(12, "--nominal", help="Extra training episodes per terrain with "
                                 "nominal physics (what eval runs)."),
-    course_episodes: int = typer.Option(4, "--course-episodes", help="Held-out course "
+    course_episodes: int = typer.Option(10, "--course-episodes", help="Held-out course "
                                         "episodes (detection delay after each boundary)."),
-    course_train_episodes: int = typer.Option(0, "--course-train-episodes", help="Training "
+    course_train_episodes: int = typer.Option(40, "--course-train-episodes", help="Training "
                                               "course episodes (randomized physics)."),
     course: str = typer.Option("course", "--course", help="Course for the detection delay: "
                                "course[:SEQUENCE[:SEGMENT_M]]."),
@@ -1138,9 +1144,10 @@ def train_classifier_cmd(
                                      "reused when it holds the same collection settings."),
     seed: int = typer.Option(0, "--seed", help="Seed of rollouts, splicing and training."),
     episode_s: float = typer.Option(20.0, "--episode-s", help="Episode length [s]."),
-    window: int = typer.Option(50, "--window", help="Window length in policy ticks (50 = one "
-                               "gait cycle at 60 cycles/min)."),
-    epochs: int = typer.Option(20, "--epochs"),
+    window: int = typer.Option(100, "--window", help="Window length in policy ticks (100 = two "
+                               "gait cycles at 60 cycles/min)."),
+    epochs: int = typer.Option(40, "--epochs"),
+    width: int = typer.Option(48, "--width", help="Conv channels of the CNN."),
     policies: Path = typer.Option(Path("models"), "--policies",
                                   help="Driver policies: DIR/<terrain>/policy.onnx."),
     torch_threads: int = typer.Option(1, "--torch-threads"),
@@ -1155,7 +1162,7 @@ def train_classifier_cmd(
 
     options.check("train-classifier", {
         "--episodes": episodes, "--heldout": heldout, "--nominal": nominal, "--seed": seed,
-        "--episode-s": episode_s, "--window": window, "--epochs": epochs,
+        "--episode-s": episode_s, "--window": window, "--epochs": epochs, "--width": width,
         "--torch-threads": torch_threads, "--dropout": dropout,
         "--course-episodes": course_episodes, "--course-train-episodes": course_train_episodes,
         "--course-episode-s": course_episode_s})
@@ -1163,7 +1170,7 @@ def train_classifier_cmd(
                  "nominal_episodes": nominal, "course_episodes": course_episodes,
                  "course_train_episodes": course_train_episodes,
                  "course": course, "course_episode_s": course_episode_s,
-                 "episode_s": episode_s, "window": window, "epochs": epochs,
+                 "episode_s": episode_s, "window": window, "epochs": epochs, "width": width,
                  "policies_dir": str(policies), "torch_threads": torch_threads,
                  "demean": demean, "dropout": dropout}
     m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,

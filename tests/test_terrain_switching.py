@@ -392,3 +392,113 @@ def test_course_windows_fully_inside_a_terrain_exclude_the_transitions():
     assert y.tolist() == [0, 0, 1, 1]  # label-pure windows
     xw, y = windows(feats, lab, 2, 1, clear=lay.clear_of_transitions(x))
     assert y.tolist() == [0, 1] and xw[:, 0, 0].tolist() == [0.0, 4.0]
+
+
+def test_oracle_switching_follows_the_true_terrain_at_once(tmp_path):
+    """`--oracle`: the ground-truth terrain decides (one-hot, window 1, hysteresis 1): the
+    policy changes on the first tick the eval reports a new terrain, with the usual
+    cross-fade; a label outside the classifier's keeps the last decision."""
+    from hexpipe.stages.switching import OracleClassifier, open_switching
+    from hexpipe.stages.switching_eval import tell_truth
+
+    clf = tiny_classifier(tmp_path / "c.onnx", window=6)
+    sw, _, meta = open_switching(MODELS, clf, hysteresis=7, blend_ticks=2, oracle=True)
+    assert isinstance(sw.classifier, OracleClassifier) and sw.logic.hysteresis == 1
+    assert meta["hexpipe.switching"]["oracle"] is True
+    pols = {lab: (lambda o, v=float(i): np.array([v, 0.0], np.float32))
+            for i, lab in enumerate(LABELS)}  # low-grass acts 0, rocky 1, tall-grass 2
+    sw = PolicySwitcher(pols, sw.classifier, lambda: 0.0, hysteresis=1, blend_ticks=2,
+                        accel=lambda: np.zeros(3))
+    obs = np.zeros(46, np.float32)
+    obs[0] = 1.0
+    truth = ["low-grass"] * 3 + ["rocky"] * 4 + [None, "tall-grass"]
+    acts = []
+    for lab in truth:
+        tell_truth(sw, lab)
+        acts.append(float(sw(obs)[0]))
+        assert sw.decision["label"] == (lab or "rocky")
+    assert sw.switches == [{"tick": 3, "from": "low-grass", "to": "rocky"},
+                           {"tick": 8, "from": "rocky", "to": "tall-grass"}]
+    # the cross-fade over blend_ticks = 2: weights 1/3, 2/3, then the new policy alone
+    assert acts == pytest.approx([0, 0, 0, 1 / 3, 2 / 3, 1, 1, 1, 1 + 1 / 3])
+
+
+def test_eval_oracle_needs_policy_switching(tmp_path):
+    res = _cli("eval", "--terrain", "low-grass", "--open-loop", "--oracle", "--episodes", "1")
+    assert res.exit_code != 0 and "--oracle needs --policies" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+
+
+def test_boundary_windows_of_a_training_course_are_labelled_like_the_splices():
+    """Windows across a real boundary: the newest row's terrain once it fills min_new_frac of
+    the window, else the oldest row's; label-pure windows are left to `windows`."""
+    from hexpipe.classify.dataset import boundary_windows
+
+    feats = np.arange(12, dtype=np.float32)[:, None]
+    lab = np.array([0] * 6 + [1] * 6)
+    xw, y = boundary_windows(feats, lab, 4, 1, 0.5)
+    assert xw[:, 0, 0].tolist() == [3.0, 4.0, 5.0]  # the three windows that hold both
+    assert y.tolist() == [0, 1, 1]  # 1/4 new -> old terrain; 2/4 and 3/4 -> the new one
+    xw, y = boundary_windows(feats, lab, 4, 2, 0.8)
+    assert xw[:, 0, 0].tolist() == [4.0] and y.tolist() == [0]
+    assert boundary_windows(feats[:3], lab[:3], 4, 1, 0.5)[0].shape == (0, 4, 1)
+
+
+def test_training_windows_add_the_training_courses_boundaries():
+    """Training windows: every label-pure window (single terrains and courses), the windows
+    across the courses' real boundaries, then splice_ratio x the pure count of synthetic
+    changes (made from the single-terrain streams only)."""
+    from hexpipe.classify.dataset import Episode
+    from hexpipe.classify.train import ClassifierConfig, training_windows
+
+    cfg = ClassifierConfig(window=4, stride=1, splice_ratio=0.5, splice_min_new_frac=0.5)
+    t = np.arange(20)
+    rows = np.zeros((20, N_FEATURES), np.float32)
+    rows[:, 46], rows[:, 47] = np.sin(t), np.cos(t)  # a phase to join the splices on
+    singles = [Episode(lab, "x", 0, rows.copy(), np.full(20, i)) for i, lab in
+               enumerate(LABELS[:2])]
+    course = Episode("course", "x", 0, rows.copy(), np.array([0] * 10 + [1] * 10))
+    rng = np.random.default_rng(0)
+    x, y, n_real, n_spliced = training_windows(cfg, singles + [course], [course], rng)
+    n_pure = 2 * 17 + (7 + 7)  # windows of 4 in 20 rows; the course's pure ones each side
+    assert n_real == n_pure + 3 and n_spliced == n_pure // 2
+    assert x.shape == (n_real + n_spliced, 4, N_FEATURES) and len(y) == len(x)
+    _, y0, n0, _ = training_windows(cfg, singles + [course], [], np.random.default_rng(0))
+    assert n0 == n_pure  # without training courses: no boundary windows
+
+
+def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path):
+    """scripts/switching_report.py: the oracle row sits beside the classifier's, "vs best
+    single" compares against the single policies and the open loop only, and each row's
+    per-segment reward is tabled."""
+    import argparse
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("switching_report",
+                                                  ROOT / "scripts" / "switching_report.py")
+    rep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rep)
+    seg = [{"index": 0, "label": "low-grass", "reached": 2, "reward": 900.0,
+            "reward_per_s": 30.0, "mean_forward_speed": 0.1, "falls": 0},
+           {"index": 1, "label": "rocky", "reached": 0, "reward": None, "reward_per_s": None,
+            "mean_forward_speed": None, "falls": 0}]
+    clf = {"accuracy": 0.9, "accuracy_pure": 0.95, "switches": 2,
+           "delay": {"n": 1, "missed": 0, "mean": 0.5, "max": 0.5, "within_1s": 1}}
+    rows = {"course": [
+        {"name": "switched (classifier)", "mean_reward": 90.0, "speed": 0.1, "falls": 0,
+         "episodes": 2, "per_segment": seg, **clf},
+        {"name": "switched (oracle: true terrain)", "mean_reward": 120.0, "speed": 0.1,
+         "falls": 0, "episodes": 2, "per_segment": seg, **clf},
+        {"name": "single: low-grass policy", "mean_reward": 100.0, "speed": 0.1, "falls": 0,
+         "episodes": 2, "per_segment": seg},
+        {"name": "open-loop CPG", "mean_reward": 80.0, "speed": 0.1, "falls": 0,
+         "episodes": 2, "per_segment": None}]}
+    args = argparse.Namespace(episodes=2, episode_s=None, policies=MODELS,
+                              classifier=SHIPPED, table_episodes=None, sensors="robot",
+                              config=ROOT / "configs" / "shipped.yaml", out=tmp_path)
+    rep._write_md(args, rows, ["course"])
+    md = (tmp_path / "switching.md").read_text()
+    assert "| switched (oracle: true terrain) | 120.0 | +20.0% |" in md
+    assert "| switched (classifier) | 90.0 | -10.0% |" in md
+    assert "| single: low-grass policy | 900 / 30.0 / 0.100 (0) | not reached |" in md
+    assert md.count("/ 30.0 /") == 3  # the open loop has no per-segment row

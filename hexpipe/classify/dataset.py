@@ -43,11 +43,13 @@ def env_config(terrain: str, episode_s: float, sensors: str = "robot",
 
 def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None = None,
             label_fn: Callable[[dict], int] | None = None,
-            positions: list | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+            positions: list | None = None, targets: list | None = None
+            ) -> tuple[np.ndarray, np.ndarray, bool]:
     """One episode of `env` (a HexapodCPGEnv) with `driver`; (features, labels, fell).
 
     `label_fn(info)` gives a per-step label (a course); otherwise every row is `label`.
-    `positions` (a list) gets the torso's x [m] at each row.
+    `positions` (a list) gets the torso's x [m] at each row; `targets` (a list) the CPG's
+    joint references (18,) [rad] in force at each row (the last command sent).
     """
     u = getattr(env, "unwrapped", env)
     options = {"terrain_seed": terrain_seed} if terrain_seed is not None else None
@@ -62,6 +64,8 @@ def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None
         labels.append(current)
         if positions is not None:
             positions.append(float(u.data.qpos[0]))
+        if targets is not None:
+            targets.append(u.cpg.joint_targets().astype(np.float32))
         action = zero if driver is None else np.clip(
             np.asarray(driver(obs), dtype=np.float32).reshape(2), -1.0, 1.0)
         obs, _, term, trunc, info = env.step(action)
@@ -94,6 +98,24 @@ def windows(features: np.ndarray, labels: np.ndarray, window: int, stride: int,
     if pure_only and clear is not None:
         keep &= np.asarray(clear, dtype=bool)[idx].all(axis=1)
     return features[idx[keep]], lab[keep, -1]
+
+
+def boundary_windows(features: np.ndarray, labels: np.ndarray, window: int, stride: int,
+                     min_new_frac: float) -> tuple[np.ndarray, np.ndarray]:
+    """The windows `windows(pure_only=True)` leaves out: those across a real boundary (a
+    course episode's rows carry two labels), labelled as the synthetic changes are: the newest
+    row's terrain once it fills at least `min_new_frac` of the window, else the oldest row's.
+    On a course they teach what a boundary really looks like (blended ground, the drag ramp)."""
+    n = len(features) - window + 1
+    if n <= 0:
+        return (np.zeros((0, window, features.shape[1]), np.float32), np.zeros(0, np.int64))
+    idx = np.arange(0, n, stride)[:, None] + np.arange(window)[None]
+    lab = labels[idx]
+    mixed = ~(lab == lab[:, -1:]).all(axis=1)
+    lab = lab[mixed]
+    new_share = (lab == lab[:, -1:]).mean(axis=1)
+    y = np.where(new_share >= min_new_frac, lab[:, -1], lab[:, 0])
+    return features[idx[mixed]], y.astype(np.int64)
 
 
 def spliced_windows(episodes: list[Episode], window: int, count: int,

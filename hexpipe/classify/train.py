@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hexpipe import jsonio
-from hexpipe.classify.dataset import spliced_windows, windows
+from hexpipe.classify.dataset import boundary_windows, spliced_windows, windows
 from hexpipe.config import bounded, dump_yaml, to_dict
 from hexpipe.errors import HexpipeError
 from hexpipe.runtime.terrain import (
@@ -40,30 +40,34 @@ HELDOUT_SEED_OFFSET = 1_000_000
 # Bumped when what a part's rollouts record changes (a cache of another version is collected
 # again): terrains 2 = feature rows with the accelerometer and the heading-free quaternion;
 # course 4 = also each segment's heightfield on its own terrain's grid (float32) + the
-# scoring mask (clear of transitions, short of the finish line).
-DATA_VERSION = {"terrains": 2, "course": 4, "course-train": 4}
+# scoring mask (clear of transitions, short of the finish line); terrains 3, course 5 = also
+# the CPG's joint references at each row (`Episode.extra["targets"]`).
+DATA_VERSION = {"terrains": 3, "course": 5, "course-train": 5}
 
 
 @dataclass(frozen=True)
 class ClassifierConfig:
     terrains: tuple[str, ...] = TERRAINS  # the labels, in output order
-    episodes: int = bounded(16, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
-    heldout_episodes: int = bounded(6, ge=1, le=2000)  # held-out episodes per terrain (each physics)
-    nominal_episodes: int = bounded(8, ge=0, le=2000)  # extra training episodes, nominal physics
-    course_episodes: int = bounded(4, ge=0, le=1000)  # held-out course episodes (detection delay)
-    course_train_episodes: int = bounded(0, ge=0, le=1000)  # training course episodes (randomized)
+    episodes: int = bounded(24, ge=1, le=2000)  # training episodes per terrain (drivers take turns)
+    heldout_episodes: int = bounded(8, ge=1, le=2000)  # held-out episodes per terrain (each physics)
+    nominal_episodes: int = bounded(12, ge=0, le=2000)  # extra training episodes, nominal physics
+    course_episodes: int = bounded(10, ge=0, le=1000)  # held-out course episodes (detection delay)
+    course_train_episodes: int = bounded(40, ge=0, le=1000)  # training course episodes (randomized):
+    # what a real boundary looks like (blended ground, the drag ramp) and the course's own grass
     course: str = "course"  # the course spec (hexpipe.terrain.course): course[:SEQUENCE[:SEGMENT_M]]
     course_episode_s: float = bounded(0.0, ge=0, le=3600)  # 0: long enough for the whole course
     seed: int = bounded(0, ge=0, lt=2**31)
     episode_s: float = bounded(20.0, ge=2, le=600)  # [s] per episode
-    window: int = bounded(50, ge=4, le=500)  # rows = policy ticks (50 = one gait cycle at 60 cpm)
+    window: int = bounded(100, ge=4, le=500)  # rows = policy ticks (100 = two gait cycles at 60
+    # cpm; measured on one rollout set: 50 -> 100 rows lifted randomized held-out low / tall
+    # grass from 94 / 95 % to 96 / 98 %, the low <-> tall-grass confusion is per-window noise)
     stride: int = bounded(5, ge=1, le=500)  # training windows every `stride` ticks
     splice_ratio: float = bounded(0.5, ge=0, le=10)  # synthetic terrain changes per pure window
     splice_min_new_frac: float = bounded(0.4, gt=0, lt=1)  # new terrain share that flips the label
-    epochs: int = bounded(20, ge=1, le=1000)
+    epochs: int = bounded(40, ge=1, le=1000)
     batch_size: int = bounded(256, ge=1, le=65536)
     lr: float = bounded(2e-3, gt=0, le=1)
-    width: int = bounded(32, ge=4, le=512)  # conv channels
+    width: int = bounded(48, ge=4, le=512)  # conv channels
     demean: bool = True  # subtract each window's mean inside the graph
     dropout: float = bounded(0.3, ge=0, lt=1)
     torch_threads: int = bounded(1, ge=1, le=64)
@@ -131,9 +135,11 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                         if split == "train-nominal":  # nominal physics, still new heightfields
                             tseed = 100_000 + cfg.seed + k
                         bar.update(task, description=f"{split} {terrain} ({driver})")
+                        tg: list = []
                         feats, labels, fell = rollout(env, drivers[driver], seed, li,
-                                                      terrain_seed=tseed)
-                        out[split].append(Episode(terrain, driver, seed, feats, labels, fell))
+                                                      terrain_seed=tseed, targets=tg)
+                        out[split].append(Episode(terrain, driver, seed, feats, labels, fell,
+                                                  {"targets": np.asarray(tg, np.float32)}))
                         bar.advance(task)
                 finally:
                     env.close()
@@ -177,17 +183,19 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
             bar.update(task, description=f"{'train' if train else 'heldout'} course ({driver})")
             seed = cfg.seed + k + (4 * HELDOUT_SEED_OFFSET if train else 0)
             xs: list = []
+            tg: list = []
             feats, lab, fell = rollout(env, drivers[driver], seed, -1,
                                        terrain_seed=None if train
                                        else EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
-                                       label_fn=label_fn, positions=xs)
+                                       label_fn=label_fn, positions=xs, targets=tg)
             lay = env.unwrapped.robot.course
             # scored windows: clear of the transitions and short of the finish line (beyond it
             # the course eval stops; a robot walking on would fall off the heightfield's edge)
             clear = lay.clear_of_transitions(np.asarray(xs)) & (
                 np.asarray(xs) < lay.end_m[-1] - FINISH_MARGIN_M)
             out.append(Episode(cfg.course, driver, seed, feats, lab, fell,
-                               {"clear": clear.astype(np.int8)}))
+                               {"clear": clear.astype(np.int8),
+                                "targets": np.asarray(tg, np.float32)}))
             bar.advance(task)
     finally:
         env.close()
@@ -258,11 +266,15 @@ def _load_part(path: Path | None, key: dict, say) -> dict[str, list] | None:
             return None
         out: dict[str, list] = {name: [] for name in SPLITS}
         for k, e in enumerate(saved["episodes"]):
-            extra = {"clear": z[f"c{k}"]} if f"c{k}" in z.files else {}
+            extra = {name: z[f"{c}{k}"] for c, name in EXTRA_KEYS.items()
+                     if f"{c}{k}" in z.files}
             out[e["split"]].append(Episode(e["terrain"], e["driver"], e["seed"], z[f"f{k}"],
                                            z[f"l{k}"], e["fell"], extra))
     say(f"using the rollouts in {path}")
     return out
+
+
+EXTRA_KEYS = {"c": "clear", "q": "targets"}  # cache array prefix -> Episode.extra key
 
 
 def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
@@ -271,8 +283,9 @@ def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
         for e in episodes:
             k = len(eps)
             arrays[f"f{k}"], arrays[f"l{k}"] = e.features, e.labels
-            if "clear" in e.extra:
-                arrays[f"c{k}"] = e.extra["clear"]
+            for c, name in EXTRA_KEYS.items():
+                if name in e.extra:
+                    arrays[f"{c}{k}"] = e.extra[name]
             eps.append({"split": split, "terrain": e.terrain, "driver": e.driver,
                         "seed": e.seed, "fell": bool(e.fell)})
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -477,6 +490,28 @@ def heldout_scores(clf: TerrainClassifier, episodes: list, window: int) -> dict:
                           "ticks": len(e.features), "fell": e.fell} for e in episodes]}
 
 
+def training_windows(cfg: ClassifierConfig, train_eps: list, course_eps: list,
+                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """(x, y, real windows, synthetic ones): every label-pure window of the training episodes
+    (stride `cfg.stride`), the windows across the training courses' real boundaries
+    (`boundary_windows`), and `splice_ratio` x as many synthetic terrain changes."""
+    xs, ys = [], []
+    for ep in train_eps:
+        x, y = windows(ep.features, ep.labels, cfg.window, cfg.stride)
+        xs.append(x)
+        ys.append(y)
+    n_pure = sum(len(v) for v in ys)
+    for ep in course_eps:
+        x, y = boundary_windows(ep.features, ep.labels, cfg.window, cfg.stride,
+                                cfg.splice_min_new_frac)
+        xs.append(x)
+        ys.append(y)
+    xs_s, ys_s = spliced_windows(train_eps, cfg.window, int(cfg.splice_ratio * n_pure), rng,
+                                 cfg.splice_min_new_frac)
+    n_real = sum(len(v) for v in ys)
+    return (np.concatenate([*xs, xs_s]), np.concatenate([*ys, ys_s]), n_real, len(ys_s))
+
+
 def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
         data: Path | None = None) -> dict:
     from hexpipe.atomic import write_text_atomic
@@ -501,18 +536,9 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
     train_eps = splits["train"] + splits["train-nominal"] + splits["train-course"]
     held_eps, held_nom = splits["heldout"], splits["heldout-nominal"]
     t_collect = time.perf_counter() - t0
-    xs, ys = [], []
-    for ep in train_eps:
-        x, y = windows(ep.features, ep.labels, cfg.window, cfg.stride)
-        xs.append(x)
-        ys.append(y)
-    n_pure = sum(len(v) for v in ys)
-    xs_s, ys_s = spliced_windows(train_eps, cfg.window, int(cfg.splice_ratio * n_pure), rng,
-                                 cfg.splice_min_new_frac)
-    x = np.concatenate([*xs, xs_s])
-    y = np.concatenate([*ys, ys_s])
-    say(f"{len(train_eps)} training episodes -> {len(x) - len(xs_s)} windows + "
-        f"{len(xs_s)} synthetic terrain changes ({t_collect:.0f} s of collection)")
+    x, y, n_real, n_spliced = training_windows(cfg, train_eps, splits["train-course"], rng)
+    say(f"{len(train_eps)} training episodes -> {n_real} windows + {n_spliced} synthetic "
+        f"terrain changes ({t_collect:.0f} s of collection)")
     net, history = _train_net(cfg, x, y, rng, progress)
     meta = {"labels": list(terrains), "window": cfg.window, "n_features": N_FEATURES,
             "features": list(FEATURE_NAMES), "rate_hz": 1.0 / dt_s,
