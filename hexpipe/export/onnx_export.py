@@ -4,7 +4,7 @@
 metadata.py) and `<out_path>.json` (parity report + metadata) and returns the report. Parity is
 onnxruntime (through the robot's own `OnnxPolicy`) against SB3's `model.predict(...,
 deterministic=True)` in torch, on random observations and on rollout observations
-(observation_sources.py says which source was used); it must hold to `tol` (1e-5) or nothing
+(observation_sources.py says which source was used); it must hold to `tol` (PARITY_TOL, 5e-5) or nothing
 is written. Opset 13 because TensorRT 8.2 on JetPack 4.6 supports no newer one; the legacy
 TorchScript exporter (`dynamo=False`) because the dynamo exporter fails on the SB3 actor.
 """
@@ -39,7 +39,13 @@ from hexpipe.export.sb3_model import (
 from hexpipe.hashing import sha256_file
 
 OPSET = 13
-PARITY_TOL = 1e-5
+# onnxruntime vs torch on the same float32 actor: two GEMM implementations round differently,
+# and by CPU (torch picks AVX-512 kernels where it can). 1e-5 held on the machines of the first
+# sessions; on an AMD EPYC with AVX-512 the shipped rocky actor reached 1.51e-5 on env-rollout
+# observations (2026-12-19; random ones 6e-6). 5e-5 is still far below anything the robot can
+# act on: 5e-5 of the action moves the gait rate by 0.0025 % and the stride by 0.002 %, and a
+# servo step is 0.24 deg.
+PARITY_TOL = 5e-5
 Progress = Callable[[str], None]
 
 __all__ = ["OPSET", "PARITY_TOL", "export_onnx", "export_onnx_with_data", "load_sb3_model"]
@@ -49,7 +55,7 @@ def export_onnx(model_path: str | Path, out_path: str | Path, check_parity: bool
                 rollout_obs: RolloutObs = None, **kwargs: Any) -> dict:
     """Export MODEL to `out_path` (.onnx) and `<out_path>.json`; return the report dict.
 
-    kwargs: n_random (1000), n_rollout (1000), terrain (None), seed (0), tol (1e-5),
+    kwargs: n_random (1000), n_rollout (1000), terrain (None), seed (0), tol (5e-5),
     progress (callable(str) for status lines).
     """
     report, _, _ = export_onnx_with_data(model_path, out_path, check_parity, rollout_obs,

@@ -8,7 +8,7 @@ Jetson itself (JetPack 4.6: TensorRT 8.2, ONNX opset <= 13). The bundle is self-
       build_engine.sh       trtexec build (+ --fp16 if asked), then runs verify_engine.py
       verify_engine.py      parity check of the engine (hexpipe/runtime/trt_verify.py, numpy only)
       parity_inputs.npy     (N, 46) float32 observations
-      parity_outputs.npy    (N, 2) float32 reference actions (onnxruntime == torch within 1e-5)
+      parity_outputs.npy    (N, 2) float32 reference actions (onnxruntime == torch within PARITY_TOL)
       trtexec_inputs/obs_NNN.bin   the first inputs as raw float32 for trtexec --loadInputs
       README.txt            how to run it
 """
