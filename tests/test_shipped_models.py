@@ -17,12 +17,14 @@ STABILITY = acceptance.STABILITY
 # one retrained under today's configs/shipped.yaml was not better (docs/method.md "The shipped
 # models"): none this round, all three are retrained.
 KEPT_PREVIOUS: set[str] = set()
+# The action filter the policies ship with (docs/method.md "Action filter").
+SHIPPED_FILTER_ALPHA = 0.2
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
-    "low-grass": {"stability no worse than open-loop", "time from standstill within the paper's"},
-    "rocky": {"speed within 0.005 of v_tar", "stability no worse than open-loop",
-              "time from standstill within the paper's"},
-    "tall-grass": {"stability no worse than open-loop"},
+    "low-grass": {"time from standstill within the paper's"},
+    "rocky": {"speed within 0.005 of v_tar", "time from standstill within the paper's"},
+    # every issue-11 target met; its reward is 0.3 % below the open loop's (hexpipe's own check)
+    "tall-grass": {"reward above open-loop"},
 }
 
 
@@ -60,6 +62,15 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert env["reward"] == {**env["reward"], **shipped["env"]["reward"]}
         assert env["standing_start_prob"] == shipped["env"]["standing_start_prob"]
         assert cfg["steps"] == shipped["steps"]
+    # Trained without the action filter, shipped with it (scripts/set_action_filter.py): the
+    # model's env, every metric file and the ONNX contract carry the shipped value.
+    ship = cfg["shipping"]
+    assert ship["trained_filter_alpha"] == 1.0 and ship["filter_alpha"] == SHIPPED_FILTER_ALPHA
+    assert env["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
+    from hexpipe.runtime.policy import OnnxPolicy
+
+    spec = OnnxPolicy(folder / "policy.onnx").metadata["hexpipe.policy_spec"]
+    assert spec["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
     walk, ol = _load(terrain)
     stand, ol_stand = _load(terrain, "standing_")
     for m, start in ((walk, "walking"), (ol, "walking"), (stand, "standing"),
@@ -74,6 +85,7 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert m["config"]["reward"] == {"speed_window_s": 0.0, "lambda_action_rate": 0.0,
                                          "speed_scale_mps": 1.0, **env["reward"]}
         assert m["config"]["randomization"]["enabled"] is False
+        assert m["config"]["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
         assert [e["terrain_seed"] for e in m["per_episode"]] == \
             [e["terrain_seed"] for e in walk["per_episode"]]
 
