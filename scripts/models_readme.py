@@ -30,6 +30,30 @@ PAPER_LATERAL_M = acceptance.PAPER_LATERAL_M
 PAPER_TIME_TO_TARGET_S = acceptance.PAPER_TIME_TO_TARGET_S
 
 
+def shipping_lines(cfg: dict) -> list[str]:
+    """What was set on the model after training (scripts/set_action_filter.py)."""
+    ship = cfg.get("shipping")
+    if not ship:
+        return []
+    return [f"- shipped with action filter alpha {ship['filter_alpha']} (trained with "
+            f"{ship['trained_filter_alpha']}; `scripts/set_action_filter.py`, docs/method.md "
+            "\"Action filter\")"]
+
+
+def wall_from_evaluations(model: Path) -> str:
+    """The training wall time from the model's evaluations.csv (its last eval row)."""
+    import csv
+
+    path = model / "evaluations.csv"
+    rows = list(csv.DictReader(path.open())) if path.is_file() else []
+    if not rows:
+        return "- wall time: see the run's summary.json"
+    last = rows[-1]
+    return (f"- wall time on 2 cores: {float(last['wall_s']) / 60:.0f} min to "
+            f"{int(last['env_steps'])} env steps (evaluations.csv; the 2 cores were shared with "
+            "other training runs)")
+
+
 def load_json(path: Path) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
@@ -113,9 +137,10 @@ def main() -> None:
                 f"{lam.get('speed_window_s', 0.0)} s, lambda_action_rate "
                 f"{lam.get('lambda_action_rate', 0.0)}, standing starts "
                 f"{env.get('standing_start_prob', 0.0)})",
+                *shipping_lines(cfg),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
-                "- wall time: see the run's summary.json", "",
+                wall_from_evaluations(model), "",
                 "| metric | policy | open-loop CPG |", "|---|---|---|"]
         for key, label, pattern in ROWS:
             out.append(f"| {label} | {fmt(pol.get(key), pattern)} | {fmt(ol.get(key), pattern)} |")
