@@ -13,7 +13,8 @@ first snapshot that meets the whole acceptance of issue 11 (hexpipe.analysis.acc
 held-out seeds x 20 s, nominal physics, robot sensing, walking and standing starts, against the
 open-loop CPG on the same seeds), with the run's wall-clock at that step (evaluations.csv).
 Run: .venv/bin/python benchmarks/bench_train.py [--steps 1500] [--threads 1] [--runs runs/*]
-     [--acceptance-episodes 10] [--ship-filter-alpha 0.2] [--no-throughput] [--out F.json]
+     [--acceptance-episodes 10] [--snapshot-every 10000] [--ship-filter-alpha 0.2]
+     [--no-throughput] [--out F.json]
 """
 
 from __future__ import annotations
@@ -68,10 +69,11 @@ def _wall_at(run: Path, steps: int) -> float | None:
 
 
 def acceptance_curve(run: Path, episodes: int, scratch: Path,
-                     ship_filter_alpha: float | None = None) -> dict | None:
+                     ship_filter_alpha: float | None = None, every: int = 1) -> dict | None:
     """Each snapshot of `run` against issue 11's acceptance; None without snapshots.
     `ship_filter_alpha`: the action filter set on each snapshot as when shipping a model
-    (scripts/set_action_filter.py), None: the run's own."""
+    (scripts/set_action_filter.py), None: the run's own. `every`: score only snapshots whose
+    step count is a multiple of it (the last one always)."""
     import yaml
 
     from hexpipe.analysis.acceptance import missed
@@ -80,6 +82,7 @@ def acceptance_curve(run: Path, episodes: int, scratch: Path,
                    key=lambda p: int(p.stem.split("_")[1]))
     if not snaps:
         return None
+    snaps = [p for p in snaps if int(p.stem.split("_")[1]) % every == 0 or p == snaps[-1]]
     config = run / "config.yaml"
     cfg = yaml.safe_load(config.read_text())
     terrain = cfg["terrain"]
@@ -122,6 +125,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--acceptance-episodes", type=int, default=10)
     parser.add_argument("--no-throughput", action="store_true")
+    parser.add_argument("--snapshot-every", type=int, default=1,
+                        help="score only snapshots at multiples of this many steps")
     parser.add_argument("--ship-filter-alpha", type=float, default=None,
                         help="action filter set on each snapshot, as when shipping a model")
     args = parser.parse_args()
@@ -156,7 +161,7 @@ def main() -> None:
 
             with tempfile.TemporaryDirectory(prefix="bench-train-") as tmp:
                 curve = acceptance_curve(Path(run), args.acceptance_episodes, Path(tmp),
-                                         args.ship_filter_alpha)
+                                         args.ship_filter_alpha, args.snapshot_every)
             if curve is not None:
                 row["acceptance"] = curve
                 hit = curve["first_all_met"]

@@ -19,6 +19,10 @@ printf '%s\n' "sac 0" "sac 1" "crossq 0" "crossq 1" | xargs -P "${JOBS:-4}" -L 1
     "$BIN/hexpipe" train --terrain rocky --algo "$0" --seed "$1" --config configs/algo_study.yaml \
       --out "runs/$name" --no-progress > "runs/$name.log" 2>&1
   fi'
-MUJOCO_GL=egl "$BIN/python" benchmarks/bench_train.py --no-throughput --ship-filter-alpha 0.2 \
-  --runs runs/rocky-sac-study-s0 runs/rocky-sac-study-s1 runs/rocky-crossq-study-s0 \
-  runs/rocky-crossq-study-s1 --out runs/algo_study.json
+# one scoring process per algorithm (the two cores), every 10 000 steps
+for algo in sac crossq; do
+  MUJOCO_GL=egl "$BIN/python" benchmarks/bench_train.py --no-throughput --ship-filter-alpha 0.2 \
+    --snapshot-every "${EVERY:-10000}" --runs "runs/rocky-$algo-study-s0" "runs/rocky-$algo-study-s1" \
+    --out "runs/algo_study_$algo.json" &
+done
+wait
