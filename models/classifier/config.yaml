@@ -7,19 +7,19 @@ classifier:
   heldout_episodes: 8
   nominal_episodes: 12
   course_episodes: 10
-  course_train_episodes: 0
+  course_train_episodes: 40
   course: course
   course_episode_s: 0.0
   seed: 0
   episode_s: 20.0
-  window: 50
+  window: 100
   stride: 5
   splice_ratio: 0.5
   splice_min_new_frac: 0.4
-  epochs: 20
+  epochs: 40
   batch_size: 256
   lr: 0.002
-  width: 32
+  width: 48
   demean: true
   dropout: 0.3
   torch_threads: 1
@@ -31,7 +31,7 @@ metadata:
   - low-grass
   - rocky
   - tall-grass
-  window: 50
+  window: 100
   n_features: 53
   features:
   - obs.quat_wxyz.w
@@ -88,8 +88,8 @@ metadata:
   - imu.accel.y
   - imu.accel.z
   rate_hz: 50.0
-  window_s: 1.0
-  hysteresis: 5
+  window_s: 2.0
+  hysteresis: 12
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order
