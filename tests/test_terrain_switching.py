@@ -201,8 +201,11 @@ def test_run_switched_records_terrain_channel(tmp_path):
     from mcap.reader import make_reader
 
     rec = tmp_path / "run.mcap"
+    clf = TerrainClassifier(SHIPPED)
+    # long enough for the window to fill (window ticks at 50 Hz) and for 0.5 s of decisions
+    duration_s = clf.window / 50.0 + 0.5
     res = _cli("run", "--policies", str(MODELS), "--classifier", str(SHIPPED), "--terrain",
-               "rocky", "--fast", "--duration", "1.5", "--record", str(rec))
+               "rocky", "--fast", "--duration", f"{duration_s:g}", "--record", str(rec))
     assert res.exit_code == 0, res.output
     assert "terrain switching:" in res.output
     msgs, schema = [], None
@@ -210,8 +213,7 @@ def test_run_switched_records_terrain_channel(tmp_path):
         for sch, _chan, msg in make_reader(f).iter_messages(topics=["/hexpipe/terrain"]):
             schema = json.loads(sch.data)
             msgs.append(json.loads(msg.data))
-    clf = TerrainClassifier(SHIPPED)
-    assert len(msgs) >= 75
+    assert len(msgs) >= clf.window + 20
     assert schema["title"] == "/hexpipe/terrain" and "active_policy" in schema["properties"]
     for m in msgs:
         jsonschema.validate(m, schema)
