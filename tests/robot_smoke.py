@@ -7,6 +7,7 @@ real stage, recording included. Prints one JSON line with what it saw.
 Usage: python robot_smoke.py OUT_DIR [POLICY.onnx]   (no policy: the CPG open loop)
 """
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ from hexpipe.runtime.config import HiwonderConfig, RunConfig
 from hexpipe.runtime.emulators.fake_mpu6050 import FakeMPU6050
 from hexpipe.runtime.emulators.servo_bus_emulator import ServoBusEmulator
 from hexpipe.runtime.hiwonder import backend as hiwonder_backend
+from hexpipe.runtime.safety import SafetyConfig
 from hexpipe.stages.run import run
 
 out = Path(sys.argv[1])
@@ -29,7 +31,13 @@ def open_with_fake_imu(serial_port, i2c_bus=1, calibration_path=None, **kwargs):
 
 hiwonder_backend.open_hiwonder = open_with_fake_imu
 with ServoBusEmulator(n=18) as emu:
+    # The emulator is a Python thread answering on a pty: on a shared 2-core machine it runs
+    # slower than the 115200-baud wire the run's readback-aware timeout is sized for (oldest
+    # joint 0.27 s against the 0.26 s limit, 2026-12-19). This smoke test checks that the
+    # runtime drives a robot without the heavy packages; the bus timing has its own tests
+    # (test_one_robot, test_runtime) and benchmark (bench_servo_bus).
     cfg = RunConfig(backend="hiwonder", open_loop=policy is None, policy=policy, duration_s=2.0,
+                    safety=dataclasses.replace(SafetyConfig(), stale_timeout_s=0.5),
                     record=str(out / "robot.mcap"),
                     hiwonder=HiwonderConfig(serial_port=emu.port, i2c_bus=1))
     summary = run(cfg, progress=False)
