@@ -504,3 +504,33 @@ def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path
     assert "| switched (classifier) | 90.0 | -10.0% |" in md
     assert "| single: low-grass policy | 900 / 30.0 / 0.100 (0) | not reached |" in md
     assert md.count("/ 30.0 /") == 3  # the open loop has no per-segment row
+
+
+@pytest.mark.skipif(not (MODELS / "rocky" / "policy.onnx").is_file(), reason="no shipped policy")
+def test_classifier_rollouts_drive_the_policies_in_their_own_env(tmp_path):
+    """`train-classifier` collects with the drivers' env (their action filter, attitude input,
+    gait), the one `hexpipe eval --policies` simulates them in, not a default env; the cache key
+    changes with the drivers' files."""
+    from hexpipe.classify.dataset import env_config
+    from hexpipe.classify.train import ClassifierConfig, _drivers, drivers_key
+    from hexpipe.runtime.policy import OnnxPolicy
+    from hexpipe.sim.env import resolve_config
+    from hexpipe.stages.switching import open_switching
+
+    cfg = ClassifierConfig(policies_dir=str(MODELS))
+    drivers, base = _drivers(cfg, say=lambda _: None)
+    assert set(drivers) == {"open-loop", *(f"policy:{t}" for t in LABELS)}
+    got = resolve_config(env_config("rocky", 5.0, "robot", True, base))
+    _, spec, _ = open_switching(MODELS, SHIPPED) if SHIPPED.is_file() else (None, None, None)
+    own = OnnxPolicy(MODELS / "rocky" / "policy.onnx").spec
+    assert got.action_mapping.filter_alpha == own.action_mapping.filter_alpha
+    assert got.cpg.rate_cpm == own.cpg["rate_cpm"]
+    if spec is not None:
+        assert got.sensors.attitude_obs == spec.sensors.attitude_obs
+    # the collection's own settings still win: the robot's sensing, randomized physics
+    assert got.sensors.preset == "robot" and got.sensors.bus == "lx115200"
+    assert got.randomization.enabled and got.terrain == "rocky" and got.episode_s == 5.0
+    # no drivers: the default env (the open-loop CPG alone)
+    only_ol, empty = _drivers(ClassifierConfig(policies_dir=str(tmp_path)), say=lambda _: None)
+    assert list(only_ol) == ["open-loop"] and empty == {}
+    assert drivers_key(ClassifierConfig(policies_dir=str(tmp_path))) != drivers_key(cfg)

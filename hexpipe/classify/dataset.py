@@ -34,11 +34,16 @@ class Episode:
 
 
 def env_config(terrain: str, episode_s: float, sensors: str = "robot",
-               randomization: bool = True) -> dict:
-    """The env settings data collection uses (randomized physics, the robot's sensing)."""
-    return {"terrain": terrain, "episode_s": float(episode_s),
-            "randomization": {"enabled": bool(randomization)},
-            "sensors": {"preset": sensors, "bus": "lx115200", "lin_vel_source": "estimated"}}
+               randomization: bool = True, base: dict | None = None) -> dict:
+    """The env settings data collection uses: `base` (the drivers' env,
+    `runtime.policy_set.base_env`: their action filter, attitude input, CPG and periods) on
+    `terrain` with randomized (or nominal) physics and the robot's sensing."""
+    from hexpipe.config import merge
+
+    return merge(dict(base or {}), {
+        "terrain": terrain, "episode_s": float(episode_s),
+        "randomization": {"enabled": bool(randomization)},
+        "sensors": {"preset": sensors, "bus": "lx115200", "lin_vel_source": "estimated"}})
 
 
 def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None = None,

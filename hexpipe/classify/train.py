@@ -41,8 +41,10 @@ HELDOUT_SEED_OFFSET = 1_000_000
 # again): terrains 2 = feature rows with the accelerometer and the heading-free quaternion;
 # course 4 = also each segment's heightfield on its own terrain's grid (float32) + the
 # scoring mask (clear of transitions, short of the finish line); terrains 3, course 5 = also
-# the CPG's joint references at each row (`Episode.extra["targets"]`).
-DATA_VERSION = {"terrains": 3, "course": 5, "course-train": 5}
+# the CPG's joint references at each row (`Episode.extra["targets"]`); terrains 4, course 6 =
+# the drivers run in their own env (action filter, attitude input: `_drivers`), and the key
+# holds their file hashes.
+DATA_VERSION = {"terrains": 4, "course": 6, "course-train": 6}
 
 
 @dataclass(frozen=True)
@@ -78,17 +80,33 @@ class ClassifierConfig:
     policies_dir: str = "models"  # drivers: <dir>/<terrain>/policy.onnx (+ the open-loop CPG)
 
 
-def _drivers(cfg: ClassifierConfig, say) -> dict:
+def _drivers(cfg: ClassifierConfig, say) -> tuple[dict, dict]:
+    """({name: driver}, env): the open-loop CPG and each terrain's policy in policies_dir, and
+    the env that runs them as the robot will (`runtime.policy_set`: their action filter and
+    shared attitude input, the settings `hexpipe eval --policies` uses too)."""
     from hexpipe.runtime.policy import OnnxPolicy
+    from hexpipe.runtime.policy_set import base_env, shared_observation
 
-    drivers: dict = {"open-loop": None}
+    found: dict = {}
     for t in cfg.terrains:
         path = Path(cfg.policies_dir) / t / "policy.onnx"
         if path.is_file():
-            drivers[f"policy:{t}"] = OnnxPolicy(path)
+            found[t] = OnnxPolicy(path)
         else:
             say(f"note: {path} not found; not used as a driver")
-    return drivers
+    policies, spec = shared_observation(found) if found else ({}, None)
+    drivers: dict = {"open-loop": None, **{f"policy:{t}": p for t, p in policies.items()}}
+    return drivers, base_env(policies, spec)
+
+
+def drivers_key(cfg: ClassifierConfig) -> dict:
+    """What the rollouts depend on besides the config: each driver's file hash and the env
+    they run in (a cache of other drivers is collected again)."""
+    from hexpipe.hashing import sha256_file
+
+    hashes = {t: sha256_file(Path(cfg.policies_dir) / t / "policy.onnx")
+              for t in cfg.terrains if (Path(cfg.policies_dir) / t / "policy.onnx").is_file()}
+    return {"policies_sha256": hashes}
 
 
 SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal", "heldout-course",
@@ -106,7 +124,7 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
     from hexpipe.sim.env import HexapodCPGEnv
     from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
-    drivers = _drivers(cfg, say)
+    drivers, base = _drivers(cfg, say)
     names = list(drivers)
     plan = [("train", cfg.episodes, True, 0),
             ("train-nominal", cfg.nominal_episodes, False, 2 * HELDOUT_SEED_OFFSET),
@@ -125,7 +143,7 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                 if n == 0:
                     continue
                 env = HexapodCPGEnv(config=env_config(terrain, cfg.episode_s, cfg.sensors,
-                                                      randomized))
+                                                      randomized, base))
                 try:
                     for k in range(n):
                         driver = names[k % len(names)]
@@ -144,14 +162,15 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                 finally:
                     env.close()
         if n_course:
-            _collect_course(cfg, drivers, names, out["heldout-course"], bar, task)
+            _collect_course(cfg, drivers, names, out["heldout-course"], bar, task, base=base)
         if n_course_train:
-            _collect_course(cfg, drivers, names, out["train-course"], bar, task, train=True)
+            _collect_course(cfg, drivers, names, out["train-course"], bar, task, train=True,
+                            base=base)
     return out
 
 
 def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list, bar,
-                    task, train: bool = False) -> None:
+                    task, train: bool = False, base: dict | None = None) -> None:
     """Held-out course episodes (nominal physics, the eval's terrain seeds), labelled per step
     by the terrain under the torso (`info["terrain_label"]`)."""
     from hexpipe.analysis.course import FINISH_MARGIN_M
@@ -175,7 +194,7 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
                                f"the classifier's labels {labels}")
         return labels.index(name)
 
-    env = HexapodCPGEnv(config=env_config(cfg.course, episode_s, cfg.sensors, train))
+    env = HexapodCPGEnv(config=env_config(cfg.course, episode_s, cfg.sensors, train, base))
     n = cfg.course_train_episodes if train else cfg.course_episodes
     try:
         for k in range(n):
@@ -243,7 +262,7 @@ def load_or_collect(cfg: ClassifierConfig, data: Path | None, progress: bool, sa
         path = None if data is None else (Path(data) if part == "terrains" else
                                           Path(data).with_suffix(f".{part}.npz"))
         key = {**{k: v for k, v in to_dict(cfg).items() if k in keys},
-               "data_version": DATA_VERSION[part]}
+               "data_version": DATA_VERSION[part], **drivers_key(cfg)}
         got = _load_part(path, key, say)
         if got is None:
             got = collect(cfg, progress, say, parts=(part,))
@@ -611,6 +630,7 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
         "collect_s": t_collect, "total_s": time.perf_counter() - t0,
         "drivers": sorted({e.driver for e in train_eps}),
         "policy_commit_note": "drivers are the policies in policies_dir at training time",
+        **drivers_key(cfg),
     }
     write_text_atomic(out / "metrics.json", jsonio.dumps(metrics, indent=2, default=float))
     dump_yaml({"classifier": to_dict(cfg), "metadata": meta}, out / "config.yaml")

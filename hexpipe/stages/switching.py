@@ -46,6 +46,7 @@ def open_switching(policies_dir: str | Path, classifier_path: str | Path,
                    hysteresis: int | None = None, blend_ticks: int = 10, phase=None,
                    initial: str | None = None, oracle: bool = False):
     """`oracle`: the classifier's labels, but ground truth decides (`OracleClassifier`)."""
+    from hexpipe.runtime.policy_set import shared_observation
     from hexpipe.runtime.terrain import PolicySwitcher, TerrainClassifier, load_policy_set
 
     clf = TerrainClassifier(classifier_path)
@@ -53,7 +54,7 @@ def open_switching(policies_dir: str | Path, classifier_path: str | Path,
         clf = OracleClassifier(clf.labels, clf.rate_hz, clf.n_features)
         hysteresis = 1
     policies = load_policy_set(policies_dir, clf.labels)
-    policies, spec = _one_observation(policies)
+    policies, spec = shared_observation(policies)
     rate_hz = 1.0 / spec.control.policy_dt_s
     if abs(rate_hz - clf.rate_hz) > 1e-6:
         raise HexpipeError(f"classifier {classifier_path} runs at {clf.rate_hz:g} Hz but the "
@@ -67,47 +68,3 @@ def open_switching(policies_dir: str | Path, classifier_path: str | Path,
             "hexpipe.switching": {"hysteresis": hyst, "blend_ticks": blend_ticks,
                                   "initial": switcher.logic.initial, "oracle": bool(oracle)}}
     return switcher, spec, meta
-
-
-class _HeadingFreeView:
-    """A heading-free policy behind a pipeline that observes the full attitude: its quaternion
-    slot gets the yaw removed, exactly what its own pipeline would have given (the swing is
-    quadratic in q, so the sign canonicalisation does not matter)."""
-
-    def __init__(self, policy) -> None:
-        self._policy = policy
-
-    def __getattr__(self, name):  # path, metadata, spec, ... of the wrapped policy
-        return getattr(self._policy, name)
-
-    def __call__(self, obs):
-        import numpy as np
-
-        from hexpipe.control.quaternion import remove_yaw
-
-        obs = np.array(obs, dtype=np.float32)
-        obs[0:4] = remove_yaw(obs[0:4].astype(np.float64))
-        return self._policy(obs)
-
-
-def _one_observation(policies: dict):
-    """The one observation the switched set shares, and the policies behind it. Policies may
-    differ in their attitude input (`sensors.attitude_obs`: the shipped rocky policy observes
-    the filter's full quaternion, the grass ones the heading-free part): the shared pipeline
-    then observes the full quaternion and each heading-free policy gets its view of it."""
-    from dataclasses import replace
-
-    specs = {lab: p.spec for lab, p in policies.items()}
-    modes = {s.sensors.attitude_obs for s in specs.values()}
-    spec = next(iter(specs.values()))
-    if len(modes) == 1:
-        return policies, spec
-    # heading_relative (the bias-corrected filter, yaw from the walk's start) when any policy
-    # observes it: the heading-free views remove its yaw, full-quaternion policies get the
-    # same filter on a bias-corrected gyro
-    shared = "heading_relative" if "heading_relative" in modes else "quat"
-    if shared == "heading_relative":
-        spec = next(s for s in specs.values() if s.sensors.attitude_obs == shared)
-    spec = replace(spec, sensors=replace(spec.sensors, attitude_obs=shared))
-    return ({lab: (_HeadingFreeView(p) if specs[lab].sensors.attitude_obs == "heading_free"
-                   else p) for lab, p in policies.items()}, spec)

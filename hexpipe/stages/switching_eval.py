@@ -26,6 +26,7 @@ import numpy as np
 
 from hexpipe import jsonio
 from hexpipe.errors import HexpipeError
+from hexpipe.runtime.policy_set import base_env as policy_set_env
 from hexpipe.stages.eval_env import eval_env_config, make_out_dir
 
 COLORS = {"low-grass": "tab:green", "rocky": "tab:brown", "tall-grass": "tab:olive"}
@@ -252,9 +253,7 @@ def run_course(terrain: str, policies_dir: Path, classifier: Path, episodes: int
     reward = reward_of_config(config)
     switcher, spec, meta = open_switching(policies_dir, classifier, hysteresis, oracle=oracle)
     labels = list(switcher.labels)
-    first = next(iter(meta["hexpipe.policies"].values()))
-    base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
-    base_env = _shared_attitude(base_env, spec)
+    base_env = policy_set_env(switcher.policies, spec)
     ce = prepare(terrain, base_env, "cpg", episode_s, out, params, sensors, reward)
     source = SwitchedSource(switcher, ce.env)
     dt_s = ce.env_cfg.control.policy_dt_s
@@ -328,10 +327,7 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
 
         fixed = load_params(params)
     terrain = resolve_name(terrain)
-    first = next(iter(meta["hexpipe.policies"].values()))
-    base_env = dict((first["metadata"].get("hexpipe.config") or {}).get("resolved_env") or {})
-    base_env = _shared_attitude(base_env, spec)
-    base_env.pop("terrain", None)
+    base_env = policy_set_env(switcher.policies, spec)
     if reward is not None:
         base_env.update(reward)
     env_cfg = eval_env_config(base_env, terrain, episode_s,
@@ -372,12 +368,3 @@ def run_single(terrain: str, policies_dir: Path, classifier: Path, episodes: int
                         f"{terrain}: paths coloured by the active policy ({episodes} seeds)",
                         heightmap=None if hm is None else (hm[0], hm[1]), boundaries_x=bx)
     return metrics
-
-
-def _shared_attitude(base_env: dict, spec) -> dict:
-    """The env observes what the switched set shares (`open_switching`'s spec): with mixed
-    attitude inputs the full quaternion, each heading-free policy seeing its own view."""
-    sensors = dict(base_env.get("sensors") or {})
-    sensors["attitude_obs"] = spec.sensors.attitude_obs
-    sensors["gyro_bias_samples"] = spec.sensors.gyro_bias_samples
-    return {**base_env, "sensors": sensors}
