@@ -150,6 +150,11 @@ def main() -> None:
                        f"{fmt(pol_st.get(key), '{:.2f}')} ({pol_st.get(key + '_n', pol_st['episodes'])}"
                        f"/{pol_st['episodes']}) | {fmt(ol_st.get(key), '{:.2f}')} "
                        f"({ol_st.get(key + '_n', ol_st.get('episodes'))}/{ol_st.get('episodes')}) |")
+            first = "time_to_reach_target_speed_s"
+            if first in pol_st:
+                out.append("| time to first reach 90 % of v_tar, from standstill [s] (the paper's "
+                           f"reading of Fig. 15) | {fmt(pol_st.get(first), '{:.2f}')} | "
+                           f"{fmt(ol_st.get(first), '{:.2f}')} |")
         stable = all(pol[k] <= ol[k] for k in STABILITY)
         ttt = pol_st.get(key)
         reached_all = pol_st and pol_st.get(key + "_n", pol_st["episodes"]) == pol_st["episodes"]

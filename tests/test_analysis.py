@@ -95,17 +95,32 @@ def test_time_to_target_on_a_ramp():
     raw = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel), v_tar_mps=0.1,
                              settle_speed_window_s=0.0)
     assert raw["time_to_target_speed_s"] == pytest.approx(0.9, abs=0.011)
+    assert raw["time_to_reach_target_speed_s"] == pytest.approx(0.9, abs=0.011)
     assert m["mean_forward_speed"] == pytest.approx(np.mean(v))
     # Passing through the band is not reaching the target: it must stay (settle_hold_s).
     over = vel.copy()
     over[:, 0] = np.clip(0.1 * t, 0.0, 0.2)
-    assert trajectory_metrics(_still(len(t), lin_vel_world_mps=over),
-                              v_tar_mps=0.1)["time_to_target_speed_s"] is None
+    through = trajectory_metrics(_still(len(t), lin_vel_world_mps=over), v_tar_mps=0.1)
+    assert through["time_to_target_speed_s"] is None
+    # ... while the paper's reading (first reach, then oscillate near it) counts the crossing
+    # (the centred mean of a ramp that keeps rising is the ramp: 0.09 m/s at 0.9 s)
+    assert through["time_to_reach_target_speed_s"] == pytest.approx(0.9, abs=0.011)
     back = vel.copy()
     back[:, 0] = np.where(t < 3.0, np.clip(0.1 * t, 0.0, 0.2), 0.1)  # overshoot, then settle
     assert trajectory_metrics(_still(len(t), lin_vel_world_mps=back), v_tar_mps=0.1)[
         "time_to_target_speed_s"] == pytest.approx(3.4, abs=0.011)  # 1 s centred mean: the
     # 0.2 m/s part is under a tenth of the window from t = 3 + 0.5 - 0.1
+    # Entering the band in the last samples is not a settle: the hold must fit in the episode
+    # (it used to read as settled at t_end, the "19.9 s" of the 2026-12-19 standing evals).
+    late = vel.copy()
+    late[:, 0] = np.where(t < 5.5, 0.05, 0.1)
+    assert trajectory_metrics(_still(len(t), lin_vel_world_mps=late), v_tar_mps=0.1,
+                              settle_speed_window_s=0.0)["time_to_target_speed_s"] is None
+    early = late.copy()
+    early[:, 0] = np.where(t < 4.9, 0.05, 0.1)  # in the band for the last 1.1 s: settled
+    assert trajectory_metrics(_still(len(t), lin_vel_world_mps=early), v_tar_mps=0.1,
+                              settle_speed_window_s=0.0)["time_to_target_speed_s"] == (
+        pytest.approx(4.9, abs=0.011))
     # Never reaching the target gives None, not a number.
     m2 = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel * 0.1), v_tar_mps=0.1)
     assert m2["time_to_target_speed_s"] is None and m2["speed_rms_error"] is None

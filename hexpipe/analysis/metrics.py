@@ -16,8 +16,13 @@ log has no position, a policy-less replay no reward) is None (JSON null), never 
 |                         |         | robot stands still) to the first time the forward speed,   |
 |                         |         | averaged over a centred settle_speed_window_s (1 s, one    |
 |                         |         | nominal gait period), is within 10 % of v_tar and stays    |
-|                         |         | there for settle_hold_s (1 s, or to the end); None: never  |
+|                         |         | there for settle_hold_s (1 s, inside the episode); None:   |
+|                         |         | never                                                      |
 |                         |         | (paper Fig. 15)                                            |
+| time_to_reach_target_speed_s | s  | from t[0] to the first time that 1 s mean speed reaches    |
+|                         |         | 90 % of v_tar, whatever follows: the paper's own reading   |
+|                         |         | ("needs 1.2 s to accelerate to the target speed ... then   |
+|                         |         | oscillate near the target speed"); None: never             |
 | vertical_accel_std      | m/s^2   | std of world-z acceleration (gravity removed), low-passed  |
 | exceedances_per_10s     | 1/10 s  | number of events (rising edges) where abs(vertical accel) |
 |                         |         | goes above accel_threshold_mps2, per 10 s of duration      |
@@ -75,6 +80,7 @@ METRIC_NAMES: tuple[str, ...] = (
     "speed_error",
     "speed_rms_error",
     "time_to_target_speed_s",
+    "time_to_reach_target_speed_s",
     "vertical_accel_std",
     "exceedances_per_10s",
     "roll_angular_accel_std",
@@ -92,6 +98,7 @@ METRIC_NAMES: tuple[str, ...] = (
 METRIC_UNITS: dict[str, str] = {
     "duration_s": "s", "mean_episode_reward": "-", "mean_forward_speed": "m/s",
     "speed_error": "m/s", "speed_rms_error": "m/s", "time_to_target_speed_s": "s",
+    "time_to_reach_target_speed_s": "s",
     "vertical_accel_std": "m/s^2", "exceedances_per_10s": "1/10s",
     "roll_angular_accel_std": "rad/s^2", "pitch_angular_accel_std": "rad/s^2",
     "roll_rms_rad": "rad", "pitch_rms_rad": "rad", "max_lateral_deviation_m": "m",
@@ -218,6 +225,9 @@ def trajectory_metrics(
         settled = settle_index(t, settle_speed, v_tar_mps, 0.1, settle_hold_s)
         if settled is not None:
             m["time_to_target_speed_s"] = float(t[settled] - t[0])
+        first = np.flatnonzero(settle_speed >= 0.9 * v_tar_mps)
+        if len(first):
+            m["time_to_reach_target_speed_s"] = float(t[first[0]] - t[0])
 
     acc_z = sig["vertical_accel_mps2"]
     if acc_z is not None:
@@ -248,17 +258,18 @@ def trajectory_metrics(
 
 def settle_index(t: np.ndarray, speed: np.ndarray, target: float, tol: float,
                  hold_s: float) -> int | None:
-    """First index from which `speed` stays within tol * |target| of target for hold_s (or
-    to the end of the signal, if that comes first and the signal ends inside); None if never."""
+    """First index from which `speed` stays within tol * |target| of target for hold_s; None if
+    never. The hold must fit in the signal: an entry into the band less than hold_s before the
+    end is not a settle (it used to count, so an episode that only brushed the band in its last
+    samples read as settled at t_end)."""
     inside = np.abs(speed - target) <= tol * abs(target)
-    # exits[i]: index of the first sample at or after i that is outside (len if none)
+    # nxt[i]: index of the first sample at or after i that is outside (n if none)
     n = len(inside)
     nxt = np.full(n + 1, n)
     for i in range(n - 1, -1, -1):
         nxt[i] = nxt[i + 1] if inside[i] else i
     for i in np.flatnonzero(inside):
-        end = nxt[i]
-        if end == n or t[end - 1] - t[i] >= hold_s:
+        if t[nxt[i] - 1] - t[i] >= hold_s - 1e-9:
             return int(i)
     return None
 
