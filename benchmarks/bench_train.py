@@ -87,9 +87,9 @@ def acceptance_curve(run: Path, episodes: int, scratch: Path,
     cfg = yaml.safe_load(config.read_text())
     terrain = cfg["terrain"]
     if ship_filter_alpha is not None:
-        env = cfg["resolved_env"]
-        env["action_mapping"] = {**(env.get("action_mapping") or {}),
-                                 "filter_alpha": float(ship_filter_alpha)}
+        from hexpipe.control.action_mapping import with_filter_alpha
+
+        cfg = with_filter_alpha(cfg, ship_filter_alpha)
         config = scratch / "config.yaml"
         config.write_text(yaml.safe_dump(cfg))
     open_loop = _eval(terrain, None, config, episodes, "walking", scratch / "open_loop")

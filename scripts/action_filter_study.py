@@ -20,6 +20,7 @@ from pathlib import Path
 import yaml
 
 from hexpipe.analysis.acceptance import STABILITY
+from hexpipe.control.action_mapping import with_filter_alpha
 from hexpipe.stages import eval as stage
 
 TERRAINS = ("low-grass", "rocky", "tall-grass")
@@ -28,11 +29,11 @@ KEYS = ("mean_forward_speed", "max_lateral_deviation_m", *STABILITY)
 
 def evaluate(terrain: str, model: Path | None, config: dict, alpha: float | None,
              episodes: int, tmp: Path) -> dict:
-    env = dict(config.get("resolved_env") or config.get("env") or {})
+    config = {**config, "resolved_env": dict(config.get("resolved_env") or config.get("env") or {})}
     if alpha is not None:
-        env["action_mapping"] = {**(env.get("action_mapping") or {}), "filter_alpha": alpha}
+        config = with_filter_alpha(config, alpha)
     path = tmp / f"config-{terrain}-{alpha}.yaml"
-    path.write_text(yaml.safe_dump({**config, "resolved_env": env}))
+    path.write_text(yaml.safe_dump(config))
     m = stage.run(terrain, model, model is None, episodes=episodes, seed=0,
                   out=tmp / f"eval-{terrain}-{alpha}", progress=False, sensing="robot",
                   config=path)

@@ -10,15 +10,8 @@ cd "$(dirname "$0")/.."
 export BIN=${BIN:-.venv/bin}
 mkdir -p runs
 printf '%s\n' "sac 0" "sac 1" "crossq 0" "crossq 1" | xargs -P "${JOBS:-4}" -L 1 bash -c '
-  name="rocky-$0-study-s$1"
-  [ -f "runs/$name/model.zip" ] && exit 0
-  if [ -f "runs/$name/checkpoint/model.zip" ]; then
-    "$BIN/hexpipe" train --resume "runs/$name" --no-progress >> "runs/$name.log" 2>&1
-  else
-    rm -rf "runs/$name"
-    "$BIN/hexpipe" train --terrain rocky --algo "$0" --seed "$1" --config configs/algo_study.yaml \
-      --out "runs/$name" --no-progress > "runs/$name.log" 2>&1
-  fi'
+  bash scripts/train_or_resume.sh "rocky-$0-study-s$1" --terrain rocky --algo "$0" --seed "$1" \
+    --config configs/algo_study.yaml'
 # one scoring process per algorithm (the two cores), every 10 000 steps
 for algo in sac crossq; do
   MUJOCO_GL=egl "$BIN/python" benchmarks/bench_train.py --no-throughput --ship-filter-alpha 0.2 \

@@ -17,23 +17,25 @@ import argparse
 from pathlib import Path
 
 from hexpipe.config import dump_yaml, load_yaml
+from hexpipe.control.action_mapping import with_filter_alpha
 from hexpipe.errors import HexpipeError
 
 
 def set_filter(model: Path, alpha: float, why: str) -> dict:
-    if not 0.0 < alpha <= 1.0:
-        raise HexpipeError(f"filter_alpha = {alpha} is out of range; allowed: > 0 and <= 1")
     path = model / "config.yaml"
     config = load_yaml(path)
     env = config.get("resolved_env")
     if not isinstance(env, dict):
         raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
-    mapping = dict(env.get("action_mapping") or {})
     shipping = dict(config.get("shipping") or {})
-    shipping.setdefault("trained_filter_alpha", float(mapping.get("filter_alpha", 1.0)))
+    shipping.setdefault("trained_filter_alpha",
+                        float((env.get("action_mapping") or {}).get("filter_alpha", 1.0)))
+    try:
+        config = with_filter_alpha(config, alpha)
+    except ValueError as exc:
+        raise HexpipeError(f"{exc}; give an alpha > 0 and <= 1") from None
     shipping["filter_alpha"] = float(alpha)
     shipping["why"] = why
-    env["action_mapping"] = {**mapping, "filter_alpha": float(alpha)}
     config["shipping"] = shipping
     dump_yaml(config, path)
     return shipping
@@ -46,7 +48,10 @@ def main() -> None:
     parser.add_argument("alpha", type=float)
     parser.add_argument("--why", default="set after training: docs/method.md \"Action filter\"")
     args = parser.parse_args()
-    print(set_filter(args.model, args.alpha, args.why))
+    try:
+        print(set_filter(args.model, args.alpha, args.why))
+    except HexpipeError as exc:
+        raise SystemExit(f"error: {exc}") from None
 
 
 if __name__ == "__main__":

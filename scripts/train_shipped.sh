@@ -8,13 +8,6 @@ cd "$(dirname "$0")/.."
 export BIN=${BIN:-.venv/bin}
 terrains=("$@"); [ ${#terrains[@]} -eq 0 ] && terrains=(low-grass rocky tall-grass)
 mkdir -p runs
-printf '%s\n' "${terrains[@]}" | xargs -P "${JOBS:-3}" -I{} bash -c '
-  name="{}-sac-cpg-robot-s0"
-  [ -f "runs/$name/model.zip" ] && exit 0
-  if [ -f "runs/$name/checkpoint/model.zip" ]; then
-    "$BIN/hexpipe" train --resume "runs/$name" --no-progress >> "runs/$name.log" 2>&1
-  else
-    rm -rf "runs/$name"
-    "$BIN/hexpipe" train --terrain {} --seed 0 --config configs/shipped.yaml \
-      --out "runs/$name" --no-progress > "runs/$name.log" 2>&1
-  fi'
+printf '%s\n' "${terrains[@]}" | xargs -P "${JOBS:-3}" -I{} \
+  bash scripts/train_or_resume.sh "{}-sac-cpg-robot-s0" --terrain {} --seed 0 \
+    --config configs/shipped.yaml

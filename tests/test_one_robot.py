@@ -259,3 +259,22 @@ def test_action_filter_is_a_first_order_low_pass_and_alpha_one_is_identity():
     np.testing.assert_array_equal(f.value, [0.0, 0.0])
     with pytest.raises(ValueError, match="filter_alpha"):
         ActionFilter(0.0)
+
+
+def test_with_filter_alpha_sets_the_trained_models_env_and_leaves_the_rest():
+    """The one way scripts set the filter on a trained policy's config (set_action_filter,
+    bench_train --ship-filter-alpha, action_filter_study): the env every consumer reads, the
+    env it came from untouched, the range checked."""
+    from hexpipe.control.action_mapping import with_filter_alpha
+    from hexpipe.sim.env import resolve_config
+
+    config = {"terrain": "rocky", "resolved_env": {"action_mapping": {"rate_span": 0.4},
+                                                   "episode_s": 7.0}}
+    got = with_filter_alpha(config, 0.2)
+    assert got["resolved_env"]["action_mapping"] == {"rate_span": 0.4, "filter_alpha": 0.2}
+    assert config["resolved_env"]["action_mapping"] == {"rate_span": 0.4}
+    assert resolve_config(got["resolved_env"]).action_mapping.filter_alpha == 0.2
+    assert with_filter_alpha({"env": {}}, 0.5, section="env")["env"]["action_mapping"] == {
+        "filter_alpha": 0.5}
+    with pytest.raises(ValueError, match="filter_alpha"):
+        with_filter_alpha(config, 1.5)

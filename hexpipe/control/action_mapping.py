@@ -93,3 +93,14 @@ class ActionFilter:
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE), -1.0, 1.0)
         self._y = self._y + self.alpha * (a - self._y)
         return self._y.copy()
+
+
+def with_filter_alpha(config: dict, alpha: float, section: str = "resolved_env") -> dict:
+    """A copy of a run's / model's config dict whose `section` env (resolved_env; `env` for a
+    train.yaml) has `action_mapping.filter_alpha` = alpha: the filter set on a trained policy
+    (it sits after the policy, so no retraining; scripts/set_action_filter.py ships it,
+    bench_train and the action filter study evaluate with it). Raises ValueError out of (0, 1]."""
+    ActionFilter(alpha)  # the range check
+    env = dict(config.get(section) or {})
+    env["action_mapping"] = {**(env.get("action_mapping") or {}), "filter_alpha": float(alpha)}
+    return {**config, section: env}
