@@ -1154,6 +1154,13 @@ def train_classifier_cmd(
     demean: bool = typer.Option(True, "--demean/--no-demean", help="Remove each window's own "
                                 "mean inside the graph (per-episode offsets carry no terrain)."),
     dropout: float = typer.Option(0.3, "--dropout", help="Dropout before the last layer."),
+    splice_min_new_frac: float = typer.Option(
+        0.4, "--splice-min-new-frac", help="Share of a window on the new terrain from which a "
+        "window across a terrain change is labelled with the new terrain (lower: earlier "
+        "switches, more mixed windows called for the new ground)."),
+    hysteresis: int = typer.Option(0, "--hysteresis", help="Consistent windows before a switch "
+                                   "(the runtime default in the ONNX metadata); 0: chosen by "
+                                   "the sweep over the held-out course episodes."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out."),
 ) -> None:
     """Train the blind terrain classifier (sim rollouts -> 1-D CNN -> ONNX) and score it."""
@@ -1165,14 +1172,16 @@ def train_classifier_cmd(
         "--episode-s": episode_s, "--window": window, "--epochs": epochs, "--width": width,
         "--torch-threads": torch_threads, "--dropout": dropout,
         "--course-episodes": course_episodes, "--course-train-episodes": course_train_episodes,
-        "--course-episode-s": course_episode_s})
+        "--course-episode-s": course_episode_s, "--splice-min-new-frac": splice_min_new_frac,
+        "--hysteresis": hysteresis})
     overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
                  "nominal_episodes": nominal, "course_episodes": course_episodes,
                  "course_train_episodes": course_train_episodes,
                  "course": course, "course_episode_s": course_episode_s,
                  "episode_s": episode_s, "window": window, "epochs": epochs, "width": width,
                  "policies_dir": str(policies), "torch_threads": torch_threads,
-                 "demean": demean, "dropout": dropout}
+                 "demean": demean, "dropout": dropout,
+                 "splice_min_new_frac": splice_min_new_frac, "hysteresis": hysteresis}
     m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,
                   data=data)
     acc = ", ".join(f"{k} {v * 100:.1f}%" for k, v in m["heldout_accuracy_per_terrain"].items())
