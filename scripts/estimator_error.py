@@ -1,0 +1,114 @@
+"""Body-velocity estimator error against ground truth (docs/method.md "Body-velocity estimator").
+
+Each row: a terrain and a driver (the open-loop CPG or the shipped policy of that terrain, with
+its action filter), nominal physics, the robot's sensing (`robot` preset, LX bus round-robin,
+`lin_vel_source: estimated`), `--episode-s` episodes on held-out terrain seeds. The error is the
+observation's body-x velocity (what the policy sees: `BodyVelocityEstimator`, IMU prediction +
+stance-leg odometry) minus the true body-x velocity (the torso's world velocity rotated into the
+body frame), from t = 1 s on (the estimator's start-up excluded); once with the shipped estimator
+and once with slip rejection (`estimator.slip_tol_mps`, item 2's foot-velocity consistency).
+Rocky terrain seed 0 (the demo's, `make demo`) is its own row.
+
+    PYTHONPATH=. python scripts/estimator_error.py [--episodes 3] [--episode-s 10] \
+        [--slip-tol 0.05] [--out docs/estimator_error.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+TERRAINS = ("low-grass", "rocky", "tall-grass")
+MODELS = Path("models")
+
+
+def _env(terrain: str, base: dict, episode_s: float, slip_tol: float):
+    from hexpipe.config import merge
+    from hexpipe.sim.env import HexapodCPGEnv
+    from hexpipe.stages.eval_env import eval_env_config
+
+    base = merge(base, {"estimator": {"slip_tol_mps": float(slip_tol)}})
+    cfg = eval_env_config(base, terrain, episode_s,
+                          {"preset": "robot", "bus": "lx115200", "lin_vel_source": "estimated"})
+    return HexapodCPGEnv(config=cfg)
+
+
+def episode_error(env, policy, seed: int, terrain_seed: int) -> dict:
+    """(estimate - truth) of body-x velocity over one episode after 1 s."""
+    obs, _ = env.reset(seed=seed, options={"terrain_seed": terrain_seed})
+    est, true, t = [], [], []
+    zero = np.zeros(2, dtype=np.float32)
+    for _ in range(env.max_steps):
+        action = zero if policy is None else policy(obs)
+        obs, _, term, trunc, _ = env.step(action)
+        truth = env.truth()
+        w, x, y, z = truth["quat_wxyz"]
+        body_x = np.array([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
+        est.append(float(obs[4]))  # the observation's lin_vel_body.x
+        true.append(float(body_x @ truth["lin_vel_world_mps"]))
+        t.append(truth["t_s"])
+        if term or trunc:
+            break
+    est, true, t = np.array(est), np.array(true), np.array(t)
+    keep = t >= t[0] + 1.0
+    err = est[keep] - true[keep]
+    return {"true_mps": float(true[keep].mean()), "bias_mps": float(err.mean()),
+            "rmse_mps": float(np.sqrt(np.mean(err ** 2))), "n": int(keep.sum())}
+
+
+def row(terrain: str, who: str, seeds: list[int], episode_s: float, slip_tol: float) -> dict:
+    from hexpipe.runtime.policy import OnnxPolicy
+
+    folder = MODELS / terrain
+    config = yaml.safe_load((folder / "config.yaml").read_text())
+    base = {k: v for k, v in config["resolved_env"].items() if k != "terrain"}
+    policy = OnnxPolicy(folder / "policy.onnx") if who == "policy" else None
+    out = {"terrain": terrain, "driver": who, "terrain_seeds": seeds}
+    for name, tol in (("shipped", 0.0), ("slip_rejection", slip_tol)):
+        env = _env(terrain, base, episode_s, tol)
+        eps = [episode_error(env, policy, k, s) for k, s in enumerate(seeds)]
+        env.close()
+        n = sum(e["n"] for e in eps)
+        out[name] = {
+            "slip_tol_mps": tol,
+            "true_mps": sum(e["true_mps"] * e["n"] for e in eps) / n,
+            "bias_mps": sum(e["bias_mps"] * e["n"] for e in eps) / n,
+            "rmse_mps": float(np.sqrt(sum(e["rmse_mps"] ** 2 * e["n"] for e in eps) / n))}
+    return out
+
+
+def main() -> None:
+    from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--episode-s", type=float, default=10.0)
+    parser.add_argument("--slip-tol", type=float, default=0.05)
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    held = [EVAL_TERRAIN_SEED_BASE + k for k in range(args.episodes)]
+    rows = [row(t, who, held, args.episode_s, args.slip_tol)
+            for t in TERRAINS for who in ("open-loop", "policy")]
+    rows.append(row("rocky", "policy", [0], args.episode_s, args.slip_tol))  # the demo's seed
+    print("| terrain (terrain seeds), driver | true speed [m/s] | bias [m/s] | RMSE [m/s] | "
+          f"slip rejection (tol {args.slip_tol} m/s): bias / RMSE |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        s, j = r["shipped"], r["slip_rejection"]
+        seeds = r["terrain_seeds"]
+        label = f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
+        print(f"| {r['terrain']} ({label}), {r['driver']} | {s['true_mps']:.3f} | "
+              f"{s['bias_mps']:+.3f} | {s['rmse_mps']:.3f} | {j['bias_mps']:+.3f} / "
+              f"{j['rmse_mps']:.3f} |")
+    if args.out:
+        args.out.write_text(json.dumps({"episodes": args.episodes, "episode_s": args.episode_s,
+                                        "rows": rows}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
