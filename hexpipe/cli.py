@@ -1148,6 +1148,8 @@ def train_classifier_cmd(
                                "gait cycles at 60 cycles/min)."),
     epochs: int = typer.Option(40, "--epochs"),
     width: int = typer.Option(48, "--width", help="Conv channels of the CNN."),
+    stem_stride: int = typer.Option(2, "--stem-stride", help="Stride of the first convolution "
+                                    "(4 halves the cost of a call)."),
     policies: Path = typer.Option(Path("models"), "--policies",
                                   help="Driver policies: DIR/<terrain>/policy.onnx."),
     torch_threads: int = typer.Option(1, "--torch-threads"),
@@ -1173,7 +1175,7 @@ def train_classifier_cmd(
         "--torch-threads": torch_threads, "--dropout": dropout,
         "--course-episodes": course_episodes, "--course-train-episodes": course_train_episodes,
         "--course-episode-s": course_episode_s, "--splice-min-new-frac": splice_min_new_frac,
-        "--hysteresis": hysteresis})
+        "--hysteresis": hysteresis, "--stem-stride": stem_stride})
     overrides = {"episodes": episodes, "heldout_episodes": heldout, "seed": seed,
                  "nominal_episodes": nominal, "course_episodes": course_episodes,
                  "course_train_episodes": course_train_episodes,
@@ -1181,7 +1183,8 @@ def train_classifier_cmd(
                  "episode_s": episode_s, "window": window, "epochs": epochs, "width": width,
                  "policies_dir": str(policies), "torch_threads": torch_threads,
                  "demean": demean, "dropout": dropout,
-                 "splice_min_new_frac": splice_min_new_frac, "hysteresis": hysteresis}
+                 "splice_min_new_frac": splice_min_new_frac, "hysteresis": hysteresis,
+                 "stem_stride": stem_stride}
     m = stage.run(out, overrides, force=force, progress=sys.stderr.isatty(), say=typer.echo,
                   data=data)
     acc = ", ".join(f"{k} {v * 100:.1f}%" for k, v in m["heldout_accuracy_per_terrain"].items())

@@ -2,10 +2,11 @@
 
 A small 1-D CNN over the window's time axis: per-feature standardisation (the training set's
 mean and std live inside the graph, so the runtime feeds raw feature rows), three strided
-convolutions (W -> W/2 -> W/4 -> W/8 time steps), optionally after removing each window's own
-mean (`demean`: per-episode offsets such as the heading, the gyro bias or joint zeros then cannot
-be memorised), flatten (keeps *where* in the window a
-pattern sits: the newest rows decide a terrain change), one linear layer, softmax.
+convolutions (W -> W/2 -> W/4 -> W/8 time steps; `stem_stride` 4: W -> W/4 -> W/8 -> W/16, half
+the multiply-adds: the first convolution over all 53 features is two thirds of the cost),
+optionally after removing each window's own mean (`demean`: per-episode offsets such as the
+heading, the gyro bias or joint zeros then cannot be memorised), flatten (keeps *where* in the
+window a pattern sits: the newest rows decide a terrain change), one linear layer, softmax.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ OPSET = 13
 
 
 def build_net(n_features: int, window: int, n_labels: int, mean: np.ndarray, std: np.ndarray,
-              width: int = 32, demean: bool = False, dropout: float = 0.0):
+              width: int = 32, demean: bool = False, dropout: float = 0.0,
+              stem_stride: int = 2):
     import torch
     from torch import nn
 
@@ -33,7 +35,7 @@ def build_net(n_features: int, window: int, n_labels: int, mean: np.ndarray, std
             self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
             self.register_buffer("inv_std", torch.as_tensor(1.0 / std, dtype=torch.float32))
             self.convs = nn.Sequential(
-                nn.Conv1d(n_features, width, 5, stride=2, padding=2), nn.ReLU(),
+                nn.Conv1d(n_features, width, 5, stride=stem_stride, padding=2), nn.ReLU(),
                 nn.Conv1d(width, width, 5, stride=2, padding=2), nn.ReLU(),
                 nn.Conv1d(width, width, 3, stride=2, padding=1), nn.ReLU())
             with torch.no_grad():

@@ -70,6 +70,8 @@ class ClassifierConfig:
     batch_size: int = bounded(256, ge=1, le=65536)
     lr: float = bounded(2e-3, gt=0, le=1)
     width: int = bounded(48, ge=4, le=512)  # conv channels
+    stem_stride: int = bounded(2, ge=1, le=4)  # stride of the first conv (kernel 5): 4 halves
+    # the multiply-adds of a call (the latency goal, docs/benchmarks.md)
     demean: bool = True  # subtract each window's mean inside the graph
     dropout: float = bounded(0.3, ge=0, lt=1)
     torch_threads: int = bounded(1, ge=1, le=64)
@@ -332,7 +334,7 @@ def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.rand
     mean = flat.mean(axis=0)
     std = np.maximum(flat.std(axis=0), 1e-3)
     net = build_net(N_FEATURES, cfg.window, len(cfg.terrains), mean, std, cfg.width,
-                    demean=cfg.demean, dropout=cfg.dropout)
+                    demean=cfg.demean, dropout=cfg.dropout, stem_stride=cfg.stem_stride)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
     xt, yt = torch.from_numpy(x), torch.from_numpy(y)
@@ -565,7 +567,8 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
             "input": "window [1, W, F] float32, oldest row first (raw features; the graph "
                      "standardises them)",
             "output": "probs [1, L] (softmax), labels order",
-            "model": "cnn1d" + ("-demean" if cfg.demean else ""),
+            "model": "cnn1d" + ("-demean" if cfg.demean else "")
+                     + (f"-stem{cfg.stem_stride}" if cfg.stem_stride != 2 else ""),
             "sensors": cfg.sensors}
     onnx_path = out / "classifier.onnx"
     export = export_onnx(net, onnx_path, cfg.window, N_FEATURES, meta)
