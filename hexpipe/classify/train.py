@@ -115,6 +115,17 @@ SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal", "heldout-cours
           "train-course")
 
 
+def _advance(bar, task, progress: bool, say, every: int = 10) -> None:
+    """One rollout done: the bar on a terminal; without one (nohup, CI) a plain line every
+    `every` rollouts and at the last, as `hexpipe train` prints one per evaluation."""
+    bar.advance(task)
+    if not progress:
+        t = bar.tasks[task]
+        if t.completed % every == 0 or t.completed == t.total:
+            say(f"collected {int(t.completed)}/{int(t.total)} rollouts ({t.description}), "
+                f"{t.elapsed or 0.0:.0f} s")
+
+
 def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
             parts: tuple[str, ...] = ("terrains", "course")) -> dict[str, list]:
     """{split: [Episode]}, every driver on every terrain. Splits: train (randomized physics),
@@ -160,19 +171,21 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                                                       terrain_seed=tseed, targets=tg)
                         out[split].append(Episode(terrain, driver, seed, feats, labels, fell,
                                                   {"targets": np.asarray(tg, np.float32)}))
-                        bar.advance(task)
+                        _advance(bar, task, progress, say)
                 finally:
                     env.close()
         if n_course:
-            _collect_course(cfg, drivers, names, out["heldout-course"], bar, task, base=base)
+            _collect_course(cfg, drivers, names, out["heldout-course"], bar, task, base=base,
+                            progress=progress, say=say)
         if n_course_train:
             _collect_course(cfg, drivers, names, out["train-course"], bar, task, train=True,
-                            base=base)
+                            base=base, progress=progress, say=say)
     return out
 
 
 def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list, bar,
-                    task, train: bool = False, base: dict | None = None) -> None:
+                    task, train: bool = False, base: dict | None = None,
+                    progress: bool = True, say=print) -> None:
     """Held-out course episodes (nominal physics, the eval's terrain seeds), labelled per step
     by the terrain under the torso (`info["terrain_label"]`)."""
     from hexpipe.analysis.course import FINISH_MARGIN_M
@@ -217,7 +230,7 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
             out.append(Episode(cfg.course, driver, seed, feats, lab, fell,
                                {"clear": clear.astype(np.int8),
                                 "targets": np.asarray(tg, np.float32)}))
-            bar.advance(task)
+            _advance(bar, task, progress, say)
     finally:
         env.close()
 
@@ -322,7 +335,7 @@ PART_KEYS = {"terrains": (*_COMMON_KEYS, "episodes", "heldout_episodes", "nomina
 
 
 def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.random.Generator,
-               progress: bool):
+               progress: bool, say=print):
     import torch
     from rich.progress import Progress
 
@@ -363,6 +376,9 @@ def _train_net(cfg: ClassifierConfig, x: np.ndarray, y: np.ndarray, rng: np.rand
             sched.step()
             history.append({"epoch": epoch + 1, "loss": total / n, "train_accuracy": correct / n})
             bar.update(task, advance=1, description=f"training (loss {total / n:.3f})")
+            if not progress and ((epoch + 1) % 5 == 0 or epoch + 1 == cfg.epochs):
+                say(f"epoch {epoch + 1}/{cfg.epochs}: loss {total / n:.3f}, train accuracy "
+                    f"{correct / n * 100:.1f} %")
     net.eval()
     return net, history
 
@@ -560,7 +576,7 @@ def run(cfg: ClassifierConfig, out: Path, progress: bool = True, say=print,
     x, y, n_real, n_spliced = training_windows(cfg, train_eps, splits["train-course"], rng)
     say(f"{len(train_eps)} training episodes -> {n_real} windows + {n_spliced} synthetic "
         f"terrain changes ({t_collect:.0f} s of collection)")
-    net, history = _train_net(cfg, x, y, rng, progress)
+    net, history = _train_net(cfg, x, y, rng, progress, say)
     meta = {"labels": list(terrains), "window": cfg.window, "n_features": N_FEATURES,
             "features": list(FEATURE_NAMES), "rate_hz": 1.0 / dt_s,
             "window_s": cfg.window * dt_s, "hysteresis": cfg.hysteresis or 5,
