@@ -20,6 +20,7 @@ classifier:
   batch_size: 256
   lr: 0.002
   width: 48
+  stem_stride: 4
   demean: true
   dropout: 0.3
   torch_threads: 1
@@ -89,9 +90,9 @@ metadata:
   - imu.accel.z
   rate_hz: 50.0
   window_s: 2.0
-  hysteresis: 12
+  hysteresis: 3
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order
-  model: cnn1d-demean
+  model: cnn1d-demean-stem4
   sensors: robot
