@@ -25,7 +25,6 @@ ROWS = [("mean_episode_reward", "reward (20 s)", "{:.1f}"),
 
 # The paper's numbers (Wang et al. 2025): max lateral deviation over 2 m (Figs. 19-21) and time
 # to the target speed from standstill (Fig. 15); one definition in hexpipe.analysis.acceptance.
-STABILITY = acceptance.STABILITY
 PAPER_LATERAL_M = acceptance.PAPER_LATERAL_M
 PAPER_TIME_TO_TARGET_S = acceptance.PAPER_TIME_TO_TARGET_S
 
@@ -64,6 +63,36 @@ def fmt(value, pattern):
     return pattern.format(int(value)) if pattern == "{:d}" else pattern.format(value)
 
 
+def classifier_section(folder: Path) -> list[str]:
+    """The terrain classifier's lines (models/classifier: metrics.json, config.yaml)."""
+    m = load_json(folder / "metrics.json")
+    if not m:
+        return []
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())["classifier"]
+    d = m["detection_delay"]
+    pct = lambda acc: " / ".join(f"{acc[t] * 100:.1f} %" for t in m["labels"])  # noqa: E731
+    return ["## classifier", "",
+            "![held-out confusion matrix](classifier/confusion.png)", "",
+            f"The blind terrain classifier for policy switching (`hexpipe run --policies models "
+            f"--classifier models/classifier/classifier.onnx`; docs/switching.md): a 1-D CNN "
+            f"({m['export']['parameters']} parameters, width {cfg['width']}, first-conv stride "
+            f"{cfg.get('stem_stride', 2)}) over the last {cfg['window']} policy ticks of 53 "
+            f"features, ONNX opset {m['export']['opset']}. Rollouts: {m['train_episodes']} "
+            f"training episodes, drivers {', '.join(m['drivers'])} in their own env (action "
+            f"filter, attitude input), robot sensing.", "",
+            "| held-out set | " + " / ".join(m["labels"]) + " |", "|---|---|",
+            f"| randomized physics | {pct(m['heldout_randomized']['accuracy_per_terrain'])} |",
+            f"| nominal physics | {pct(m['heldout_nominal']['accuracy_per_terrain'])} |",
+            f"| course, windows clear of the transitions | "
+            f"{pct(m['heldout_course']['accuracy_per_terrain'])} |", "",
+            f"Detection delay after a boundary ({d['n']} boundaries of {cfg['course_episodes']} "
+            f"held-out course episodes, hysteresis {m['hysteresis']}): mean {d['mean_s']:.2f} s, "
+            f"p95 {d['p95_s']:.2f} s, max {d['max_s']:.2f} s, {d['within_1s']} of {d['n']} within "
+            f"1 s, {d['missed']} missed. Retrain: `hexpipe train-classifier --out "
+            f"models/classifier --window {cfg['window']} --width {cfg['width']} --stem-stride "
+            f"{cfg.get('stem_stride', 2)} --force`.", ""]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=Path, default=Path("runs"))
@@ -90,7 +119,8 @@ def main() -> None:
            "(`walk.gif`): `MUJOCO_GL=egl .venv/bin/python scripts/model_clips.py`, then this page: "
            "`.venv/bin/python scripts/models_readme.py`. Time to v_tar: the first time the "
            "forward speed (1 s centred mean: one nominal gait period) is within 10 % of v_tar and "
-           "stays there for 1 s. "
+           "stays there for 1 s; the paper's own reading (\"needs 1.2 s to accelerate to the target "
+           "speed\", then oscillating near it) is the first time that mean reaches 90 % of v_tar. "
            "At ~0.1 m/s a 20 s episode travels about 2 m, so the first-2-m lateral deviation "
            "covers about the paper's 2 m corridor.", ""]
     for model in sorted(p for p in Path("models").iterdir()
@@ -155,24 +185,14 @@ def main() -> None:
                 out.append("| time to first reach 90 % of v_tar, from standstill [s] (the paper's "
                            f"reading of Fig. 15) | {fmt(pol_st.get(first), '{:.2f}')} | "
                            f"{fmt(ol_st.get(first), '{:.2f}')} |")
-        stable = all(pol[k] <= ol[k] for k in STABILITY)
-        ttt = pol_st.get(key)
-        reached_all = pol_st and pol_st.get(key + "_n", pol_st["episodes"]) == pol_st["episodes"]
-        paper_t = PAPER_TIME_TO_TARGET_S.get(model.name)
-        paper_lat = PAPER_LATERAL_M.get(model.name)
-        checks = [("speed within 0.005 m/s of 0.1", abs(pol["mean_forward_speed"] - 0.1) <= 0.005),
-                  ("no falls", pol["falls"] == 0),
-                  ("stability no worse than the open-loop CPG (vertical accel, roll and pitch "
-                   "angular accel std)", stable),
-                  (f"max lateral deviation over 2 m below the paper's {paper_lat} m",
-                   paper_lat is not None and pol["max_lateral_deviation_m"] < paper_lat),
-                  (f"time to v_tar from standstill at most the paper's {paper_t} s (every "
-                   "episode)", bool(reached_all) and ttt is not None and paper_t is not None
-                   and ttt <= paper_t),
-                  ("reward above the open-loop CPG's",
-                   pol["mean_episode_reward"] > ol["mean_episode_reward"])]
-        out += ["", "Acceptance (issue 11 targets this page can check): " + "; ".join(
-            f"{name}: **{'yes' if ok else 'no'}**" for name, ok in checks) + ".", ""]
+        paper = (f"paper: lateral {PAPER_LATERAL_M.get(model.name)} m over 2 m, "
+                 f"{PAPER_TIME_TO_TARGET_S.get(model.name)} s from standstill")
+        checks = (acceptance.check_targets(model.name, pol, pol_st, ol).items()
+                  if pol_st else [])
+        out += ["", f"Acceptance (issue 11's targets, hexpipe.analysis.acceptance; {paper}): "
+                + "; ".join(f"{name}: **{'yes' if ok else 'no'}**" for name, ok in checks)
+                + ".", ""]
+    out += classifier_section(Path("models/classifier"))
     Path("models/README.md").write_text("\n".join(out) + "\n")
     print("wrote models/README.md")
 
