@@ -199,11 +199,14 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
         if args.chunks > 1:
             out = out / f"chunk-{seed}"
             common.update(seed=seed, episodes=episodes)
-            done = out / "metrics.json"
-            if done.is_file() and len(json.loads(done.read_text())["per_episode"]) == episodes:
-                return {}  # this chunk ran before (same seeds): reused by the merge
+            done, stamp = out / "metrics.json", out / "inputs.json"
+            key = _inputs_key(args, seed, episodes)
+            if done.is_file() and stamp.is_file() and json.loads(stamp.read_text()) == key:
+                return {}  # this chunk ran before on the same inputs: reused by the merge
         m = switching_eval.run(terrain, args.policies, args.classifier, out=out,
                                hysteresis=args.hysteresis, **common)
+        if args.chunks > 1:
+            stamp.write_text(json.dumps(key, indent=1) + "\n")
         return _row("switched (classifier)", m, m["classifier"])
     if row == "oracle":
         m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / "oracle",
@@ -216,6 +219,19 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
     m = eval_stage.run(terrain, policy, policy is None, out=out, **common)
     m["reward_config"] = str(args.config)
     return _row("open-loop CPG" if policy is None else f"single: {row} policy", m)
+
+
+def _inputs_key(args, seed: int, episodes: int) -> dict:
+    """What a switched chunk's result depends on: a chunk is reused only when all of it is the
+    same (a retrained classifier or reshipped policy runs it again)."""
+    from hexpipe.hashing import sha256_file
+
+    files = {"classifier": Path(args.classifier), "config": Path(args.config),
+             **{lab: Path(args.policies) / lab / "policy.onnx" for lab in LABELS}}
+    return {"seed": seed, "episodes": episodes, "episode_s": args.episode_s,
+            "sensors": args.sensors, "hysteresis": args.hysteresis,
+            **{f"{k}_sha256": sha256_file(v) if v.is_file() else None
+               for k, v in files.items()}}
 
 
 def _is_course(terrain: str) -> bool:
