@@ -53,13 +53,18 @@ def main() -> None:
     ap.add_argument("--hysteresis", type=int, default=None,
                     help="switched row: consistent decisions before a switch (default: the "
                          "classifier's metadata)")
+    ap.add_argument("--hysteresis-rows", default="", help="extra switched rows at these "
+                    "hysteresis values (comma-separated, e.g. 5,8): the closed-loop cost of "
+                    "flapping against the delay")
     ap.add_argument("--oracle", action="store_true", help="add the switched (oracle) row: "
                     "ground-truth terrain instead of the classifier")
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
     args = ap.parse_args()
     terrains = args.terrain or ["course"]
-    all_rows = ["switched", *(["oracle"] if args.oracle else []), *LABELS, "open-loop"]
+    extra = [f"switched-h{int(h)}" for h in args.hysteresis_rows.split(",") if h.strip()]
+    all_rows = ["switched", *extra, *(["oracle"] if args.oracle else []), *LABELS,
+                "open-loop"]
     wanted = args.rows.split(",") if args.rows else all_rows
     jobs = [(t, row) for t in terrains for row in all_rows]
     todo = []
@@ -130,7 +135,8 @@ def _first_episodes(args, terrain: str, row: str, res: dict, n: int) -> dict:
 
 
 def _dir(row: str) -> str:
-    return row if row in ("switched", "oracle", "open-loop") else f"single-{row}"
+    return (row if row in ("switched", "oracle", "open-loop") or row.startswith("switched-h")
+            else f"single-{row}")
 
 
 def _run_row(job) -> dict:
@@ -161,7 +167,15 @@ def _merge_switched_chunks(args, terrain: str) -> None:
         per_terrain[lab] = (sum(v * w for v, w in vals if v is not None) / tot) if tot else None
     delays = [b["delay_s"] for m in ms for eb in m["boundaries"] for b in eb]
     found = [d for d in delays if d is not None]
-    row = {"name": "switched (classifier)",
+    segments = [e["segments"] for e in per if e.get("segments")]
+    per_segment = None
+    if segments and len(segments) == len(per):
+        from hexpipe.analysis.course import aggregate_segments
+
+        per_segment = aggregate_segments(segments)
+    hyst = (ms[0].get("switching") or {}).get("hysteresis")
+    row = {"name": "switched (classifier" + (f", hysteresis {hyst})" if hyst else ")"),
+           "per_segment": per_segment,
            "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
            "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
            "falls": int(sum(e["falls"] for e in per)), "episodes": len(per),
@@ -207,7 +221,14 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
                                hysteresis=args.hysteresis, **common)
         if args.chunks > 1:
             stamp.write_text(json.dumps(key, indent=1) + "\n")
-        return _row("switched (classifier)", m, m["classifier"])
+        hyst = (m.get("switching") or {}).get("hysteresis")
+        return _row("switched (classifier" + (f", hysteresis {hyst})" if hyst else ")"), m,
+                    m["classifier"])
+    if row.startswith("switched-h"):
+        h = int(row[len("switched-h"):])
+        m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / row,
+                               hysteresis=h, **common)
+        return _row(f"switched (classifier, hysteresis {h})", m, m["classifier"])
     if row == "oracle":
         m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / "oracle",
                                oracle=True, **common)
@@ -339,6 +360,7 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              + " ".join(f"--terrain {t}" for t in terrains)
              + f" --episodes {args.episodes}"
              + (f" --episode-s {args.episode_s:g}" if args.episode_s else "")
+             + (f" --hysteresis-rows {args.hysteresis_rows}" if args.hysteresis_rows else "")
              + (" --oracle" if getattr(args, "oracle", False) else "") + "` "
              "(do not edit by hand).", "",
              f"Policies: `models/<terrain>/policy.onnx` at commit "
