@@ -3,10 +3,13 @@ in the same run (no torch / SB3 needed: the light companion of bench_policy_late
 
     .venv/bin/python benchmarks/bench_classifier_latency.py [--steps 3000] [--rounds 3]
         [--policy models/rocky/policy.onnx] [--classifier models/classifier/classifier.onnx]
+        [--baseline-classifier OTHER.onnx]
 
 Runners (one intra-op thread each, alternating rounds so machine load hits all alike):
   policy         OnnxPolicy.__call__ on the shipped policy (io-binding): the loop's policy call
-  classifier     TerrainClassifier.__call__ on a full (1, window, 50) window
+  classifier     TerrainClassifier.__call__ on a full (1, window, n_features) window
+  baseline       (with --baseline-classifier) another classifier the same way, e.g. the
+                 previous shipped one (`git show REV:models/classifier/classifier.onnx`)
   switcher_tick  PolicySwitcher.__call__ (feature row + ring + classifier + hysteresis + the
                  policy): the whole per-tick cost of switching
 Goal (issue 14): classifier <= 100 us a call on this CPU.
@@ -34,6 +37,7 @@ def main() -> None:
     ap.add_argument("--policy", type=Path, default=ROOT / "models" / "rocky" / "policy.onnx")
     ap.add_argument("--classifier", type=Path,
                     default=ROOT / "models" / "classifier" / "classifier.onnx")
+    ap.add_argument("--baseline-classifier", type=Path, default=None)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     import onnxruntime as ort
@@ -51,6 +55,10 @@ def main() -> None:
     for x in obs[:clf.window]:
         switcher(x)  # the ring is full: every timed tick classifies
     runners = {"policy": (policy, obs), "classifier": (clf, wins), "switcher_tick": (switcher, obs)}
+    if args.baseline_classifier is not None:
+        base = TerrainClassifier(args.baseline_classifier)
+        runners["baseline"] = (base, rng.normal(size=(args.steps, 1, base.window,
+                                                      base.n_features)).astype(np.float32))
     for fn, xs in runners.values():
         for x in xs[:200]:
             fn(x)
@@ -69,6 +77,8 @@ def main() -> None:
                "classifier_over_policy_p99": c["p99_us"] / p["p99_us"],
                "goal_us": GOAL_US, "goal_met_p50": c["p50_us"] <= GOAL_US,
                "goal_met_p99": c["p99_us"] <= GOAL_US,
+               **({"classifier_over_baseline_p50": c["p50_us"] / res["baseline"]["p50_us"],
+                   "baseline": str(args.baseline_classifier)} if "baseline" in res else {}),
                "classifier": {"path": str(args.classifier), "window": clf.window,
                               "n_features": clf.n_features},
                "policy": str(args.policy),
