@@ -360,7 +360,8 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              + " ".join(f"--terrain {t}" for t in terrains)
              + f" --episodes {args.episodes}"
              + (f" --episode-s {args.episode_s:g}" if args.episode_s else "")
-             + (f" --hysteresis-rows {args.hysteresis_rows}" if args.hysteresis_rows else "")
+             + (f" --hysteresis-rows {args.hysteresis_rows}"
+                if getattr(args, "hysteresis_rows", "") else "")
              + (" --oracle" if getattr(args, "oracle", False) else "") + "` "
              "(do not edit by hand).", "",
              f"Policies: `models/<terrain>/policy.onnx` at commit "

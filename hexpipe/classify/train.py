@@ -102,8 +102,8 @@ def _drivers(cfg: ClassifierConfig, say) -> tuple[dict, dict]:
 
 
 def drivers_key(cfg: ClassifierConfig) -> dict:
-    """What the rollouts depend on besides the config: each driver's file hash and the env
-    they run in (a cache of other drivers is collected again)."""
+    """What the rollouts depend on besides the config: each driver's file hash (its ONNX
+    metadata carries the env it runs in), so a cache of other drivers is collected again."""
     from hexpipe.hashing import sha256_file
 
     hashes = {t: sha256_file(Path(cfg.policies_dir) / t / "policy.onnx")
