@@ -310,8 +310,9 @@ HOW = """## How it works
   windows across their real boundaries) and synthetic terrain changes (the tail of one
   terrain's stream joined phase-matched to the head of another's); a window across a change is
   labelled by the new terrain once it fills 40 % of the window. The
-  hysteresis in the metadata is chosen on held-out course episodes (`hysteresis_sweep`: every
-  boundary within 1 s, fewest spurious switches).
+  hysteresis in the metadata is chosen on held-out course episodes (`hysteresis_sweep`: of the
+  choices with at most one spurious switch per episode and no boundary missed, the most
+  boundaries within 1 s); the `hysteresis N` rows show the trade in closed loop.
 - **Accuracy on a course** counts windows fully inside one terrain: every row on one segment
   and the whole robot (torso x +- 0.2 m) clear of the 0.5 m blended transition bands.
   Scores in `models/classifier/metrics.json` come from the exported ONNX through the runtime

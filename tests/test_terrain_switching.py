@@ -358,7 +358,7 @@ def test_mixed_attitude_inputs_share_the_full_quaternion_and_each_policy_sees_it
 def test_hysteresis_sweep_picks_the_shortest_that_stops_the_flapping(tmp_path):
     """A stream with one boundary and a stray 4-tick burst of the wrong terrain before it:
     hysteresis 3 switches on the burst (spurious), 5 does not and still detects the boundary
-    within 1 s; the sweep's choice is 5 (fewest spurious switches, then the shorter)."""
+    within 1 s; the sweep's choice is 5 (calm, then the most within 1 s, then the shorter)."""
     from hexpipe.classify.dataset import Episode
     from hexpipe.classify.train import active_labels, hysteresis_sweep
 
@@ -534,3 +534,20 @@ def test_classifier_rollouts_drive_the_policies_in_their_own_env(tmp_path):
     only_ol, empty = _drivers(ClassifierConfig(policies_dir=str(tmp_path)), say=lambda _: None)
     assert list(only_ol) == ["open-loop"] and empty == {}
     assert drivers_key(ClassifierConfig(policies_dir=str(tmp_path))) != drivers_key(cfg)
+
+
+def test_hysteresis_choice_bounds_the_flapping_before_the_delay():
+    """The shipped classifier's sweep (2026-12-20): hysteresis 3 detects 12 of 18 boundaries
+    within 1 s but switches 102 times spuriously on 10 episodes; the choice is the calm one
+    with the most boundaries within 1 s (8), not the fastest flapping one."""
+    from hexpipe.classify.train import choose_hysteresis
+
+    def row(h, within, spurious, missed=0):
+        return {"hysteresis": h, "within_1s": within, "spurious_switches": spurious,
+                "missed": missed}
+
+    rows = [row(3, 12, 102), row(5, 9, 27), row(8, 7, 5), row(12, 6, 4), row(16, 6, 2)]
+    assert choose_hysteresis(rows, 10) == 8
+    assert choose_hysteresis(rows + [row(6, 7, 3)], 10) == 6  # a tie on delay: the shorter
+    assert choose_hysteresis([row(3, 12, 102), row(5, 9, 27)], 10) == 5  # none calm: fewest
+    assert choose_hysteresis([row(3, 5, 0, missed=1), row(5, 4, 0)], 10) == 5  # misses none

@@ -406,9 +406,8 @@ def hysteresis_sweep(clf: TerrainClassifier, episodes: list, dt_s: float,
                      choices=HYSTERESIS_CHOICES) -> dict:
     """Each hysteresis on the held-out course streams (one classifier pass per episode):
     boundary delays, switches and spurious switches (switches beyond one per segment reached).
-    `chosen`: among the choices that detect within 1 s at most one boundary fewer than the best
-    one does, the one with the fewest spurious switches (then the shorter): a late boundary
-    costs one late switch, flapping costs at every stray run of wrong windows."""
+    `chosen`: `choose_hysteresis` (HYSTERESIS_RULE): a late boundary costs one late switch,
+    flapping costs at every stray run of wrong windows."""
     decided = [stream_active(clf, ep.features, 1, clf.labels[int(ep.labels[0])])[0]
                for ep in episodes]
     rows = []
@@ -427,12 +426,25 @@ def hysteresis_sweep(clf: TerrainClassifier, episodes: list, dt_s: float,
                      "switches": switches, "spurious_switches": max(0, switches - len(delays))})
     if not rows or not episodes:
         return {"rows": rows, "chosen": None}
-    best = max(r["within_1s"] for r in rows)
-    good = [r for r in rows if r["within_1s"] >= best - 1 and not r["missed"]] or rows
-    pick = min(good, key=lambda r: (r["spurious_switches"], r["hysteresis"]))
-    return {"rows": rows, "chosen": pick["hysteresis"],
-            "rule": "no boundary missed and at most one fewer within 1 s than the best choice; "
-                    "of those the fewest spurious switches, then the shorter"}
+    return {"rows": rows, "chosen": choose_hysteresis(rows, len(episodes)),
+            "rule": HYSTERESIS_RULE}
+
+
+HYSTERESIS_RULE = ("of the choices that miss no boundary and make at most one spurious switch "
+                   "per episode, the one with the most boundaries within 1 s, then the shorter; "
+                   "if none is that calm, the fewest spurious switches")
+
+
+def choose_hysteresis(rows: list[dict], n_episodes: int) -> int:
+    """The sweep's pick (HYSTERESIS_RULE). Flapping is bounded first: the rule before
+    2026-12-20 ranked the delay first and chose hysteresis 3 with 102 spurious switches on 10
+    course episodes (8: 5), and in closed loop that classifier switched 93 times for 18
+    boundaries (docs/switching.md)."""
+    calm = [r for r in rows if not r["missed"] and r["spurious_switches"] <= n_episodes]
+    if calm:
+        return max(calm, key=lambda r: (r["within_1s"], -r["hysteresis"]))["hysteresis"]
+    return min(rows, key=lambda r: (r["missed"], r["spurious_switches"],
+                                    r["hysteresis"]))["hysteresis"]
 
 
 def stream_active(clf: TerrainClassifier, rows: np.ndarray, hysteresis: int,
