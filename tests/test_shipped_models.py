@@ -118,6 +118,7 @@ def test_shipped_metrics_reproduce_from_the_committed_policy(terrain, tmp_path):
     for name, keys in (("metrics.json", ("mean_episode_reward", "mean_forward_speed",
                                           "max_lateral_deviation_m", *STABILITY)),
                        ("standing_metrics.json", ("time_to_target_speed_s",
+                                                  "time_to_reach_target_speed_s",
                                                   "mean_forward_speed"))):
         committed = json.loads((MODELS / terrain / name).read_text())
         fresh = stage.run(terrain, MODELS / terrain, False, episodes=committed["episodes"],
@@ -125,4 +126,7 @@ def test_shipped_metrics_reproduce_from_the_committed_policy(terrain, tmp_path):
                           sensors=committed["config"]["sensors"]["preset"],
                           sensing=committed["sensing"], start=committed["start"])
         for key in keys:
+            if committed[key] is None:  # never settled: the fresh run must not either
+                assert fresh[key] is None, (name, key, fresh[key])
+                continue
             assert fresh[key] == pytest.approx(committed[key], rel=1e-6, abs=1e-9), (name, key)

@@ -90,7 +90,7 @@ metadata:
   - imu.accel.z
   rate_hz: 50.0
   window_s: 2.0
-  hysteresis: 3
+  hysteresis: 8
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order
