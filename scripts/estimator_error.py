@@ -39,6 +39,8 @@ def _env(terrain: str, base: dict, episode_s: float, slip_tol: float):
 
 def episode_error(env, policy, seed: int, terrain_seed: int) -> dict:
     """(estimate - truth) of body-x velocity over one episode after 1 s."""
+    from hexpipe.control.estimator import quat_to_matrix
+
     obs, _ = env.reset(seed=seed, options={"terrain_seed": terrain_seed})
     est, true, t = [], [], []
     zero = np.zeros(2, dtype=np.float32)
@@ -46,8 +48,7 @@ def episode_error(env, policy, seed: int, terrain_seed: int) -> dict:
         action = zero if policy is None else policy(obs)
         obs, _, term, trunc, _ = env.step(action)
         truth = env.truth()
-        w, x, y, z = truth["quat_wxyz"]
-        body_x = np.array([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
+        body_x = quat_to_matrix(truth["quat_wxyz"])[:, 0]  # the body x axis in the world
         est.append(float(obs[4]))  # the observation's lin_vel_body.x
         true.append(float(body_x @ truth["lin_vel_world_mps"]))
         t.append(truth["t_s"])

@@ -173,8 +173,7 @@ def _merge_switched_chunks(args, terrain: str) -> None:
         from hexpipe.analysis.course import aggregate_segments
 
         per_segment = aggregate_segments(segments)
-    hyst = (ms[0].get("switching") or {}).get("hysteresis")
-    row = {"name": "switched (classifier" + (f", hysteresis {hyst})" if hyst else ")"),
+    row = {"name": _switched_name(ms[0]),
            "per_segment": per_segment,
            "mean_reward": float(np.mean([e["mean_episode_reward"] for e in per])),
            "speed": float(np.mean([e["mean_forward_speed"] for e in per])),
@@ -221,14 +220,12 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
                                hysteresis=args.hysteresis, **common)
         if args.chunks > 1:
             stamp.write_text(json.dumps(key, indent=1) + "\n")
-        hyst = (m.get("switching") or {}).get("hysteresis")
-        return _row("switched (classifier" + (f", hysteresis {hyst})" if hyst else ")"), m,
-                    m["classifier"])
+        return _row(_switched_name(m), m, m["classifier"])
     if row.startswith("switched-h"):
         h = int(row[len("switched-h"):])
         m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / row,
                                hysteresis=h, **common)
-        return _row(f"switched (classifier, hysteresis {h})", m, m["classifier"])
+        return _row(_switched_name(m), m, m["classifier"])
     if row == "oracle":
         m = switching_eval.run(terrain, args.policies, args.classifier, out=runs / "oracle",
                                oracle=True, **common)
@@ -242,16 +239,23 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
     return _row("open-loop CPG" if policy is None else f"single: {row} policy", m)
 
 
+def _switched_name(m: dict) -> str:
+    """The switched row's name, with the hysteresis its eval ran (metrics.json "switching")."""
+    hyst = (m.get("switching") or {}).get("hysteresis")
+    return "switched (classifier" + (f", hysteresis {hyst})" if hyst else ")")
+
+
 def _inputs_key(args, seed: int, episodes: int) -> dict:
     """What a switched chunk's result depends on: a chunk is reused only when all of it is the
     same (a retrained classifier or reshipped policy runs it again)."""
     from hexpipe.hashing import sha256_file
+    from hexpipe.runtime.terrain import policy_file
 
     files = {"classifier": Path(args.classifier), "config": Path(args.config),
-             **{lab: Path(args.policies) / lab / "policy.onnx" for lab in LABELS}}
+             **{lab: policy_file(Path(args.policies), lab) for lab in LABELS}}
     return {"seed": seed, "episodes": episodes, "episode_s": args.episode_s,
             "sensors": args.sensors, "hysteresis": args.hysteresis,
-            **{f"{k}_sha256": sha256_file(v) if v.is_file() else None
+            **{f"{k}_sha256": sha256_file(v) if v is not None and v.is_file() else None
                for k, v in files.items()}}
 
 

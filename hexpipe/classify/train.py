@@ -90,12 +90,11 @@ def _drivers(cfg: ClassifierConfig, say) -> tuple[dict, dict]:
     from hexpipe.runtime.policy_set import base_env, shared_observation
 
     found: dict = {}
-    for t in cfg.terrains:
-        path = Path(cfg.policies_dir) / t / "policy.onnx"
-        if path.is_file():
+    for t, path in _driver_files(cfg).items():
+        if path is not None:
             found[t] = OnnxPolicy(path)
         else:
-            say(f"note: {path} not found; not used as a driver")
+            say(f"note: no policy for {t} in {cfg.policies_dir}; not used as a driver")
     policies, spec = shared_observation(found) if found else ({}, None)
     drivers: dict = {"open-loop": None, **{f"policy:{t}": p for t, p in policies.items()}}
     return drivers, base_env(policies, spec)
@@ -106,9 +105,15 @@ def drivers_key(cfg: ClassifierConfig) -> dict:
     metadata carries the env it runs in), so a cache of other drivers is collected again."""
     from hexpipe.hashing import sha256_file
 
-    hashes = {t: sha256_file(Path(cfg.policies_dir) / t / "policy.onnx")
-              for t in cfg.terrains if (Path(cfg.policies_dir) / t / "policy.onnx").is_file()}
-    return {"policies_sha256": hashes}
+    return {"policies_sha256": {t: sha256_file(p) for t, p in _driver_files(cfg).items()
+                                if p is not None}}
+
+
+def _driver_files(cfg: ClassifierConfig) -> dict:
+    """{terrain: its policy file in policies_dir, or None} (`runtime.terrain.policy_file`)."""
+    from hexpipe.runtime.terrain import policy_file
+
+    return {t: policy_file(Path(cfg.policies_dir), t) for t in cfg.terrains}
 
 
 SPLITS = ("train", "train-nominal", "heldout", "heldout-nominal", "heldout-course",
