@@ -100,6 +100,15 @@ def _drivers(cfg: ClassifierConfig, say) -> tuple[dict, dict]:
     return drivers, base_env(policies, spec)
 
 
+def driver_mappings(drivers: dict) -> dict:
+    """{driver name: its CPG joint mapping} when the policies' mappings differ (a per-terrain
+    gait shape), else {}: each policy drives with the gait it trained with, as the switcher runs
+    it (`runtime.policy_set.joint_mappings`); the open-loop CPG keeps the env's own."""
+    from hexpipe.runtime.policy_set import joint_mappings
+
+    return joint_mappings({n: d for n, d in drivers.items() if d is not None})
+
+
 def drivers_key(cfg: ClassifierConfig) -> dict:
     """What the rollouts depend on besides the config: each driver's file hash (its ONNX
     metadata carries the env it runs in), so a cache of other drivers is collected again."""
@@ -143,6 +152,7 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
     from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
     drivers, base = _drivers(cfg, say)
+    maps = driver_mappings(drivers)
     names = list(drivers)
     plan = [("train", cfg.episodes, True, 0),
             ("train-nominal", cfg.nominal_episodes, False, 2 * HELDOUT_SEED_OFFSET),
@@ -173,7 +183,8 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                         bar.update(task, description=f"{split} {terrain} ({driver})")
                         tg: list = []
                         feats, labels, fell = rollout(env, drivers[driver], seed, li,
-                                                      terrain_seed=tseed, targets=tg)
+                                                      terrain_seed=tseed, targets=tg,
+                                                      joint_mapping=maps.get(driver))
                         out[split].append(Episode(terrain, driver, seed, feats, labels, fell,
                                                   {"targets": np.asarray(tg, np.float32)}))
                         _advance(bar, task, progress, say)
@@ -181,16 +192,16 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                     env.close()
         if n_course:
             _collect_course(cfg, drivers, names, out["heldout-course"], bar, task, base=base,
-                            progress=progress, say=say)
+                            progress=progress, say=say, maps=maps)
         if n_course_train:
             _collect_course(cfg, drivers, names, out["train-course"], bar, task, train=True,
-                            base=base, progress=progress, say=say)
+                            base=base, progress=progress, say=say, maps=maps)
     return out
 
 
 def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list, bar,
                     task, train: bool = False, base: dict | None = None,
-                    progress: bool = True, say=print) -> None:
+                    progress: bool = True, say=print, maps: dict | None = None) -> None:
     """Held-out course episodes (nominal physics, the eval's terrain seeds), labelled per step
     by the terrain under the torso (`info["terrain_label"]`)."""
     from hexpipe.analysis.course import FINISH_MARGIN_M
@@ -226,7 +237,8 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
             feats, lab, fell = rollout(env, drivers[driver], seed, -1,
                                        terrain_seed=None if train
                                        else EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
-                                       label_fn=label_fn, positions=xs, targets=tg)
+                                       label_fn=label_fn, positions=xs, targets=tg,
+                                       joint_mapping=(maps or {}).get(driver))
             lay = env.unwrapped.robot.course
             # scored windows: clear of the transitions and short of the finish line (beyond it
             # the course eval stops; a robot walking on would fall off the heightfield's edge)

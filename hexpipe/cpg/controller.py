@@ -27,7 +27,8 @@ class CPGController:
                  mapping: JointMapping = DEFAULT_MAPPING,
                  cpg_dt_s: float = DEFAULT_CPG_DT_S) -> None:
         self.params = params
-        self.mapping = mapping
+        self.mapping = mapping  # the configured gait shape (to_config, every reset)
+        self.active_mapping = mapping  # the one in force: `set_mapping` (policy switching)
         self.cpg_dt_s = float(cpg_dt_s)
         self.network = HopfCPG(gait, params, self.cpg_dt_s)
         self._mapper = JointMapper(mapping, params.amplitude_R)
@@ -64,6 +65,8 @@ class CPGController:
         """
         self._rate_cpm = self.network.gait.rate_cpm
         self._hip_scale = np.ones(6)
+        if self.active_mapping is not self.mapping:
+            self.set_mapping(self.mapping)
         if random_state:
             if rng is None:
                 raise HexpipeError("a random CPG start needs an rng; pass "
@@ -105,6 +108,15 @@ class CPGController:
         """Joint references (18,) [rad] of the current state with the last hip scale."""
         u, v = self.network.uv()
         return self._mapper(u, v, self._hip_scale)
+
+    def set_mapping(self, mapping: JointMapping) -> None:
+        """Run on with another gait shape (hip stroke, knee lift, standing pose) from the next
+        joint references on; the oscillators are untouched. A switched set of per-terrain
+        policies (`runtime.terrain.PolicySwitcher`) sets the active policy's own mapping, so
+        each policy sees the CPG it trained with. `reset` returns to the configured one."""
+        if mapping != self.active_mapping:
+            self._mapper = JointMapper(mapping, self.params.amplitude_R)
+        self.active_mapping = mapping
 
     def set_target_gait(self, gait: Gait, immediate: bool = False) -> None:
         """Start a smooth transition to ``gait`` (eqs. 6-7), or switch at once."""

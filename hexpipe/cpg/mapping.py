@@ -55,6 +55,28 @@ class JointMapping:
         """(18,) standing joint angles [rad], JOINT_NAMES order."""
         return np.tile(np.asarray(self.home_rad, dtype=float), 6)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> JointMapping:
+        d = dict(d)
+        if "home_rad" in d:
+            d["home_rad"] = tuple(float(x) for x in d["home_rad"])
+        return cls(**d)
+
+
+def blend_mappings(old: JointMapping, new: JointMapping, weight: float) -> JointMapping:
+    """Every field of the mapping `weight` of the way from `old` to `new` (0: old, 1: new): a
+    policy switch between policies with different gait shapes (hip stroke, knee lift) moves the
+    joint references over the handover instead of in one tick."""
+    if weight >= 1.0 or old == new:
+        return new
+    w = max(float(weight), 0.0)
+    return JointMapping(
+        home_rad=tuple(a + w * (b - a) for a, b in zip(old.home_rad, new.home_rad)),
+        hip_amp_rad=old.hip_amp_rad + w * (new.hip_amp_rad - old.hip_amp_rad),
+        knee_lift_rad=old.knee_lift_rad + w * (new.knee_lift_rad - old.knee_lift_rad),
+        ankle_compensation=old.ankle_compensation
+        + w * (new.ankle_compensation - old.ankle_compensation))
+
 
 def joint_targets_uv(u: np.ndarray, v: np.ndarray, mapping: JointMapping, amplitude_R: float,
                      hip_scale: np.ndarray | None = None) -> np.ndarray:

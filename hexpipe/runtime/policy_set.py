@@ -1,8 +1,9 @@
 """One observation for a set of per-terrain policies (switching, classifier data collection).
 
-Policies of one switched set share the CPG, the loop rate and the action mapping
+Policies of one switched set share the CPG network, the loop rate and the action mapping
 (`runtime.terrain.load_policy_set` checks that) but may differ in their attitude input
-(`sensors.attitude_obs`). `shared_observation(policies)` gives the one observation spec the
+(`sensors.attitude_obs`) and in their CPG joint mapping (the gait shape: a rocky policy may
+take longer strides; `joint_mappings`, run by the switcher on the one CPG). `shared_observation(policies)` gives the one observation spec the
 pipeline then runs and each policy's view of it; `base_env(policies, spec)` the env settings a
 simulation of that set runs with: the first policy's resolved training env (its action filter,
 CPG, periods, sensors) with the shared attitude input. `hexpipe eval --policies` and
@@ -67,3 +68,11 @@ def base_env(policies: dict, spec) -> dict:
     sensors["attitude_obs"] = spec.sensors.attitude_obs
     sensors["gyro_bias_samples"] = spec.sensors.gyro_bias_samples
     return {**env, "sensors": sensors}
+
+
+def joint_mappings(policies: dict) -> dict:
+    """{label: the CPG JointMapping the policy trained with}, or {} when they all share one (the
+    CPG then never changes its mapping: the switched run is what it was before mappings could
+    differ, to the last bit)."""
+    maps = {lab: p.spec.make_cpg().mapping for lab, p in policies.items()}
+    return maps if len(set(maps.values())) > 1 else {}

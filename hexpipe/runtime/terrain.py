@@ -242,12 +242,17 @@ class PolicySwitcher:
         hysteresis: consecutive decisions for a new label before the switch.
         blend_ticks: ticks over which the action cross-fades from the old policy to the new.
         initial: the label whose policy acts until the first switch (default: the first label).
+        mappings: each label's CPG joint mapping (its gait shape: hip stroke, knee lift), when
+            the policies trained with different ones (`runtime.policy_set.joint_mappings`); the
+            bound CPG runs the active policy's, cross-faded over the handover as the action is.
+            None / {}: one mapping for all (the CPG's own is never touched).
     """
 
     def __init__(self, policies: Mapping[str, Callable[[np.ndarray], np.ndarray]], classifier,
                  phase: Callable[[], float], *, hysteresis: int = 5, blend_ticks: int = 10,
                  initial: str | None = None,
-                 accel: Callable[[], np.ndarray] | None = None) -> None:
+                 accel: Callable[[], np.ndarray] | None = None,
+                 mappings: Mapping | None = None) -> None:
         labels = tuple(classifier.labels)
         missing = [lab for lab in labels if lab not in policies]
         if missing:
@@ -259,6 +264,12 @@ class PolicySwitcher:
         self.labels, self.policies, self.classifier = labels, dict(policies), classifier
         self.phase, self.accel, self.blend_ticks = phase, accel, int(blend_ticks)
         self.logic = SwitchLogic(labels, hysteresis, initial)
+        self.mappings = dict(mappings or {})
+        absent = [lab for lab in labels if self.mappings and lab not in self.mappings]
+        if absent:
+            raise HexpipeError(f"no CPG joint mapping for terrain {', '.join(absent)}; give "
+                               "one per classifier label or none")
+        self._cpg = None
         self.ring = FeatureRing(classifier.window, classifier.n_features)
         self._row = np.zeros(classifier.n_features, dtype=np.float32)
         self.reset()
@@ -272,6 +283,20 @@ class PolicySwitcher:
         the env's ObservationPipeline): the one CPG runs on through every switch."""
         self.phase = lambda: cpg_phase_rad(cpg)
         self.accel = lambda: pipeline.accel
+        self._cpg = cpg
+        self._set_mapping(1.0)
+
+    def _set_mapping(self, weight: float) -> None:
+        """The bound CPG runs the active policy's mapping (`weight` of the way from the
+        previous policy's during a handover)."""
+        if not self.mappings or self._cpg is None:
+            return
+        from hexpipe.cpg.mapping import blend_mappings
+
+        new = self.mappings[self.logic.active]
+        if weight < 1.0 and self.logic.previous is not None:
+            new = blend_mappings(self.mappings[self.logic.previous], new, weight)
+        self._cpg.set_mapping(new)
 
     def reset(self) -> None:
         self.ring.reset()
@@ -281,6 +306,7 @@ class PolicySwitcher:
         self.switches: list[dict] = []
         self.tick = 0
         self.decision: dict | None = None
+        self._set_mapping(1.0)
 
     def observe(self, obs: np.ndarray) -> np.ndarray | None:
         """Push this tick's feature row; the label probabilities once the window is full."""
@@ -307,6 +333,8 @@ class PolicySwitcher:
             old = np.asarray(self.policies[self.logic.previous](obs), np.float32).reshape(-1)
             action = (weight * action + (1.0 - weight) * old).astype(np.float32)
             self.blend_left -= 1
+        if self.mappings:  # a no-op but on switches and handovers (set_mapping compares)
+            self._set_mapping(weight)
         self.prev_action = action
         self.decision = {
             "tick": self.tick, "label": label, "labels": list(self.labels),
@@ -327,8 +355,8 @@ def policy_file(policies_dir: Path, label: str) -> Path | None:
 
 def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
     """One `OnnxPolicy` per label from `policies_dir`; one line if a label has none or the
-    policies disagree on what the shared CPG and loop must be (periods, CPG, action mapping,
-    controller): one CPG keeps running through every switch."""
+    policies disagree on what the shared CPG and loop must be (periods, CPG network, action
+    mapping, controller): one CPG keeps running through every switch (`_shared_contract`)."""
     policies_dir = Path(policies_dir)
     if not policies_dir.is_dir():
         raise HexpipeError(f"--policies {policies_dir} is not a folder; give the folder that "
@@ -355,5 +383,12 @@ def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
 
 
 def _shared_contract(policy) -> dict:
+    """What one CPG and loop need the policies to agree on: the controller, the periods, the
+    oscillator network (gait, rate, Hopf parameters, CPG step) and the action mapping. Their
+    joint mappings (gait shape: hip stroke, knee lift) may differ: the switcher runs the active
+    policy's (`PolicySwitcher(mappings=...)`)."""
     spec = policy.spec.to_dict()
-    return {k: spec[k] for k in ("controller", "control", "cpg", "action_mapping")}
+    cpg = policy.spec.make_cpg().to_config()
+    cpg.pop("mapping")
+    return {"controller": spec["controller"], "control": spec["control"], "cpg": cpg,
+            "action_mapping": spec["action_mapping"]}

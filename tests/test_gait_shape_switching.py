@@ -1,0 +1,140 @@
+"""Switched policies with different CPG joint mappings (a per-terrain gait shape, e.g. a longer
+hip stroke on rocks): the one CPG runs the active policy's mapping, cross-faded over the
+handover; a set that differs in the oscillator network itself is still refused."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexpipe.cpg.controller import CPGController
+from hexpipe.cpg.gaits import get_gait
+from hexpipe.cpg.mapping import JointMapper, JointMapping, blend_mappings
+from hexpipe.errors import HexpipeError
+from hexpipe.runtime.policy_set import joint_mappings
+from hexpipe.runtime.terrain import (
+    N_FEATURES,
+    PolicySwitcher,
+    TerrainClassifier,
+    load_policy_set,
+)
+from tests.test_terrain_switching import LABELS, MODELS, tiny_classifier
+
+LONG = JointMapping(hip_amp_rad=0.30)
+
+
+def _targets_with(cpg: CPGController, mapping: JointMapping) -> np.ndarray:
+    u, v = cpg.network.uv()
+    return JointMapper(mapping, cpg.params.amplitude_R)(u, v, cpg._hip_scale)
+
+
+def test_set_mapping_changes_the_gait_shape_and_reset_restores_it():
+    cpg = CPGController(get_gait("tripod"))
+    cpg.reset()
+    for _ in range(7):
+        cpg.step(0.02)
+    cpg.set_mapping(LONG)
+    got = cpg.step(0.02)
+    assert np.array_equal(got, _targets_with(cpg, LONG))
+    assert not np.allclose(got, _targets_with(cpg, JointMapping()))
+    assert cpg.to_config()["mapping"]["hip_amp_rad"] == 0.25  # the configured one
+    cpg.reset()
+    assert cpg.active_mapping == JointMapping()
+    assert np.array_equal(cpg.joint_targets(), _targets_with(cpg, JointMapping()))
+
+
+def test_blend_mappings_is_linear_in_every_field():
+    a, b = JointMapping(), JointMapping(hip_amp_rad=0.35, knee_lift_rad=0.55,
+                                        home_rad=(0.1, 0.2, 0.3))
+    assert blend_mappings(a, b, 0.0) == a and blend_mappings(a, b, 1.0) is b
+    mid = blend_mappings(a, b, 0.5)
+    assert mid.hip_amp_rad == pytest.approx(0.30) and mid.knee_lift_rad == pytest.approx(0.50)
+    assert mid.home_rad == pytest.approx(tuple((x + y) / 2 for x, y in zip(a.home_rad,
+                                                                          b.home_rad)))
+
+
+class _Pipeline:
+    accel = np.zeros(3)
+
+
+def test_switcher_runs_the_active_policys_mapping_and_cross_fades_it(tmp_path):
+    w = np.zeros((N_FEATURES, 3), np.float32)
+    w[46, 0] = 50.0  # phase_sin > 0 -> low-grass
+    w[47, 1] = 50.0  # phase_cos > 0 -> rocky
+    clf = TerrainClassifier(tiny_classifier(tmp_path / "c.onnx", window=4, weights=w))
+    pols = {lab: (lambda o: np.zeros(2)) for lab in LABELS}
+    maps = {"low-grass": JointMapping(), "rocky": LONG, "tall-grass": JointMapping()}
+    cpg = CPGController(get_gait("tripod"))
+    cpg.reset()
+    sw = PolicySwitcher(pols, clf, lambda: 0.0, hysteresis=3, blend_ticks=3, mappings=maps)
+    sw.bind(cpg, _Pipeline())
+    phase = {"v": np.pi / 2}
+    sw.phase = lambda: phase["v"]
+    obs = np.zeros(46, np.float32)
+    obs[0] = 1.0
+    for _ in range(6):
+        sw(obs)
+        cpg.step(0.02)
+    assert sw.active == "low-grass" and cpg.active_mapping == JointMapping()
+    phase["v"] = 0.0  # the rows now say rocky
+    hips = []
+    for _ in range(40):
+        sw(obs)
+        if sw.switches:
+            break
+    for _ in range(4):
+        hips.append(cpg.active_mapping.hip_amp_rad)
+        got = cpg.step(0.02)
+        sw(obs)
+    assert hips == pytest.approx([0.2625, 0.275, 0.2875, 0.30])  # weights 1/4 .. 4/4
+    assert cpg.active_mapping == LONG
+    assert np.array_equal(got, _targets_with(cpg, LONG))
+    sw.reset()  # a new episode starts on the initial policy's gait
+    assert cpg.active_mapping == JointMapping()
+    with pytest.raises(HexpipeError, match="no CPG joint mapping for terrain tall-grass"):
+        PolicySwitcher(pols, clf, lambda: 0.0, mappings={"low-grass": LONG, "rocky": LONG})
+
+
+def _with_spec(src: Path, dst: Path, edit) -> Path:
+    import onnx
+
+    from hexpipe.control.policy_spec import SPEC_KEY
+
+    model = onnx.load(str(src))
+    for prop in model.metadata_props:
+        if prop.key == SPEC_KEY:
+            spec = json.loads(prop.value)
+            edit(spec)
+            prop.value = json.dumps(spec)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    onnx.save(model, str(dst))
+    return dst
+
+
+def test_policy_set_may_differ_in_mapping_but_not_in_the_network(tmp_path):
+    d = tmp_path / "pols"
+    for lab in LABELS:  # one policy three times: one mapping, the CPG's is never touched
+        (d / lab).mkdir(parents=True)
+        shutil.copy(MODELS / "low-grass" / "policy.onnx", d / lab / "policy.onnx")
+    assert joint_mappings(load_policy_set(d, LABELS)) == {}
+
+    def longer(spec):
+        spec["cpg"]["mapping"] = {**spec["cpg"].get("mapping", {}), "hip_amp_rad": 0.30}
+
+    _with_spec(MODELS / "rocky" / "policy.onnx", d / "rocky" / "policy.onnx", longer)
+    pols = load_policy_set(d, LABELS)
+    maps = joint_mappings(pols)
+    assert maps["rocky"] == replace(maps["low-grass"], hip_amp_rad=0.30)
+
+    def faster(spec):
+        spec["cpg"]["rate_cpm"] = 72.0
+
+    _with_spec(MODELS / "rocky" / "policy.onnx", d / "rocky" / "policy.onnx", faster)
+    with pytest.raises(HexpipeError, match="must share one CPG") as err:
+        load_policy_set(d, LABELS)
+    assert "\n" not in str(err.value)
