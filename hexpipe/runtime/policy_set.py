@@ -3,8 +3,9 @@
 Policies of one switched set share the CPG network, the loop rate and the action mapping
 (`runtime.terrain.load_policy_set` checks that) but may differ in their attitude input
 (`sensors.attitude_obs`) and in their CPG joint mapping (the gait shape: a rocky policy may
-take longer strides; `joint_mappings`, run by the switcher on the one CPG). `shared_observation(policies)` gives the one observation spec the
-pipeline then runs and each policy's view of it; `base_env(policies, spec)` the env settings a
+take longer strides; `joint_mappings`, run by the switcher on the one CPG).
+`shared_observation(policies)` gives the one observation spec the pipeline then runs and each
+policy's view of it; `base_env(policies, spec)` the env settings a
 simulation of that set runs with: the first policy's resolved training env (its action filter,
 CPG, periods, sensors) with the shared attitude input. `hexpipe eval --policies` and
 `hexpipe train-classifier`'s rollouts both drive the policies through it, so the classifier
