@@ -371,6 +371,8 @@ def train_cmd(
     progress: bool = typer.Option(True, "--progress/--no-progress"),
     params: Path | None = typer.Option(None, "--params", help="Centre domain randomization on "
                                        "this parameter set (e.g. calibration.yaml)."),
+    init_from: Path | None = typer.Option(None, "--init-from", help="Fine-tune: start from this "
+                                          "policy (model folder, run folder or SB3 zip)."),
 ) -> None:
     """Train SAC (or PPO, CrossQ) on the CPG env (or the joint env); checkpoints, evals, best model."""
     from hexpipe import guards, options
@@ -379,7 +381,7 @@ def train_cmd(
     options.check("train", {"--steps": steps, "--seed": seed})
     guards.set_signal_grace(120.0)  # Ctrl-C saves a checkpoint (model + replay buffer)
     summary = stage.run(terrain, steps, seed, algo, controller, config, out, resume, progress,
-                        params=params)
+                        params=params, init_from=init_from)
     typer.echo(f"trained {summary['num_timesteps']} steps in {summary['wall_s']:.0f} s -> "
                f"{summary['run_dir']}")
 

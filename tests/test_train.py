@@ -213,3 +213,40 @@ def test_keep_snapshots_keeps_each_checkpoint_policy(tmp_path):
     assert steps[:2] == [300, 600], steps  # checkpoint_every 300
     assert not list((out / "snapshots").glob("*.tmp.zip"))
     assert SAC.load(out / "snapshots" / "model_300.zip", device="cpu").num_timesteps in (299, 300)
+
+
+def test_init_from_fine_tunes_a_shipped_policy(tmp_path, tiny_config):
+    """`--init-from models/rocky`: the run starts from the shipped weights (no gradient step
+    yet below learning_starts: the saved policy is the shipped one, tensor for tensor), the
+    config pins the file; a missing source or another network is one line."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from hexpipe.errors import HexpipeError
+    from hexpipe.hashing import sha256_file
+    from hexpipe.stages import train as stage
+
+    root = Path(__file__).resolve().parents[1]
+    shipped = root / "models" / "rocky" / "policy.zip"
+    out = tmp_path / "ft"
+    r = hexpipe("train", "--terrain", "flat", "--steps", "60", "--config", str(tiny_config),
+                "--init-from", str(shipped.parent), "--out", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["init_from"] == str(shipped) and cfg["init_from_sha256"] == sha256_file(shipped)
+    got, want = (SAC.load(p, device="cpu") for p in (out / "model.zip", shipped))
+    for (k, a), (_, b) in zip(got.policy.state_dict().items(), want.policy.state_dict().items()):
+        assert torch.equal(a, b), k
+    assert torch.equal(got.log_ent_coef, want.log_ent_coef)
+    fresh = SAC.load(out / "model.zip", device="cpu")  # and it is a fresh run otherwise
+    assert fresh.num_timesteps == 60
+    with pytest.raises(HexpipeError, match="does not exist") as err:
+        stage.run("flat", 60, None, None, None, tiny_config, tmp_path / "x", None, False,
+                  init_from=tmp_path / "nope")
+    assert "\n" not in str(err.value)
+    narrow = tmp_path / "narrow.yaml"
+    narrow.write_text(yaml.safe_dump({**TINY, "sac": {**TINY["sac"], "net_arch": [32, 32]}}))
+    with pytest.raises(HexpipeError, match="does not match this config's net_arch") as err:
+        stage.run("flat", 60, None, None, None, narrow, tmp_path / "y", None, False,
+                  init_from=shipped)
+    assert "\n" not in str(err.value)

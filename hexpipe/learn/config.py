@@ -83,6 +83,11 @@ class TrainConfig:
     # also keep every checkpoint's policy as snapshots/model_<steps>.zip (no replay buffer):
     # what benchmarks/bench_train.py scores against the acceptance, step count by step count
     keep_snapshots: bool = False
+    # Fine-tuning (`hexpipe train --init-from`): start from this policy's weights (a model
+    # folder's policy.zip, a run's best_model.zip, or an SB3 zip) instead of random ones, with
+    # a fresh replay buffer and optimizers; `init_from_sha256` pins the file it was.
+    init_from: str | None = None
+    init_from_sha256: str | None = None
     eval_every: int = bounded(5_000, ge=1, le=1_000_000_000)  # env steps between deterministic evaluations
     eval_episodes: int = bounded(3, ge=1, le=1000)
     eval_episode_s: float = bounded(10.0, gt=0, le=3600)

@@ -118,6 +118,55 @@ def _load_model(cfg: TrainConfig, path: Path, vec_env):
 
 
 
+def init_source(path: str | Path) -> Path:
+    """The SB3 zip behind `--init-from PATH`: a model folder (policy.zip), a run folder
+    (best_model.zip, else model.zip) or a zip; one line when there is none."""
+    path = Path(path)
+    if path.is_dir():
+        for name in ("policy.zip", "best_model.zip", "model.zip"):
+            if (path / name).is_file():
+                return path / name
+        raise HexpipeError(f"--init-from {path} holds no policy.zip, best_model.zip or "
+                           "model.zip; give a model folder, a run folder or an SB3 zip")
+    if not path.is_file():
+        raise HexpipeError(f"--init-from {path} does not exist; give a model folder (e.g. "
+                           "models/rocky), a run folder or an SB3 zip")
+    return path
+
+
+def init_weights(model, cfg: TrainConfig, vec_env) -> None:
+    """Copy the policy (actor, critics, their targets) and the entropy coefficient of
+    `cfg.init_from` into the freshly built `model`: fine-tuning under a changed env (a new gait
+    shape, a calibrated robot) keeps what the policy learned; the replay buffer and the
+    optimizers start empty. The spaces and network sizes must match; one line if not."""
+    from hexpipe.hashing import sha256_file
+
+    src_path = init_source(cfg.init_from)
+    if cfg.init_from_sha256 and sha256_file(src_path) != cfg.init_from_sha256:
+        raise HexpipeError(f"--init-from {src_path} is not the file this run's config pins "
+                           f"(init_from_sha256 {cfg.init_from_sha256[:12]}...)")
+    try:
+        src = _load_model(cfg, src_path, None)
+    except (ValueError, KeyError, RuntimeError, OSError) as exc:
+        raise HexpipeError(f"--init-from {src_path} is not a {cfg.algo.upper()} model this "
+                           f"hexpipe can load ({type(exc).__name__}: {exc})") from None
+    for what in ("observation_space", "action_space"):
+        if getattr(src, what) != getattr(vec_env, what):
+            raise HexpipeError(f"--init-from {src_path} has {what} {getattr(src, what)} but "
+                               f"this env has {getattr(vec_env, what)}; fine-tune a policy of "
+                               "the same controller and observation")
+    try:
+        model.policy.load_state_dict(src.policy.state_dict())
+    except RuntimeError as exc:
+        raise HexpipeError(f"--init-from {src_path}: its network does not match this config's "
+                           f"net_arch ({str(exc).splitlines()[0]})") from None
+    if hasattr(src, "log_ent_coef") and hasattr(model, "log_ent_coef"):
+        import torch
+
+        with torch.no_grad():
+            model.log_ent_coef.copy_(src.log_ent_coef)
+
+
 def stored_timesteps(model) -> int:
     """The step count the replay buffer agrees with. SB3 counts a step (`num_timesteps +=`)
     before it stores that step's transition, and callbacks -- our periodic checkpoints, and so
@@ -264,6 +313,8 @@ class Trainer:
                 load_buffer(model.replay_buffer, buffer_path)
         else:
             model = _build_model(cfg, vec_env)
+            if cfg.init_from is not None:
+                init_weights(model, cfg, vec_env)
         if self.state.get("open_loop_eval") is None:
             self.state["open_loop_eval"] = open_loop_baseline(cfg)
         model.set_logger(configure(str(session_log_dir(self.run_dir / "tb")),

@@ -9,12 +9,13 @@ from hexpipe.errors import HexpipeError
 
 def run(terrain: str | None, steps: int | None, seed: int | None, algo: str | None,
         controller: str | None, config_path: Path | None, out: Path | None,
-        resume: Path | None, progress: bool = True, params: Path | None = None) -> dict:
+        resume: Path | None, progress: bool = True, params: Path | None = None,
+        init_from: Path | None = None) -> dict:
     from hexpipe.learn.trainer import Trainer, default_run_dir, resolve_train_config
 
     if resume is not None:
         if any(v is not None for v in (terrain, steps, seed, algo, controller, config_path,
-                                       params)):
+                                       params, init_from)):
             raise HexpipeError("--resume continues a run with its own config.yaml; "
                                "don't combine it with other training options")
         return Trainer.from_run_dir(resume).run(progress=progress)
@@ -23,6 +24,14 @@ def run(terrain: str | None, steps: int | None, seed: int | None, algo: str | No
     file_cfg = load_yaml(config_path) if config_path is not None else None
     if params is not None:
         file_cfg = params_centre_config(file_cfg, params)
+    if init_from is not None:
+        from hexpipe.config import merge
+        from hexpipe.hashing import sha256_file
+        from hexpipe.learn.trainer import init_source
+
+        src = init_source(init_from)
+        file_cfg = merge(file_cfg or {}, {"init_from": str(src),
+                                          "init_from_sha256": sha256_file(src)})
     cfg = resolve_train_config({"terrain": terrain, "steps": steps, "seed": seed, "algo": algo,
                                 "controller": controller}, file_cfg)
     run_dir = Path(out) if out is not None else default_run_dir(cfg)
