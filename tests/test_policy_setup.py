@@ -281,3 +281,28 @@ def test_speed_scale_sharpens_r_v_and_scale_1_is_the_papers():
     with pytest.raises(HexpipeError, match="speed_scale_mps"):
         gym.make("hexpipe/HexapodCPG-v0", terrain="flat",
                  config={"reward": {"speed_scale_mps": 0.0}})
+
+
+def test_body_rate_term_penalises_roll_and_pitch_rates():
+    """lambda_body_rate weighs w_x^2 + w_y^2 of the torso (the free joint's body-frame angular
+    velocity), and is in the env's reward sum only when switched on."""
+    cfg = RewardConfig(lambda_body_rate=2.0)
+    assert reward_terms(0.1, 0.1, np.array([1.0, 0, 0, 0]), False, cfg, 0.0, 0.3)[
+        "body_rate"] == pytest.approx(-0.6)
+    rewards = {}
+    for lam in (0.0, 2.0):
+        env = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", episode_s=2.0,
+                       reward={"lambda_body_rate": lam})
+        env.reset(seed=3)
+        u, out = env.unwrapped, []
+        for _ in range(30):
+            _, r, _, _, info = env.step(np.zeros(2))
+            w = u.data.qvel[3:5]
+            terms = info["reward_terms"]
+            assert terms["body_rate"] == pytest.approx(-lam * float(w @ w))
+            out.append((r, terms))
+        rewards[lam] = out
+    for (r0, t0), (r2, t2) in zip(rewards[0.0], rewards[2.0]):  # same physics, same seed
+        assert r2 == pytest.approx(r0 + t2["body_rate"])
+        assert r0 == t0["velocity"] + t0["orientation"] + t0["fall"] + t0["action_rate"]
+    assert any(t["body_rate"] < 0 for _, t in rewards[2.0])

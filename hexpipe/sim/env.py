@@ -218,9 +218,12 @@ class HexapodEnv(gym.Env):
         fell = self._fell()
         change = action - self._prev_action
         self._prev_action = action
+        rates = data.qvel[3:5]  # the free joint's angular velocity, body frame: roll, pitch
         terms = reward_terms(reward_speed, self.cfg.v_tar_mps, data.qpos[3:7], fell,
-                             self.cfg.reward, float(change @ change))
+                             self.cfg.reward, float(change @ change), float(rates @ rates))
         reward = terms["velocity"] + terms["orientation"] + terms["fall"] + terms["action_rate"]
+        if self.cfg.reward.lambda_body_rate:  # off: the sum stays the same floats as before
+            reward += terms["body_rate"]
         obs = self.pipeline.update(robot.read(), self._stance_mask())
         truncated = self.steps >= self.max_steps
         info = {"reward_terms": terms, "forward_speed": float(forward_speed),

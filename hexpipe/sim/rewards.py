@@ -40,6 +40,10 @@ class RewardConfig:
     # r_v's speed scale [m/s]: 1 is the paper's r_v; smaller sharpens its peak at v_tar
     # (docs/method.md "Reward weights of the shipped policies")
     speed_scale_mps: float = bounded(1.0, gt=0, le=100)
+    # weight of the roll and pitch body rates, w_x^2 + w_y^2 [(rad/s)^2] (ground truth): a
+    # shaping term for "steadier than the open-loop CPG" (the roll / pitch angular
+    # acceleration stds), which r_theta (the attitude angle) does not see; 0: off
+    lambda_body_rate: float = bounded(0.0, ge=0, le=1e6)
 
 
 def reward_velocity(v_mps: float, v_tar_mps: float, scale_mps: float = 1.0) -> float:
@@ -55,14 +59,17 @@ def cost_orientation(quat_wxyz: np.ndarray) -> float:
 
 
 def reward_terms(v_mps: float, v_tar_mps: float, quat_wxyz: np.ndarray, fell: bool,
-                 cfg: RewardConfig, action_change_sq: float = 0.0) -> dict[str, float]:
+                 cfg: RewardConfig, action_change_sq: float = 0.0,
+                 body_rate_sq: float = 0.0) -> dict[str, float]:
     """All terms, weighted; the env's reward is their sum and `info` reports each.
-    `v_mps`: the (windowed) forward speed; `action_change_sq`: |a_t - a_(t-1)|^2."""
+    `v_mps`: the (windowed) forward speed; `action_change_sq`: |a_t - a_(t-1)|^2;
+    `body_rate_sq`: w_x^2 + w_y^2, the body's roll and pitch rates [(rad/s)^2]."""
     return {
         "velocity": cfg.lambda_v * reward_velocity(v_mps, v_tar_mps, cfg.speed_scale_mps),
         "orientation": -cfg.lambda_theta * cost_orientation(quat_wxyz),
         "fall": -cfg.fall_penalty * float(fell),
         "action_rate": -cfg.lambda_action_rate * float(action_change_sq),
+        "body_rate": -cfg.lambda_body_rate * float(body_rate_sq),
     }
 
 
