@@ -26,7 +26,9 @@ KEYS = ("mean_forward_speed", "vertical_accel_std", "roll_angular_accel_std",
 DEFAULT_VARIANTS = ("default:", "rate66:rate_cpm=66", "rate72:rate_cpm=72", "rate78:rate_cpm=78",
                     "hip30:mapping.hip_amp_rad=0.30", "hip34:mapping.hip_amp_rad=0.34",
                     "knee55:mapping.knee_lift_rad=0.55",
-                    "hip30-knee55:mapping.hip_amp_rad=0.30,mapping.knee_lift_rad=0.55")
+                    "hip30-knee55:mapping.hip_amp_rad=0.30,mapping.knee_lift_rad=0.55",
+                    "hip30-knee52:mapping.hip_amp_rad=0.30,mapping.knee_lift_rad=0.52",
+                    "hip28-knee52:mapping.hip_amp_rad=0.28,mapping.knee_lift_rad=0.52")
 
 
 def parse_variant(text: str) -> tuple[str, dict]:
