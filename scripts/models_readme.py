@@ -39,6 +39,24 @@ def shipping_lines(cfg: dict) -> list[str]:
             "\"Action filter\")"]
 
 
+def reproducing_config(cfg: dict) -> Path | None:
+    """The committed configs/shipped*.yaml that, with the model's terrain, seed, steps and
+    --init-from, resolves to exactly the model's training config; None if none does."""
+    from hexpipe.config import load_yaml, merge, to_dict
+    from hexpipe.learn.trainer import resolve_train_config
+
+    trained = {k: v for k, v in cfg.items()
+               if k not in ("resolved_env", "hexpipe_version", "shipping")}
+    for path in sorted(Path("configs").glob("shipped*.yaml")):
+        extra = {k: cfg[k] for k in ("init_from", "init_from_sha256") if cfg.get(k)}
+        got = to_dict(resolve_train_config(
+            {"terrain": cfg["terrain"], "steps": cfg["steps"], "seed": cfg["seed"],
+             "algo": None, "controller": None}, merge(load_yaml(path), extra)))
+        if yaml.safe_dump(got) == yaml.safe_dump(trained):
+            return path
+    return None
+
+
 def wall_from_evaluations(model: Path) -> str:
     """The training wall time from the model's evaluations.csv (its last eval row)."""
     import csv
@@ -138,14 +156,19 @@ def main() -> None:
                 run = candidate
         env = cfg.get("resolved_env", {})
         vel = env.get("sensors", {}).get("lin_vel_source", "true")
-        shipped = yaml.safe_load(Path("configs/shipped.yaml").read_text())
-        current = all(env.get("reward", {}).get(k) == v
-                      for k, v in shipped["env"]["reward"].items())
+        source = reproducing_config(cfg)
         cmd = (f"hexpipe train --terrain {cfg['terrain']} --seed {cfg['seed']} --steps "
-               f"{cfg['steps']}" + (" --config configs/shipped.yaml" if current else
-                                    f" --config models/{model.name}/config.yaml"))
-        kept = "" if current else (" (an earlier configs/shipped.yaml; kept because the "
-                                   "policy retrained under today's was not better)")
+               f"{cfg['steps']} --config {source or f'models/{model.name}/config.yaml'}")
+        kept = "" if source else (" (an earlier configs/shipped.yaml; kept because the "
+                                  "policy retrained under today's was not better)")
+        if cfg.get("init_from"):
+            cmd += " --init-from PARENT"
+            kept += (f"; fine-tuned from PARENT = sha256 {cfg['init_from_sha256'][:12]}... "
+                     f"(`{cfg['init_from']}` when it trained; the config file's header says "
+                     "which commit holds it)")
+        shipped_zip = (cfg.get("shipping") or {}).get("policy")
+        if shipped_zip:
+            kept += f"; policy.zip is the run's `{shipped_zip}`"
         bus = env.get("sensors", {}).get("bus", "ideal")
         preset = env.get("sensors", {}).get("preset", "train")
         lam = env.get("reward", {})
@@ -165,7 +188,12 @@ def main() -> None:
                 f"{lam.get('lambda_v')}, r_v speed scale {lam.get('speed_scale_mps', 1.0)} m/s, "
                 f"lambda_theta {lam.get('lambda_theta')}, speed window "
                 f"{lam.get('speed_window_s', 0.0)} s, lambda_action_rate "
-                f"{lam.get('lambda_action_rate', 0.0)}, standing starts "
+                f"{lam.get('lambda_action_rate', 0.0)}"
+                + (f", lambda_body_rate {lam['lambda_body_rate']}" if lam.get("lambda_body_rate")
+                   else "")
+                + (f", hip stroke {env['cpg']['mapping']['hip_amp_rad']} rad"
+                   if (env.get("cpg") or {}).get("mapping", {}).get("hip_amp_rad", 0.25) != 0.25
+                   else "") + ", standing starts "
                 f"{env.get('standing_start_prob', 0.0)})",
                 *shipping_lines(cfg),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"

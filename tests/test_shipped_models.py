@@ -20,9 +20,16 @@ KEPT_PREVIOUS: set[str] = set()
 # The action filter the policies ship with (docs/method.md "Action filter").
 SHIPPED_FILTER_ALPHA = 0.2
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
+# The committed config each model trained with (configs/<name>); default shipped.yaml. Rocky is
+# fine-tuned from the previous rocky policy with a longer hip stroke (docs/method.md "Rocky: a
+# longer stride").
+TRAINING_CONFIG = {"rocky": "shipped-rocky-finetune.yaml"}
+
 KNOWN_MISSES = {
     "low-grass": {"time from standstill within the paper's"},
-    "rocky": {"speed within 0.005 of v_tar", "time from standstill within the paper's"},
+    # pitch angular accel std 4.8629 against its own open loop's 4.8620 (the hip-0.30 CPG it
+    # modulates); below the default CPG's open loop (5.05) on every stability metric
+    "rocky": {"stability no worse than open-loop", "time from standstill within the paper's"},
     # every issue-11 target met; its reward is 0.3 % below the open loop's (hexpipe's own check)
     "tall-grass": {"reward above open-loop"},
 }
@@ -57,11 +64,16 @@ def test_shipped_model_files_and_training_setup(terrain):
                                   "lin_vel_source": "estimated", "attitude_obs": "heading_free"}
         assert env["reward"]["lambda_v"] == 50.0 and cfg["steps"] == 60000
     else:
-        shipped = yaml.safe_load((MODELS.parent / "configs" / "shipped.yaml").read_text())
+        name = TRAINING_CONFIG.get(terrain, "shipped.yaml")
+        shipped = yaml.safe_load((MODELS.parent / "configs" / name).read_text())
         assert env["sensors"] == {**env["sensors"], **shipped["env"]["sensors"]}
         assert env["reward"] == {**env["reward"], **shipped["env"]["reward"]}
         assert env["standing_start_prob"] == shipped["env"]["standing_start_prob"]
+        assert env["cpg"]["mapping"] == {**env["cpg"]["mapping"],
+                                         **(shipped["env"].get("cpg") or {}).get("mapping", {})}
         assert cfg["steps"] == shipped["steps"]
+        # a fine-tuned policy pins the policy it started from
+        assert bool(cfg.get("init_from_sha256")) == (name != "shipped.yaml")
     # Trained without the action filter, shipped with it (scripts/set_action_filter.py): the
     # model's env, every metric file and the ONNX contract carry the shipped value.
     ship = cfg["shipping"]
