@@ -327,11 +327,15 @@ HOW = """## How it works
 - **Switching** (`PolicySwitcher`): classify every tick; the active policy changes after
   `hysteresis` consecutive decisions for another terrain (default from the classifier's
   metadata); the action cross-fades linearly from the old policy to the new over `blend_ticks`
-  (10 = 0.2 s). The CPG is never reset: only the action source changes. Every decision is on
-  `/hexpipe/terrain` (label, probabilities, active policy, switched, blend weight).
+  (10 = 0.2 s). The CPG is never reset: only the action source changes, and with it the gait
+  shape where the policies trained with different joint mappings (the rocky policy's 0.30 rad
+  hip stroke against the others' 0.25): the CPG runs the active policy's mapping, cross-faded
+  over the same ticks. Every decision is on `/hexpipe/terrain` (label, probabilities, active
+  policy, switched, blend weight).
 - **Policy set**: `--policies DIR` needs `DIR/<label>/policy.onnx` (or `DIR/<label>.onnx`, the
-  bundle layout) for every label the classifier can output, all with one CPG, loop rate and
-  action mapping; anything else is refused in one line. `hexpipe deploy --policies DIR
+  bundle layout) for every label the classifier can output, all with one oscillator network
+  (gait, rate, Hopf parameters), loop rate and action mapping; anything else is refused in one
+  line. `hexpipe deploy --policies DIR
   --classifier FILE` ships `policies/<label>.onnx` + `classifier.onnx` in one bundle (manifest,
   `runtime.yaml` `switching:` section, runner command with `--policies/--classifier`).
 """
