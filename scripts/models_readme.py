@@ -43,7 +43,10 @@ def reproducing_config(cfg: dict) -> Path | None:
     """The committed configs/shipped*.yaml that, with the model's terrain, seed, steps and
     --init-from, resolves to exactly the model's training config; None if none does."""
     from hexpipe.config import load_yaml, merge, to_dict
+    from hexpipe.learn.config import TrainConfig
     from hexpipe.learn.trainer import resolve_train_config
+
+    defaults = to_dict(TrainConfig())
 
     trained = {k: v for k, v in cfg.items()
                if k not in ("resolved_env", "hexpipe_version", "shipping")}
@@ -52,6 +55,8 @@ def reproducing_config(cfg: dict) -> Path | None:
         got = to_dict(resolve_train_config(
             {"terrain": cfg["terrain"], "steps": cfg["steps"], "seed": cfg["seed"],
              "algo": None, "controller": None}, merge(load_yaml(path), extra)))
+        # fields newer than the model, at their defaults (init_from, keep_snapshots, ...)
+        got = {k: v for k, v in got.items() if k in trained or v != defaults.get(k)}
         if yaml.safe_dump(got) == yaml.safe_dump(trained):
             return path
     return None

@@ -328,9 +328,9 @@ HOW = """## How it works
   `hysteresis` consecutive decisions for another terrain (default from the classifier's
   metadata); the action cross-fades linearly from the old policy to the new over `blend_ticks`
   (10 = 0.2 s). The CPG is never reset: only the action source changes, and with it the gait
-  shape where the policies trained with different joint mappings (the rocky policy's 0.30 rad
-  hip stroke against the others' 0.25): the CPG runs the active policy's mapping, cross-faded
-  over the same ticks. Every decision is on `/hexpipe/terrain` (label, probabilities, active
+  shape where the policies trained with different joint mappings (a per-terrain hip stroke or
+  knee lift; the shipped three share one): the CPG runs the active policy's mapping,
+  cross-faded over the same ticks. Every decision is on `/hexpipe/terrain` (label, probabilities, active
   policy, switched, blend weight).
 - **Policy set**: `--policies DIR` needs `DIR/<label>/policy.onnx` (or `DIR/<label>.onnx`, the
   bundle layout) for every label the classifier can output, all with one oscillator network

@@ -19,17 +19,13 @@ STABILITY = acceptance.STABILITY
 KEPT_PREVIOUS: set[str] = set()
 # The action filter the policies ship with (docs/method.md "Action filter").
 SHIPPED_FILTER_ALPHA = 0.2
+# The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
+# fine-tuned with `--init-from`, which then pins its parent); none today.
+TRAINING_CONFIG: dict[str, str] = {}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
-# The committed config each model trained with (configs/<name>); default shipped.yaml. Rocky is
-# fine-tuned from the previous rocky policy with a longer hip stroke (docs/method.md "Rocky: a
-# longer stride").
-TRAINING_CONFIG = {"rocky": "shipped-rocky-finetune.yaml"}
-
 KNOWN_MISSES = {
     "low-grass": {"time from standstill within the paper's"},
-    # pitch angular accel std 4.8629 against its own open loop's 4.8620 (the hip-0.30 CPG it
-    # modulates); below the default CPG's open loop (5.05) on every stability metric
-    "rocky": {"stability no worse than open-loop", "time from standstill within the paper's"},
+    "rocky": {"speed within 0.005 of v_tar", "time from standstill within the paper's"},
     # every issue-11 target met; its reward is 0.3 % below the open loop's (hexpipe's own check)
     "tall-grass": {"reward above open-loop"},
 }

@@ -1,14 +1,11 @@
 terrain: rocky
 algo: sac
 controller: cpg
-steps: 30000
-seed: 2
+steps: 80000
+seed: 0
 n_envs: 1
 torch_threads: 1
-checkpoint_every: 5000
-keep_snapshots: true
-init_from: models/rocky/policy.zip
-init_from_sha256: 3c07114ead5e6b1bcae2c3cdad0da80a43a2353cebe212ce65dff08e8634104e
+checkpoint_every: 10000
 eval_every: 5000
 eval_episodes: 3
 eval_episode_s: 10.0
@@ -23,9 +20,6 @@ env:
     bus: lx115200
     lin_vel_source: estimated
     attitude_obs: heading_relative
-  cpg:
-    mapping:
-      hip_amp_rad: 0.3
   reward:
     lambda_v: 7.0
     speed_scale_mps: 0.05
@@ -33,7 +27,6 @@ env:
     fall_penalty: 50.0
     speed_window_s: 1.0
     lambda_action_rate: 1.0
-    lambda_body_rate: 2.0
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -44,7 +37,7 @@ sac:
   net_arch:
   - 256
   - 256
-  learning_starts: 500
+  learning_starts: 1000
   train_freq: 1
   gradient_steps: 1
 ppo:
@@ -92,8 +85,7 @@ resolved_env:
     gait: tripod
     rate_cpm: 60.0
     params: {}
-    mapping:
-      hip_amp_rad: 0.3
+    mapping: {}
   action_mapping:
     rate_span: 0.5
     turn_span: 0.4
@@ -105,7 +97,6 @@ resolved_env:
     speed_window_s: 1.0
     lambda_action_rate: 1.0
     speed_scale_mps: 0.05
-    lambda_body_rate: 2.0
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
@@ -171,4 +162,3 @@ shipping:
   trained_filter_alpha: 1.0
   filter_alpha: 0.2
   why: 'set after training: docs/method.md "Action filter"'
-  policy: snapshots/model_30000.zip
