@@ -23,7 +23,7 @@ from hexpipe.runtime.terrain import (
     TerrainClassifier,
     load_policy_set,
 )
-from tests.test_terrain_switching import LABELS, MODELS, tiny_classifier
+from test_terrain_switching import LABELS, MODELS, tiny_classifier
 
 LONG = JointMapping(hip_amp_rad=0.30)
 
