@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_terrain_switching import LABELS, MODELS, tiny_classifier
 
 from hexpipe.cpg.controller import CPGController
 from hexpipe.cpg.gaits import get_gait
@@ -23,7 +24,6 @@ from hexpipe.runtime.terrain import (
     TerrainClassifier,
     load_policy_set,
 )
-from test_terrain_switching import LABELS, MODELS, tiny_classifier
 
 LONG = JointMapping(hip_amp_rad=0.30)
 
