@@ -31,16 +31,13 @@ def controller_from_config(config: dict, cpg_dt_s: float | None = None) -> CPGCo
     """A CPGController from either config form; `cpg_dt_s` fills in where the config has none."""
     if isinstance(config.get("gait"), dict):
         return CPGController.from_config({"cpg_dt_s": cpg_dt_s, **config})
-    mapping = dict(config.get("mapping") or {})
-    if "home_rad" in mapping:
-        mapping["home_rad"] = tuple(float(x) for x in mapping["home_rad"])
     dt_s = config.get("cpg_dt_s", cpg_dt_s)
     if dt_s is None:
         raise HexpipeError("the CPG config gives no cpg_dt_s; pass the control period")
     try:
         return CPGController(get_gait(config.get("gait", "tripod"), config.get("rate_cpm")),
-                             CPGParams(**(config.get("params") or {})), JointMapping(**mapping),
-                             float(dt_s))
+                             CPGParams(**(config.get("params") or {})),
+                             JointMapping.from_dict(config.get("mapping") or {}), float(dt_s))
     except TypeError as exc:
         raise HexpipeError(f"CPG config does not match this hexpipe's CPG ({exc}); "
                            "re-export the policy with this version") from None

@@ -40,11 +40,9 @@ class CPGController:
     def from_config(cls, config: dict) -> CPGController:
         """Inverse of ``to_config()`` (what travels in an exported policy's metadata)."""
         try:
-            mapping = dict(config.get("mapping") or {})
-            if "home_rad" in mapping:
-                mapping["home_rad"] = tuple(float(x) for x in mapping["home_rad"])
             return cls(Gait.from_dict(config["gait"]), CPGParams(**(config.get("params") or {})),
-                       JointMapping(**mapping), float(config["cpg_dt_s"]))
+                       JointMapping.from_dict(config.get("mapping") or {}),
+                       float(config["cpg_dt_s"]))
         except (KeyError, TypeError) as exc:
             raise HexpipeError(f"CPG config does not match this hexpipe's CPG ({exc}); "
                                "re-export it with this version") from None

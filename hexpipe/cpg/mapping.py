@@ -57,6 +57,7 @@ class JointMapping:
 
     @classmethod
     def from_dict(cls, d: dict) -> JointMapping:
+        """Inverse of `to_dict` (YAML / JSON lists back to the tuple)."""
         d = dict(d)
         if "home_rad" in d:
             d["home_rad"] = tuple(float(x) for x in d["home_rad"])
