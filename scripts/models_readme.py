@@ -47,11 +47,10 @@ def reproducing_config(cfg: dict) -> Path | None:
     from hexpipe.learn.trainer import resolve_train_config
 
     defaults = to_dict(TrainConfig())
-
     trained = {k: v for k, v in cfg.items()
                if k not in ("resolved_env", "hexpipe_version", "shipping")}
+    extra = {k: cfg[k] for k in ("init_from", "init_from_sha256") if cfg.get(k)}
     for path in sorted(Path("configs").glob("shipped*.yaml")):
-        extra = {k: cfg[k] for k in ("init_from", "init_from_sha256") if cfg.get(k)}
         got = to_dict(resolve_train_config(
             {"terrain": cfg["terrain"], "steps": cfg["steps"], "seed": cfg["seed"],
              "algo": None, "controller": None}, merge(load_yaml(path), extra)))
@@ -167,13 +166,7 @@ def main() -> None:
         kept = "" if source else (" (an earlier configs/shipped.yaml; kept because the "
                                   "policy retrained under today's was not better)")
         if cfg.get("init_from"):
-            cmd += " --init-from PARENT"
-            kept += (f"; fine-tuned from PARENT = sha256 {cfg['init_from_sha256'][:12]}... "
-                     f"(`{cfg['init_from']}` when it trained; the config file's header says "
-                     "which commit holds it)")
-        shipped_zip = (cfg.get("shipping") or {}).get("policy")
-        if shipped_zip:
-            kept += f"; policy.zip is the run's `{shipped_zip}`"
+            cmd += f" --init-from <the policy with sha256 {cfg['init_from_sha256'][:12]}...>"
         bus = env.get("sensors", {}).get("bus", "ideal")
         preset = env.get("sensors", {}).get("preset", "train")
         lam = env.get("reward", {})

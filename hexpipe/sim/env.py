@@ -221,9 +221,7 @@ class HexapodEnv(gym.Env):
         rates = data.qvel[3:5]  # the free joint's angular velocity, body frame: roll, pitch
         terms = reward_terms(reward_speed, self.cfg.v_tar_mps, data.qpos[3:7], fell,
                              self.cfg.reward, float(change @ change), float(rates @ rates))
-        reward = terms["velocity"] + terms["orientation"] + terms["fall"] + terms["action_rate"]
-        if self.cfg.reward.lambda_body_rate:  # off: the sum stays the same floats as before
-            reward += terms["body_rate"]
+        reward = sum(terms.values())  # a term whose weight is 0 adds 0.0: the same floats
         obs = self.pipeline.update(robot.read(), self._stance_mask())
         truncated = self.steps >= self.max_steps
         info = {"reward_terms": terms, "forward_speed": float(forward_speed),
