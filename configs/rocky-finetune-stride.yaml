@@ -11,6 +11,7 @@
 # Reproduce: hexpipe train --terrain rocky --seed 2 --config configs/rocky-finetune-stride.yaml \
 #     --init-from models/rocky --out runs/rocky-h30-ft-br2-s2
 steps: 30000
+eval_seed_base: 900000  # the trainer's default when this ran (now 800000, the validation seeds)
 keep_snapshots: true
 checkpoint_every: 5000
 sac:

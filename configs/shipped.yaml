@@ -16,6 +16,11 @@
 # The shipped low-grass and rocky runs trained 50 000 steps, then resumed to 80 000 (`hexpipe
 # train --resume` on a copy with steps 80000); a straight run of this file trains 80 000.
 steps: 80000
+# The shipped models' best checkpoints were chosen on terrain seeds 900000-900002, 3 of the 10
+# acceptance seeds (the trainer's default before 2026-12-20; it now validates on 800000 +
+# k, sim/randomization.py VALIDATION_TERRAIN_SEED_BASE): pinned so this file still reproduces
+# them. A new model trained from a copy should drop this line.
+eval_seed_base: 900000
 env:
   randomization:
     enabled: true

@@ -341,6 +341,14 @@ def eval_cmd(
                f"{m['mean_forward_speed']:.3f} m/s, lateral (2 m) "
                f"{m['max_lateral_deviation_m']:.3f} m, falls {m['falls']}, time to v_tar "
                f"({start} start) " + ("never" if ttt is None else f"{ttt:.2f} s"))
+    if m.get("selection_overlap_terrain_seeds"):
+        from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+
+        seeds = m["selection_overlap_terrain_seeds"]
+        span = f"{seeds[0]}" if len(seeds) == 1 else f"{seeds[0]}-{seeds[-1]}"
+        typer.echo(f"note: terrain seeds {span} ({len(seeds)} of {episodes} "
+                   "episodes) also chose this checkpoint in training (its eval_seed_base); "
+                   f"--seed {seeds[-1] - EVAL_TERRAIN_SEED_BASE + 1} or above scores it on unseen ground only")
     for seg in m.get("per_segment", []):  # a course
         speed = seg["mean_forward_speed"]
         typer.echo(f"  segment {seg['index']} {seg['label']:<10} reached {seg['reached']}/"

@@ -61,6 +61,21 @@ def reproducing_config(cfg: dict) -> Path | None:
     return None
 
 
+def selection_lines(cfg: dict, pol: dict) -> list[str]:
+    """Which terrain seeds chose the checkpoint, and how many of the metrics' seeds are among
+    them (the trainer's periodic eval used the eval seeds until 2026-12-20)."""
+    base, n = cfg.get("eval_seed_base"), cfg.get("eval_episodes")
+    if base is None or n is None:
+        return []
+    chosen = set(range(base, base + n))
+    seeds = [e["terrain_seed"] for e in pol.get("per_episode", []) if "terrain_seed" in e]
+    shared = sum(1 for s in seeds if s in chosen)
+    return [f"- checkpoint chosen on terrain seeds {base}-{base + n - 1} (the training's periodic "
+            f"evaluation); {shared} of the {len(seeds)} terrain seeds below are among them"
+            + (" (so those rows are not fully held out: `hexpipe eval --seed 10` scores fresh "
+               "ground only)" if shared else "")]
+
+
 def wall_from_evaluations(model: Path) -> str:
     """The training wall time from the model's evaluations.csv (its last eval row)."""
     import csv
@@ -152,6 +167,8 @@ def main() -> None:
         ol = json.loads((model / "open_loop_metrics.json").read_text())
         pol_st = load_json(model / "standing_metrics.json")
         ol_st = load_json(model / "open_loop_standing_metrics.json")
+        fresh = load_json(model / "fresh_metrics.json")  # seeds that chose nothing
+        ol_fresh = load_json(model / "open_loop_fresh_metrics.json")
         run, summary = None, {}
         for candidate in args.runs.glob(f"{model.name}-*"):
             if (candidate / "summary.json").is_file() and \
@@ -193,13 +210,17 @@ def main() -> None:
                    if (env.get("cpg") or {}).get("mapping", {}).get("hip_amp_rad", 0.25) != 0.25
                    else "") + ", standing starts "
                 f"{env.get('standing_start_prob', 0.0)})",
-                *shipping_lines(cfg),
+                *shipping_lines(cfg), *selection_lines(cfg, pol),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
                 wall_from_evaluations(model), "",
-                "| metric | policy | open-loop CPG |", "|---|---|---|"]
+                "| metric | policy | open-loop CPG |"
+                + (" policy, fresh seeds | open-loop, fresh seeds |" if fresh else ""),
+                "|---|---|---|" + ("---|---|" if fresh else "")]
         for key, label, pattern in ROWS:
-            out.append(f"| {label} | {fmt(pol.get(key), pattern)} | {fmt(ol.get(key), pattern)} |")
+            out.append(f"| {label} | {fmt(pol.get(key), pattern)} | {fmt(ol.get(key), pattern)} |"
+                       + (f" {fmt(fresh.get(key), pattern)} | {fmt(ol_fresh.get(key), pattern)} |"
+                          if fresh else ""))
         key = "time_to_target_speed_s"
         if pol_st:
             out.append(f"| time to v_tar +-10 %, from standstill [s] (episodes that got there) | "
@@ -218,6 +239,16 @@ def main() -> None:
         out += ["", f"Acceptance (issue 11's targets, hexpipe.analysis.acceptance; {paper}): "
                 + "; ".join(f"{name}: **{'yes' if ok else 'no'}**" for name, ok in checks)
                 + ".", ""]
+        if fresh and ol_fresh and pol_st:  # the walking-start targets on the fresh seeds
+            seeds = [e["terrain_seed"] for e in fresh["per_episode"]]
+            walk = {name: ok for name, ok in acceptance.check_targets(
+                model.name, fresh, {**pol_st, "falls": 0}, ol_fresh).items()
+                if name not in ("no falls", "time from standstill within the paper's")}
+            walk["no falls"] = fresh["falls"] == 0
+            out += [f"The same walking-start targets on the fresh terrain seeds {min(seeds)}-"
+                    f"{max(seeds)} (`hexpipe eval ... --seed 10`; none of them chose the "
+                    "checkpoint): " + "; ".join(f"{name}: **{'yes' if ok else 'no'}**"
+                                                for name, ok in walk.items()) + ".", ""]
     out += classifier_section(Path("models/classifier"))
     Path("models/README.md").write_text("\n".join(out) + "\n")
     print("wrote models/README.md")

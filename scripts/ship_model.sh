@@ -6,6 +6,9 @@
 #   standing_metrics.json           standing start (time to v_tar from standstill)
 #   open_loop_metrics.json          the open-loop CPG, same seeds, sensing and reward weights
 #   open_loop_standing_metrics.json its standing start
+#   fresh_metrics.json              walking start on 10 more terrain seeds (`--seed 10`:
+#   open_loop_fresh_metrics.json    900010-900019), none of which chose the checkpoint (the
+#                                   shipped runs validated on 900000-900002, 3 of the above)
 # plus the learning curve PNG, eval plots and the ONNX export (parity checked).
 # Usage: [BIN=.venv/bin] bash scripts/ship_model.sh runs/rocky-sac-cpg-robot-s0 rocky
 #        [BIN=.venv/bin] bash scripts/ship_model.sh - rocky    (re-evaluate the shipped policy
@@ -27,7 +30,12 @@ $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --start standing --out "$tmp/stan
 $BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --out "$tmp/open_loop"
 $BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --start standing \
   --out "$tmp/open_loop_standing"
+$BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --seed 10 --out "$tmp/fresh"
+$BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --seed 10 \
+  --out "$tmp/open_loop_fresh"
 cp "$tmp/policy/metrics.json" "$OUT/metrics.json"
+cp "$tmp/fresh/metrics.json" "$OUT/fresh_metrics.json"
+cp "$tmp/open_loop_fresh/metrics.json" "$OUT/open_loop_fresh_metrics.json"
 cp "$tmp/standing/metrics.json" "$OUT/standing_metrics.json"
 cp "$tmp/policy/speed.png" "$OUT/eval_speed.png"
 cp "$tmp/standing/speed.png" "$OUT/eval_speed_standing.png"

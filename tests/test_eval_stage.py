@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -187,3 +188,40 @@ def test_eval_config_gives_the_open_loop_a_policys_env(tmp_path):
     assert m["config"]["reward"]["speed_window_s"] == 1.0
     assert m["config"]["sensors"]["attitude_obs"] == "heading_relative"
     assert m["config"]["randomization"]["enabled"] is False  # eval is always nominal
+
+
+def test_trainer_validates_on_seeds_eval_does_not_score():
+    """The trainer picks best_model.zip on its own validation terrain seeds, not on the ones
+    `hexpipe eval --seed S` scores (900000 + S + k), so an acceptance eval is held out."""
+    from hexpipe.learn.config import TrainConfig
+    from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE, VALIDATION_TERRAIN_SEED_BASE
+
+    cfg = TrainConfig()
+    assert cfg.eval_seed_base == VALIDATION_TERRAIN_SEED_BASE
+    validation = set(range(cfg.eval_seed_base, cfg.eval_seed_base + 1000))
+    evaluated = set(range(EVAL_TERRAIN_SEED_BASE, EVAL_TERRAIN_SEED_BASE + 1000))
+    assert not validation & evaluated
+
+
+def test_eval_reports_terrain_seeds_that_chose_the_checkpoint(tmp_path):
+    """The shipped policies were chosen on 900000-900002 (the trainer's default then): an eval
+    on those seeds says so in metrics.json and in one CLI note; --seed 3 is fully held out."""
+    from hexpipe.analysis.rollout import validation_seeds
+    from hexpipe.stages import eval as stage
+
+    assert validation_seeds({"eval_seed_base": 800000, "eval_episodes": 2}) == (800000, 800001)
+    assert validation_seeds({"terrain": "rocky"}) == ()
+    kw = dict(episodes=2, episode_s=0.3, progress=False)
+    m = stage.run("rocky", Path("models/rocky/policy.onnx"), False, seed=2, out=tmp_path / "a",
+                  **kw)
+    assert m["selection_overlap_terrain_seeds"] == [900002]
+    m = stage.run("rocky", Path("models/rocky/policy.onnx"), False, seed=3, out=tmp_path / "b",
+                  **kw)
+    assert m["selection_overlap_terrain_seeds"] == []
+    assert stage.run("rocky", None, True, seed=0, out=tmp_path / "c", **kw)[
+        "selection_overlap_terrain_seeds"] == []
+    r = hexpipe_cli("eval", "--terrain", "flat", "--policy", "models/rocky/policy.onnx",
+                    "--episodes", "1", "--episode-s", "0.3", "--out", str(tmp_path / "d"))
+    assert r.returncode == 0, r.stderr
+    assert "note: terrain seeds 900000 (1 of 1 episodes) also chose this checkpoint" in \
+        r.stdout and "--seed 1 or above" in r.stdout

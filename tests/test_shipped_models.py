@@ -96,6 +96,20 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert m["config"]["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
         assert [e["terrain_seed"] for e in m["per_episode"]] == \
             [e["terrain_seed"] for e in walk["per_episode"]]
+    # The same protocol on 10 more terrain seeds, none of which chose the checkpoint (the
+    # training's periodic evaluation ran on eval_seed_base + k): a fully held-out score.
+    fresh, ol_fresh = _load(terrain, "fresh_")
+    chosen = set(range(cfg["eval_seed_base"], cfg["eval_seed_base"] + cfg["eval_episodes"]))
+    seeds = [e["terrain_seed"] for e in fresh["per_episode"]]
+    assert [e["terrain_seed"] for e in ol_fresh["per_episode"]] == seeds
+    assert len(seeds) == 10 and not chosen & set(seeds)
+    for m in (fresh, ol_fresh):
+        assert m["sensing"] == "robot" and m["start"] == "walking" and m["episodes"] == 10
+        # the same reward (lambda_body_rate is newer than metrics.json: off, 0.0)
+        assert m["config"]["reward"] == {**walk["config"]["reward"], "lambda_body_rate": 0.0}
+        assert m["config"]["sensors"] == walk["config"]["sensors"]
+        assert m["selection_overlap_terrain_seeds"] == []
+    assert fresh["policy_sha256"] == walk["policy_sha256"]
 
 
 @pytest.mark.parametrize("terrain", TERRAINS)
@@ -125,6 +139,8 @@ def test_shipped_metrics_reproduce_from_the_committed_policy(terrain, tmp_path):
 
     for name, keys in (("metrics.json", ("mean_episode_reward", "mean_forward_speed",
                                           "max_lateral_deviation_m", *STABILITY)),
+                       ("fresh_metrics.json", ("mean_episode_reward", "mean_forward_speed",
+                                                "max_lateral_deviation_m", *STABILITY)),
                        ("standing_metrics.json", ("time_to_target_speed_s",
                                                   "time_to_reach_target_speed_s",
                                                   "mean_forward_speed"))):

@@ -25,6 +25,18 @@ class LoadedPolicy:
     controller: str  # "cpg" or "joints"
     env_config: dict  # env settings the policy was trained with ({} when unknown)
     sha256: str | None = None
+    # terrain seeds of the training's periodic evaluation, which chose best_model.zip (() when
+    # unknown): `hexpipe eval` on any of them scores the checkpoint on ground it was picked on
+    validation_terrain_seeds: tuple[int, ...] = ()
+
+
+def validation_seeds(config: dict) -> tuple[int, ...]:
+    """The terrain seeds a training config's periodic evaluation ran on (eval_seed_base + k for
+    k < eval_episodes); () for a config without them (not a training config)."""
+    base, n = config.get("eval_seed_base"), config.get("eval_episodes")
+    if not isinstance(base, int) or not isinstance(n, int):
+        return ()
+    return tuple(range(base, base + n))
 
 
 def _model_dir_files(path: Path) -> tuple[Path, dict]:
@@ -54,8 +66,10 @@ def load_policy(path: str | Path | None) -> LoadedPolicy:
 
         policy = OnnxPolicy(path)
         meta = policy.metadata
-        env = (meta.get("hexpipe.config") or {}).get("resolved_env") or {}
-        return LoadedPolicy(policy, str(path), "cpg", env, sha256_file(path))
+        train_cfg = meta.get("hexpipe.config") or {}
+        env = train_cfg.get("resolved_env") or {}
+        return LoadedPolicy(policy, str(path), "cpg", env, sha256_file(path),
+                            validation_seeds(train_cfg))
     config: dict = {}
     zip_path = path
     if path.is_dir():
@@ -73,7 +87,8 @@ def load_policy(path: str | Path | None) -> LoadedPolicy:
     env = config.get("resolved_env") or config.get("env") or {}
     controller = config.get("controller") or ("joints" if model.action_space.shape[0] == 18
                                               else "cpg")
-    return LoadedPolicy(act, str(zip_path), controller, env, sha256_file(zip_path))
+    return LoadedPolicy(act, str(zip_path), controller, env, sha256_file(zip_path),
+                        validation_seeds(config))
 
 
 def _load_sb3(zip_path: Path):

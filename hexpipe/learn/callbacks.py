@@ -5,7 +5,7 @@ order on every step:
   EpisodeLog       progress.csv rows from SB3's `Monitor` episode info (r, l and the
                    `episode_forward_speed` info keyword), reward-term means into the logger,
                    the physics guard
-  HeldOutEval      an `EvalCallback`: deterministic episodes on held-out terrain seeds,
+  HeldOutEval      an `EvalCallback`: deterministic episodes on the validation terrain seeds,
                    evaluations.csv, best_model.zip, `eval/*` in the logger
   RunCheckpoint    a `CheckpointCallback`: checkpoint/model.zip + the compact replay buffer +
                    state.json
@@ -100,7 +100,7 @@ class EpisodeLog(BaseCallback):
 
 
 class HeldOutEval(EvalCallback):
-    """EvalCallback on the held-out terrain seeds with hexpipe's metrics (see the module doc)."""
+    """EvalCallback on the validation terrain seeds with hexpipe's metrics (see the module doc)."""
 
     def __init__(self, trainer, eval_env, clock: TrainClock, plain_lines: bool,
                  callback_on_new_best: BaseCallback | None = None,

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from hexpipe.config import bounded
 from hexpipe.errors import HexpipeError
-from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+from hexpipe.sim.randomization import VALIDATION_TERRAIN_SEED_BASE
 
 ALGOS = ("sac", "ppo", "crossq")
 CONTROLLERS = ("cpg", "joints")
@@ -91,7 +91,9 @@ class TrainConfig:
     eval_every: int = bounded(5_000, ge=1, le=1_000_000_000)  # env steps between deterministic evaluations
     eval_episodes: int = bounded(3, ge=1, le=1000)
     eval_episode_s: float = bounded(10.0, gt=0, le=3600)
-    eval_seed_base: int = bounded(EVAL_TERRAIN_SEED_BASE, ge=0, le=2**31)  # held-out terrain seeds: base + k
+    # terrain (and reset) seeds of the periodic evaluation: base + k. The validation range, not
+    # `hexpipe eval`'s (sim.randomization.VALIDATION_TERRAIN_SEED_BASE says why)
+    eval_seed_base: int = bounded(VALIDATION_TERRAIN_SEED_BASE, ge=0, le=2**31)
     # Success threshold: tracks v_tar within 20 %, no falls, and beats the open-loop CPG reward.
     success_speed_tolerance: float = bounded(0.2, ge=0, le=1)
     env: dict = field(default_factory=lambda: {"randomization": {"enabled": True}})

@@ -2,7 +2,7 @@
 
 Runs are grouped by (terrain, algo, controller) from their config.yaml; runs of one group that
 differ only in seed are averaged on a common step grid, with a min-max band.
-The curve is the periodic deterministic evaluation (evaluations.csv: held-out terrain seeds,
+The curve is the periodic deterministic evaluation (evaluations.csv: validation terrain seeds,
 nominal physics) when present, else the smoothed training episode reward (progress.csv).
 """
 

@@ -17,7 +17,8 @@ EVAL_FIELDS = ("env_steps", "wall_s", "eval_reward", "eval_forward_speed", "eval
 
 def evaluate(model, env, cfg: TrainConfig, episodes: int | None = None,
              baseline_reward: float | None = None) -> dict:
-    """Deterministic episodes on held-out terrain seeds with nominal physics.
+    """Deterministic episodes on the validation terrain seeds (`cfg.eval_seed_base` + k: not
+    `hexpipe eval`'s) with nominal physics.
 
     success = no falls, mean speed within `success_speed_tolerance` of v_tar, and (when a
     baseline is given) a higher reward than the open-loop CPG on the same seeds.

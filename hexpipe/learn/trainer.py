@@ -5,7 +5,7 @@ Run directory layout:
     progress.csv             one row per training episode (env_steps, wall_s, episode_reward,
                              episode_length, forward_speed, eval_reward = latest eval), from
                              SB3's Monitor episode info
-    evaluations.csv          one row per evaluation (held-out terrain seeds, deterministic)
+    evaluations.csv          one row per evaluation (validation terrain seeds, deterministic)
     tb/run_<n>/              SB3's logger, `configure(..., ["csv", "tensorboard"])`, one folder
                              per training session (run_1; each --resume the next: SB3's CSV
                              writer cannot append): TensorBoard events and SB3's own
@@ -40,7 +40,7 @@ from hexpipe.learn.evaluation import (  # noqa: F401 - re-exported
 
 def env_config_dict(cfg: TrainConfig, evaluation: bool = False) -> dict:
     env = merge({"terrain": cfg.terrain}, cfg.env)
-    if evaluation:  # nominal physics, fixed held-out terrain seeds (passed at reset)
+    if evaluation:  # nominal physics, fixed validation terrain seeds (passed at reset)
         env = merge(env, {"randomization": {"enabled": False},
                           "episode_s": cfg.eval_episode_s})
     return env

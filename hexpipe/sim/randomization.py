@@ -28,8 +28,16 @@ from hexpipe.robot.names import JOINT_NAMES
 from hexpipe.sim.params import PhysicalParams, as_params
 
 # Evaluation terrain seeds start here (training draws its seeds from the episode rng, so these
-# are held out in practice); `hexpipe eval` and the trainer's periodic eval both use them.
+# are held out in practice): `hexpipe eval --seed S` scores episode k on EVAL_TERRAIN_SEED_BASE
+# + S + k.
 EVAL_TERRAIN_SEED_BASE = 900_000
+# Validation terrain seeds: the trainer's periodic evaluation, which picks best_model.zip, runs
+# on VALIDATION_TERRAIN_SEED_BASE + k, so `hexpipe eval` scores a checkpoint on terrain it was
+# not chosen on. Until 2026-12-20 the trainer used the eval seeds (900000..): every shipped
+# model's best checkpoint was chosen partly on 3 of its 10 acceptance seeds, and a rocky
+# candidate picked as the best of 23 there was no faster on 20 fresh seeds (docs/method.md).
+# 100 000 below the eval base: room for any `--seed` + episodes of either range.
+VALIDATION_TERRAIN_SEED_BASE = 800_000
 
 
 @dataclass(frozen=True)

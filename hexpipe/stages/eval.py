@@ -18,6 +18,11 @@ Protocol options:
   reward and v_tar_mps are taken (`eval_course.reward_of_config`): every controller keeps its
   own observation, the score is common.
 
+Held out: metrics.json's `selection_overlap_terrain_seeds` lists the episodes' terrain seeds
+that the policy's training also evaluated on to choose its best checkpoint (its config's
+`eval_seed_base` + k; the trainer has used its own validation range since 2026-12-20, the
+shipped models were chosen on 900000-900002); the CLI prints a note when it is not empty.
+
 Video: `video` (a .mp4 or .gif path) renders the first `video_episodes` episodes, one after
 the other, into one file with a follow camera (hexpipe.analysis.video), at `video_fps` frames
 per second of sim time and `video_size` pixels; the renderer only reads the sim, so the
@@ -147,10 +152,13 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
             bar.advance(task)
     hm = heightmap(env.unwrapped.model)  # the last episode's terrain
     env.close()
+    # terrain seeds that also chose this checkpoint (its training's validation episodes)
+    overlap = sorted(set(loaded.validation_terrain_seeds)
+                     & {EVAL_TERRAIN_SEED_BASE + seed + k for k in range(episodes)})
     metrics = {**aggregate(per_episode), "terrain": terrain, "policy": loaded.source,
                "policy_sha256": loaded.sha256, "controller": loaded.controller,
                "open_loop": open_loop, "seed": seed, "start": start, "sensing": sensing,
-               "per_episode": per_episode,
+               "per_episode": per_episode, "selection_overlap_terrain_seeds": overlap,
                "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__,
                "platform": platform_info()}  # a policy's exact numbers hold on this platform
     if video is not None:
