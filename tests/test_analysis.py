@@ -14,6 +14,8 @@ from hexpipe.analysis.metrics import (
     trajectory_metrics,
 )
 from hexpipe.analysis.signals import (
+    cycle_average,
+    moving_average,
     quat_to_rotmat,
     quat_to_rpy,
     remove_gravity,
@@ -124,6 +126,35 @@ def test_time_to_target_on_a_ramp():
     # Never reaching the target gives None, not a number.
     m2 = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel * 0.1), v_tar_mps=0.1)
     assert m2["time_to_target_speed_s"] is None and m2["speed_rms_error"] is None
+
+
+def test_time_to_target_averages_over_the_actual_gait_cycle():
+    """A gait slowed to 0.86 Hz (the shipped low-grass policy's) surges at twice that: a 1 s
+    mean leaves the surge in and the speed never stays within 10 %; one actual cycle of the
+    CPG's phase removes it, and the speed settles as soon as the ramp does."""
+    t = np.arange(2000) * DT  # 20 s
+    rate_hz = 0.86
+    phase = 2 * np.pi * rate_hz * t
+    surge = 0.1 * np.sin(2 * phase)  # the tripod surge: two steps a cycle
+    vel = np.zeros((len(t), 3))
+    vel[:, 0] = np.clip(0.1 * t, 0.0, 0.1) + surge
+    nominal = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel), v_tar_mps=0.1)
+    assert nominal["time_to_target_speed_s"] is None  # +-0.014 m/s left after 1 s smoothing
+    cyc = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel,
+                                    gait_phase_rad=np.angle(np.exp(1j * phase))), v_tar_mps=0.1)
+    assert cyc["time_to_target_speed_s"] == pytest.approx(1.0, abs=0.2)
+    # the cycle mean of a sine at the cycle rate (or twice it) is 0 away from the ends
+    mean = cycle_average(surge, t, phase)
+    n = int(round(1 / rate_hz / DT))
+    assert np.max(np.abs(mean[n:-n])) < 1e-3
+    # at 1 Hz it is the nominal 1 s mean (trapezoid vs sample mean: within a sample's share)
+    one = cycle_average(surge, t, 2 * np.pi * t)
+    assert np.max(np.abs(one - moving_average(surge, 100))[100:-100]) < 2e-3
+    # a phase that does not advance gives no cycle: None, and the metric falls back to 1 s
+    assert cycle_average(surge, t, np.zeros_like(t)) is None
+    flat = trajectory_metrics(_still(len(t), lin_vel_world_mps=vel,
+                                     gait_phase_rad=np.zeros_like(t)), v_tar_mps=0.1)
+    assert flat["time_to_target_speed_s"] == nominal["time_to_target_speed_s"]
 
 
 def test_speed_rms_error_after_settling():

@@ -225,3 +225,17 @@ def test_eval_reports_terrain_seeds_that_chose_the_checkpoint(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "note: terrain seeds 900000 (1 of 1 episodes) also chose this checkpoint" in \
         r.stdout and "--seed 1 or above" in r.stdout
+
+
+def test_cpg_episodes_carry_the_gait_phase_the_settle_metric_uses():
+    """Every CPG sim episode records the CPG's gait phase, so time_to_target_speed_s averages
+    over the actual gait cycle; its rate is the policy's (here the open loop's nominal 1 Hz)."""
+    from hexpipe.analysis.rollout import load_policy, run_episode
+
+    env = gym.make("hexpipe/HexapodCPG-v0", terrain="flat", randomization=False, episode_s=3.0)
+    traj = run_episode(env, load_policy(None), seed=0, terrain_seed=None)
+    env.close()
+    assert traj.gait_phase_rad is not None and len(traj.gait_phase_rad) == len(traj)
+    ph = np.unwrap(traj.gait_phase_rad)
+    rate_hz = (ph[-1] - ph[0]) / (2 * np.pi * (traj.t_s[-1] - traj.t_s[0]))
+    assert rate_hz == pytest.approx(1.0, abs=0.01)  # 60 cycles/min

@@ -14,12 +14,13 @@ log has no position, a policy-less replay no reward) is None (JSON null), never 
 |                         |         | first reaches 90 % of v_tar (None if it never does)        |
 | time_to_target_speed_s  | s       | from t[0] (the command; with `eval --start standing` the   |
 |                         |         | robot stands still) to the first time the forward speed,   |
-|                         |         | averaged over a centred settle_speed_window_s (1 s, one    |
-|                         |         | nominal gait period), is within 10 % of v_tar and stays    |
+|                         |         | averaged over one centred gait cycle (the CPG's phase;     |
+|                         |         | without it settle_speed_window_s, 1 s, one nominal cycle), |
+|                         |         | is within 10 % of v_tar and stays                          |
 |                         |         | there for settle_hold_s (1 s, inside the episode); None:   |
 |                         |         | never                                                      |
 |                         |         | (paper Fig. 15)                                            |
-| time_to_reach_target_speed_s | s  | from t[0] to the first time that 1 s mean speed reaches    |
+| time_to_reach_target_speed_s | s  | from t[0] to the first time that cycle mean reaches        |
 |                         |         | 90 % of v_tar, whatever follows: the paper's own reading   |
 |                         |         | ("needs 1.2 s to accelerate to the target speed ... then   |
 |                         |         | oscillate near the target speed"); None: never             |
@@ -48,7 +49,12 @@ Choices the paper leaves open, made here:
 - Time to target speed smooths over one nominal gait period instead (`settle_speed_window_s`,
   1 s = 60 cycles/min): with the 0.5 s window the stride-to-stride swing of a tripod gait on
   rough ground (more than the 10 % band) kept even the open-loop CPG from ever "staying
-  within 10 %" on most episodes; the paper's robot speed is a per-stride figure. A centred
+  within 10 %" on most episodes; the paper's robot speed is a per-stride figure. Since
+  2026-12-20 the window is one *actual* gait cycle when the trajectory carries the CPG's phase
+  (every sim episode): the policy's first action sets the gait rate, and the shipped low-grass
+  policy walks at ~52 cycles/min (0.86 Hz), so a 1 s window left its tripod surge (1.73 Hz)
+  in the mean at +-0.01-0.02 m/s and it never "stayed within 10 %" although its stride speed
+  did after ~1.3 s; the open-loop CPG (1 Hz) reads the same either way. A centred
   mean of a linear ramp equals the ramp, so the smoothing moves the crossing only where the
   window straddles the ramp's end (a ramp to v_tar in 1 s: 1.05 s instead of 0.9 s).
 - Vertical acceleration and body rates are low-passed at `filter_hz` (default 10 Hz,
@@ -66,6 +72,7 @@ import numpy as np
 
 from hexpipe.analysis.signals import (
     GRAVITY_MPS2,
+    cycle_average,
     derivative,
     lowpass,
     moving_average,
@@ -220,8 +227,11 @@ def trajectory_metrics(
             k = int(reached[0])
             m["speed_rms_error"] = float(np.sqrt(np.mean((speed[k:] - v_tar_mps) ** 2)))
         vel = _velocity_world(traj)
-        settle_speed = moving_average(vel[:, :2] @ forward,
-                                      max(1, round(settle_speed_window_s / traj.dt_s)))
+        along = vel[:, :2] @ forward
+        settle_speed = None if traj.gait_phase_rad is None else cycle_average(
+            along, t, traj.gait_phase_rad)  # one actual gait cycle (the policy sets the rate)
+        if settle_speed is None:  # no gait phase (a robot log): one nominal cycle
+            settle_speed = moving_average(along, max(1, round(settle_speed_window_s / traj.dt_s)))
         settled = settle_index(t, settle_speed, v_tar_mps, 0.1, settle_hold_s)
         if settled is not None:
             m["time_to_target_speed_s"] = float(t[settled] - t[0])

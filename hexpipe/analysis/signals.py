@@ -52,6 +52,23 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     return out.reshape(x.shape)
 
 
+def cycle_average(x: np.ndarray, t_s: np.ndarray, phase_rad: np.ndarray) -> np.ndarray | None:
+    """Centred mean of `x` (N,) over one cycle of `phase_rad` (N,) around each sample: the
+    window runs from the time the phase was half a cycle behind to the time it is half a cycle
+    ahead (windows shrink to the signal at its ends, as `moving_average`'s do); the integral is
+    trapezoidal. None when the unwrapped phase does not advance strictly (no cycle to
+    average over)."""
+    x = np.asarray(x, dtype=np.float64)
+    t = np.asarray(t_s, dtype=np.float64)
+    ph = np.unwrap(np.asarray(phase_rad, dtype=np.float64))
+    if len(x) < 2 or np.any(np.diff(ph) <= 0):
+        return None
+    area = np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]) * np.diff(t))])
+    ta = np.interp(ph - np.pi, ph, t, left=t[0])
+    tb = np.interp(ph + np.pi, ph, t, right=t[-1])
+    return (np.interp(tb, t, area) - np.interp(ta, t, area)) / (tb - ta)
+
+
 def derivative(x: np.ndarray, t_s: np.ndarray) -> np.ndarray:
     """Time derivative along axis 0 (second-order central differences, one-sided at the ends)."""
     x = np.asarray(x, dtype=np.float64)

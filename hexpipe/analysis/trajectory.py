@@ -37,6 +37,7 @@ _VECTOR_FIELDS = {  # field name -> columns (None: 1-D)
     "joint_torque_nm": N_JOINTS,
     "joint_cmd_rad": N_JOINTS,
     "reward": None,
+    "gait_phase_rad": None,
 }
 
 
@@ -57,6 +58,7 @@ class Trajectory:
     fell: bool = False
     mass_kg: float | None = None  # total robot mass, for cost of transport
     reward: np.ndarray | None = None  # (N,) per-step reward
+    gait_phase_rad: np.ndarray | None = None  # (N,) [rad] the CPG's gait phase (LF hip), wrapped
     meta: dict = field(default_factory=dict)  # free-form provenance (source file, terrain, ...)
 
     def __post_init__(self) -> None:
@@ -121,4 +123,6 @@ def from_truth_samples(samples: list[dict], rewards: list[float], fell: bool, mo
                       joint_torque_nm=stack("joint_torque_nm"),
                       joint_cmd_rad=stack("joint_targets_rad"), fell=bool(fell),
                       mass_kg=float(model.body_subtreemass[1]), reward=np.array(rewards),
+                      gait_phase_rad=(stack("gait_phase_rad")
+                                      if all("gait_phase_rad" in s for s in samples) else None),
                       meta=meta)

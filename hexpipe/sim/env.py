@@ -308,6 +308,13 @@ class HexapodCPGEnv(HexapodEnv):
     def _stance_mask(self) -> np.ndarray | None:
         return self.cpg.network.hip_in_stance()
 
+    def truth(self) -> dict:
+        """Ground truth plus the CPG's gait phase [rad] (LF hip): the metrics average the speed
+        over one actual gait cycle, which the policy's gait-rate action stretches."""
+        out = super().truth()
+        out["gait_phase_rad"] = float(self.cpg.network.hip_phases()[0])
+        return out
+
 
 class HexapodJointsEnv(HexapodEnv):
     __doc__ = __doc__
