@@ -91,7 +91,8 @@ def test_shipped_model_files_and_training_setup(terrain):
                                           "bus": "lx115200", "lin_vel_source": "estimated"}
         # the policy's reward weights (keys added since it trained at their defaults, 0)
         assert m["config"]["reward"] == {"speed_window_s": 0.0, "lambda_action_rate": 0.0,
-                                         "speed_scale_mps": 1.0, **env["reward"]}
+                                         "speed_scale_mps": 1.0, "lambda_body_rate": 0.0,
+                                         **env["reward"]}
         assert m["config"]["randomization"]["enabled"] is False
         assert m["config"]["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
         assert [e["terrain_seed"] for e in m["per_episode"]] == \
@@ -105,8 +106,7 @@ def test_shipped_model_files_and_training_setup(terrain):
     assert len(seeds) == 10 and not chosen & set(seeds)
     for m in (fresh, ol_fresh):
         assert m["sensing"] == "robot" and m["start"] == "walking" and m["episodes"] == 10
-        # the same reward (lambda_body_rate is newer than metrics.json: off, 0.0)
-        assert m["config"]["reward"] == {**walk["config"]["reward"], "lambda_body_rate": 0.0}
+        assert m["config"]["reward"] == walk["config"]["reward"]
         assert m["config"]["sensors"] == walk["config"]["sensors"]
         assert m["selection_overlap_terrain_seeds"] == []
     assert fresh["policy_sha256"] == walk["policy_sha256"]
