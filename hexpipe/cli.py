@@ -376,7 +376,9 @@ def train_cmd(
     config: Path | None = typer.Option(None, "--config", help="train.yaml overrides."),
     out: Path | None = typer.Option(None, "--out", help="Run directory."),
     resume: Path | None = typer.Option(None, "--resume", help="Continue this run."),
-    progress: bool = typer.Option(True, "--progress/--no-progress"),
+    progress: bool | None = typer.Option(
+        None, "--progress/--no-progress", help="A live progress bar [default: on a terminal; "
+        "without one (nohup, CI, a sweep) one plain line per evaluation]."),
     params: Path | None = typer.Option(None, "--params", help="Centre domain randomization on "
                                        "this parameter set (e.g. calibration.yaml)."),
     init_from: Path | None = typer.Option(None, "--init-from", help="Fine-tune: start from this "
@@ -388,6 +390,8 @@ def train_cmd(
 
     options.check("train", {"--steps": steps, "--seed": seed})
     guards.set_signal_grace(120.0)  # Ctrl-C saves a checkpoint (model + replay buffer)
+    if progress is None:  # rich draws nothing useful into a file: plain lines there instead
+        progress = sys.stderr.isatty()
     summary = stage.run(terrain, steps, seed, algo, controller, config, out, resume, progress,
                         params=params, init_from=init_from)
     typer.echo(f"trained {summary['num_timesteps']} steps in {summary['wall_s']:.0f} s -> "

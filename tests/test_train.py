@@ -33,8 +33,9 @@ def test_short_training_writes_config_and_loadable_model(tmp_path, tiny_config):
     from stable_baselines3 import SAC
 
     out = tmp_path / "run"
+    # no --progress/--no-progress: stderr is a pipe here, as under nohup or CI
     r = hexpipe("train", "--terrain", "flat", "--steps", "1000", "--config", str(tiny_config),
-                "--out", str(out), "--no-progress")
+                "--out", str(out))
     assert r.returncode == 0, r.stderr
     cfg = yaml.safe_load((out / "config.yaml").read_text())
     assert cfg["sac"]["tau"] == 0.005 and cfg["sac"]["learning_rate"] == 3e-4
