@@ -6,17 +6,20 @@
 # heading_relative, docs/method.md "Heading-relative attitude") and the IMU + leg-odometry
 # body velocity (not ground truth), so the policy learns to walk on what the robot will see.
 # Action filter: the shipped policies train without it and ship with action_mapping
-# filter_alpha 0.2 (a first-order low-pass on the action, time constant 0.09 s), set after
-# training by `scripts/set_action_filter.py models/<terrain> 0.2` (recorded under `shipping:` in
-# each model's config.yaml): with it every stability metric is below the open-loop CPG's; the
-# same recipe trained with the filter in the loop (alpha 0.1, 60 000 steps) turned worse
-# (docs/method.md "Action filter").
+# filter_alpha 0.1 (a first-order low-pass on the action, time constant 0.19 s), set after
+# training by `scripts/set_action_filter.py models/<terrain> 0.1` (recorded under `shipping:` in
+# each model's config.yaml): with it every stability metric is below the open-loop CPG's. One
+# alpha for all three: a switched set shares the loop's filter. (0.2 until 2026-12-20; the
+# same recipe trained with the filter in the loop, alpha 0.1, 60 000 steps, turned worse;
+# docs/method.md "Action filter".)
 # Reward: docs/method.md "Reward weights of the shipped policies" (r_v on the speed averaged
 # over one nominal gait period with a sharper peak at v_tar, a small action-rate term).
-# The shipped low-grass and rocky runs trained 50 000 steps, then resumed to 80 000 (`hexpipe
-# train --resume` on a copy with steps 80000); a straight run of this file trains 80 000.
+# The shipped low-grass run (and the rocky policy's parent) trained 50 000 steps, then resumed
+# to 80 000 (`hexpipe train --resume` on a copy with steps 80000); a straight run of this file
+# trains 80 000. The shipped rocky policy since 2026-12-20 is that parent (git show
+# 7e9c444:models/rocky/policy.zip) fine-tuned by configs/rocky-finetune-knee.yaml.
 steps: 80000
-# The shipped models' best checkpoints were chosen on terrain seeds 900000-900002, 3 of the 10
+# The low-grass and tall-grass best checkpoints were chosen on terrain seeds 900000-900002, 3 of the 10
 # acceptance seeds (the trainer's default before 2026-12-20; it now validates on 800000 +
 # k, sim/randomization.py VALIDATION_TERRAIN_SEED_BASE): pinned so this file still reproduces
 # them. A new model trained from a copy should drop this line.

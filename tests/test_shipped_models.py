@@ -18,15 +18,17 @@ STABILITY = acceptance.STABILITY
 # models"): none this round, all three are retrained.
 KEPT_PREVIOUS: set[str] = set()
 # The action filter the policies ship with (docs/method.md "Action filter").
-SHIPPED_FILTER_ALPHA = 0.2
+SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loop's filter
 # The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
-# fine-tuned with `--init-from`, which then pins its parent); none today.
-TRAINING_CONFIG: dict[str, str] = {}
+# fine-tuned with `--init-from`, which then pins its parent).
+TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-knee.yaml"}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
     "low-grass": {"time from standstill within the paper's"},
-    "rocky": {"speed within 0.005 of v_tar", "time from standstill within the paper's"},
-    # every issue-11 target met; its reward is 0.3 % below the open loop's (hexpipe's own check)
+    # the knee-0.55 fine-tune of 2026-12-20 meets the speed (0.099; 0.094-0.099 on 40 seeds)
+    "rocky": {"time from standstill within the paper's"},
+    # every issue-11 target met; its reward is 4.3 % below the open loop's at filter 0.1 (0.3 %
+    # at 0.2; hexpipe's own check)
     "tall-grass": {"reward above open-loop"},
 }
 

@@ -89,7 +89,7 @@ resolved_env:
   action_mapping:
     rate_span: 0.5
     turn_span: 0.4
-    filter_alpha: 0.2
+    filter_alpha: 0.1
   reward:
     lambda_v: 7.0
     lambda_theta: 3.0
@@ -160,5 +160,5 @@ resolved_env:
 hexpipe_version: 0.1.0
 shipping:
   trained_filter_alpha: 1.0
-  filter_alpha: 0.2
+  filter_alpha: 0.1
   why: 'set after training: docs/method.md "Action filter"'

@@ -1,15 +1,18 @@
 terrain: rocky
 algo: sac
 controller: cpg
-steps: 80000
-seed: 0
+steps: 30000
+seed: 1
 n_envs: 1
 torch_threads: 1
-checkpoint_every: 10000
+checkpoint_every: 5000
+keep_snapshots: true
+init_from: models/rocky/policy.zip
+init_from_sha256: 3c07114ead5e6b1bcae2c3cdad0da80a43a2353cebe212ce65dff08e8634104e
 eval_every: 5000
-eval_episodes: 3
+eval_episodes: 5
 eval_episode_s: 10.0
-eval_seed_base: 900000
+eval_seed_base: 800000
 success_speed_tolerance: 0.2
 env:
   randomization:
@@ -20,6 +23,9 @@ env:
     bus: lx115200
     lin_vel_source: estimated
     attitude_obs: heading_relative
+  cpg:
+    mapping:
+      knee_lift_rad: 0.55
   reward:
     lambda_v: 7.0
     speed_scale_mps: 0.05
@@ -27,6 +33,7 @@ env:
     fall_penalty: 50.0
     speed_window_s: 1.0
     lambda_action_rate: 1.0
+    lambda_body_rate: 2.0
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -37,7 +44,7 @@ sac:
   net_arch:
   - 256
   - 256
-  learning_starts: 1000
+  learning_starts: 500
   train_freq: 1
   gradient_steps: 1
 ppo:
@@ -85,11 +92,12 @@ resolved_env:
     gait: tripod
     rate_cpm: 60.0
     params: {}
-    mapping: {}
+    mapping:
+      knee_lift_rad: 0.55
   action_mapping:
     rate_span: 0.5
     turn_span: 0.4
-    filter_alpha: 0.2
+    filter_alpha: 0.1
   reward:
     lambda_v: 7.0
     lambda_theta: 3.0
@@ -97,6 +105,7 @@ resolved_env:
     speed_window_s: 1.0
     lambda_action_rate: 1.0
     speed_scale_mps: 0.05
+    lambda_body_rate: 2.0
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
@@ -160,5 +169,5 @@ resolved_env:
 hexpipe_version: 0.1.0
 shipping:
   trained_filter_alpha: 1.0
-  filter_alpha: 0.2
+  filter_alpha: 0.1
   why: 'set after training: docs/method.md "Action filter"'
