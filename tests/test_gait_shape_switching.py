@@ -126,7 +126,8 @@ def test_policy_set_may_differ_in_mapping_but_not_in_the_network(tmp_path):
     def longer(spec):
         spec["cpg"]["mapping"] = {**spec["cpg"].get("mapping", {}), "hip_amp_rad": 0.30}
 
-    _with_spec(MODELS / "rocky" / "policy.onnx", d / "rocky" / "policy.onnx", longer)
+    # (from the low-grass file: the shipped rocky policy has its own mapping, knee lift 0.55)
+    _with_spec(MODELS / "low-grass" / "policy.onnx", d / "rocky" / "policy.onnx", longer)
     pols = load_policy_set(d, LABELS)
     maps = joint_mappings(pols)
     assert maps["rocky"] == replace(maps["low-grass"], hip_amp_rad=0.30)
@@ -134,7 +135,7 @@ def test_policy_set_may_differ_in_mapping_but_not_in_the_network(tmp_path):
     def faster(spec):
         spec["cpg"]["rate_cpm"] = 72.0
 
-    _with_spec(MODELS / "rocky" / "policy.onnx", d / "rocky" / "policy.onnx", faster)
+    _with_spec(MODELS / "low-grass" / "policy.onnx", d / "rocky" / "policy.onnx", faster)
     with pytest.raises(HexpipeError, match="must share one CPG") as err:
         load_policy_set(d, LABELS)
     assert "\n" not in str(err.value)
