@@ -1,19 +1,14 @@
 """scripts/robustness.py: the matrix covers what the issue lists, renders, and (slow) runs."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "robustness.py"
+from script_module import load_script
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("robustness", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("robustness")
 
 
 def test_cells_cover_sensing_every_range_end_push_and_latency():

@@ -1,21 +1,11 @@
 """scripts/switch_rule_study.py: the delay and switch counts its rules are scored by."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
+from script_module import load_script
 
 from hexpipe.classify.dataset import Episode
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "switch_rule_study.py"
 LABELS = ["low-grass", "rocky", "tall-grass"]
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("switch_rule_study", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _stream():
@@ -33,7 +23,7 @@ def _stream():
 
 
 def test_hysteresis_and_cusum_delays_and_spurious_switches():
-    mod = _module()
+    mod = load_script("switch_rule_study")
     ep, probs = _stream()
     raw = mod.score(mod.hysteresis_rule(LABELS, 1), [ep], [probs], LABELS)
     # argmax: the stray tick at 50 switches to rocky and back (2 spurious), tick 140 to tall

@@ -474,12 +474,10 @@ def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path
     single" compares against the single policies and the open loop only, and each row's
     per-segment reward is tabled."""
     import argparse
-    import importlib.util
 
-    spec = importlib.util.spec_from_file_location("switching_report",
-                                                  ROOT / "scripts" / "switching_report.py")
-    rep = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(rep)
+    from script_module import load_script
+
+    rep = load_script("switching_report")
     seg = [{"index": 0, "label": "low-grass", "reached": 2, "reward": 900.0,
             "reward_per_s": 30.0, "mean_forward_speed": 0.1, "falls": 0},
            {"index": 1, "label": "rocky", "reached": 0, "reward": None, "reward_per_s": None,

@@ -227,12 +227,9 @@ def test_shipped_models_carry_a_small_clip_shown_in_the_readme():
 
 
 def _clips_script():
-    import importlib.util
+    from script_module import load_script
 
-    spec = importlib.util.spec_from_file_location("model_clips", REPO / "scripts" / "model_clips.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("model_clips")
 
 
 def test_model_clips_script_bad_input():
