@@ -40,9 +40,11 @@ def shipping_lines(cfg: dict) -> list[str]:
 
 
 def reproducing_config(cfg: dict) -> Path | None:
-    """The committed configs/shipped*.yaml that, with the model's terrain, seed, steps and
-    --init-from, resolves to exactly the model's training config; None if none does."""
+    """The committed configs/*.yaml that, with the model's terrain, seed, steps and
+    --init-from, resolves to exactly the model's training config; None if none does (a
+    file that is not a training config, e.g. a sweep's, resolves to nothing)."""
     from hexpipe.config import load_yaml, merge, to_dict
+    from hexpipe.errors import HexpipeError
     from hexpipe.learn.config import TrainConfig
     from hexpipe.learn.trainer import resolve_train_config
 
@@ -50,10 +52,13 @@ def reproducing_config(cfg: dict) -> Path | None:
     trained = {k: v for k, v in cfg.items()
                if k not in ("resolved_env", "hexpipe_version", "shipping")}
     extra = {k: cfg[k] for k in ("init_from", "init_from_sha256") if cfg.get(k)}
-    for path in sorted(Path("configs").glob("shipped*.yaml")):
-        got = to_dict(resolve_train_config(
-            {"terrain": cfg["terrain"], "steps": cfg["steps"], "seed": cfg["seed"],
-             "algo": None, "controller": None}, merge(load_yaml(path), extra)))
+    for path in sorted(Path("configs").glob("*.yaml")):
+        try:
+            got = to_dict(resolve_train_config(
+                {"terrain": cfg["terrain"], "steps": cfg["steps"], "seed": cfg["seed"],
+                 "algo": None, "controller": None}, merge(load_yaml(path), extra)))
+        except (HexpipeError, TypeError, ValueError):  # not a training config
+            continue
         # fields newer than the model, at their defaults (init_from, keep_snapshots, ...)
         got = {k: v for k, v in got.items() if k in trained or v != defaults.get(k)}
         if yaml.safe_dump(got) == yaml.safe_dump(trained):
@@ -211,6 +216,9 @@ def main() -> None:
                    else "")
                 + (f", hip stroke {env['cpg']['mapping']['hip_amp_rad']} rad"
                    if (env.get("cpg") or {}).get("mapping", {}).get("hip_amp_rad", 0.25) != 0.25
+                   else "")
+                + (f", knee lift {env['cpg']['mapping']['knee_lift_rad']} rad"
+                   if (env.get("cpg") or {}).get("mapping", {}).get("knee_lift_rad", 0.45) != 0.45
                    else "") + ", standing starts "
                 f"{env.get('standing_start_prob', 0.0)})",
                 *shipping_lines(cfg), *selection_lines(cfg, pol),
