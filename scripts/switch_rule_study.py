@@ -8,8 +8,8 @@ probabilities, offline:
   N = 1 is the raw argmax, the fastest any rule on these outputs can be;
 - CUSUM (an evidence accumulator): per label, S = max(0, S + clip(log p_label - log p_active));
   switch when S passes a threshold (strong evidence switches sooner than weak).
-Delays are measured as `hexpipe train-classifier` does (from the first tick on the new segment's
-terrain to the first tick the active label is it). Writes a JSON table.
+Delays are `hexpipe train-classifier`'s (`classify.train.boundary_delays`: from the first tick
+on the new segment's terrain to the first tick the active label is it). Writes a JSON table.
 
     .venv/bin/python scripts/switch_rule_study.py --classifier models/classifier/classifier.onnx \
         --data runs/classifier-rollouts-s5.npz --out docs/switch_rule_study.json
@@ -25,6 +25,7 @@ import numpy as np
 
 from hexpipe import jsonio
 from hexpipe.classify.dataset import Episode
+from hexpipe.classify.train import boundary_delays
 from hexpipe.runtime.terrain import FeatureRing, SwitchLogic, TerrainClassifier
 
 DT_S = 0.02  # the policy tick (50 Hz)
@@ -75,20 +76,12 @@ def cusum_rule(labels, threshold: float, clip: float):
 
 
 def score(rule, episodes, probs, labels) -> dict:
-    delays, switches, boundaries = [], 0, 0
+    delays, switches = [], 0
     for ep, ps in zip(episodes, probs):
         act = rule(ps, labels[int(ep.labels[0])])
         switches += sum(1 for a, b in zip(act, act[1:]) if a != b)
-        seq = [int(ep.labels[0])]
-        for k in range(1, len(ep.labels)):
-            lab = int(ep.labels[k])
-            if lab != seq[-1] and (len(seq) < 2 or lab != seq[-2]):  # a new segment
-                seq.append(lab)
-                boundaries += 1
-                end = next((j for j in range(k + 1, len(ep.labels))
-                            if int(ep.labels[j]) not in (lab, seq[-2])), len(ep.labels))
-                hit = next((j for j in range(k, end) if act[j] == labels[lab]), None)
-                delays.append(None if hit is None else (hit - k + 1) * DT_S)
+        delays += [b["delay_s"] for b in boundary_delays(ep.labels, act, labels, DT_S)]
+    boundaries = len(delays)
     found = [d for d in delays if d is not None]
     return {"boundaries": boundaries, "missed": boundaries - len(found),
             "within_1s": int(sum(d <= 1.0 for d in found)),

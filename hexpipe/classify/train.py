@@ -264,20 +264,26 @@ def course_delays(clf: TerrainClassifier, episodes: list, hysteresis: int, dt_s:
             _, active = stream_active(clf, ep.features, hysteresis, initial=initial)
         else:
             active = active_labels(decided[i], clf.labels, hysteresis, initial)
-        seq = [int(ep.labels[0])]
-        k = 1
-        while k < len(ep.labels):
-            lab = int(ep.labels[k])
-            if lab != seq[-1] and (len(seq) < 2 or lab != seq[-2]):  # a new segment, not a wobble
-                seq.append(lab)
-                name = clf.labels[lab]
-                nxt = next((j for j in range(k + 1, len(ep.labels))
-                            if int(ep.labels[j]) not in (lab, seq[-2])), len(ep.labels))
-                hit = next((j for j in range(k, nxt) if active[j] == name), None)
-                out.append({"from": clf.labels[seq[-2]], "to": name, "tick": k,
-                            "delay_s": None if hit is None else (hit - k + 1) * dt_s,
-                            "driver": ep.driver, "seed": ep.seed})
-            k += 1
+        out += [{**d, "driver": ep.driver, "seed": ep.seed}
+                for d in boundary_delays(ep.labels, active, clf.labels, dt_s)]
+    return out
+
+
+def boundary_delays(labels: np.ndarray, active: list, names, dt_s: float) -> list[dict]:
+    """Each boundary of one labelled stream (`labels`: per-tick terrain index) and the delay
+    from its first tick to the first tick the `active` label (per tick, a name) is the new
+    terrain, up to the next segment (None: never); a return to the previous terrain is a
+    wobble on the line, not a new segment."""
+    out, seq = [], [int(labels[0])]
+    for k in range(1, len(labels)):
+        lab = int(labels[k])
+        if lab != seq[-1] and (len(seq) < 2 or lab != seq[-2]):  # a new segment, not a wobble
+            seq.append(lab)
+            nxt = next((j for j in range(k + 1, len(labels))
+                        if int(labels[j]) not in (lab, seq[-2])), len(labels))
+            hit = next((j for j in range(k, nxt) if active[j] == names[lab]), None)
+            out.append({"from": names[seq[-2]], "to": names[lab], "tick": k,
+                        "delay_s": None if hit is None else (hit - k + 1) * dt_s})
     return out
 
 
