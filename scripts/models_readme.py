@@ -250,12 +250,9 @@ def main() -> None:
         out += ["", f"Acceptance (issue 11's targets, hexpipe.analysis.acceptance; {paper}): "
                 + "; ".join(f"{name}: **{'yes' if ok else 'no'}**" for name, ok in checks)
                 + ".", ""]
-        if fresh and ol_fresh and pol_st:  # the walking-start targets on the fresh seeds
+        if fresh and ol_fresh:  # the walking-start targets on the fresh seeds
             seeds = [e["terrain_seed"] for e in fresh["per_episode"]]
-            walk = {name: ok for name, ok in acceptance.check_targets(
-                model.name, fresh, {**pol_st, "falls": 0}, ol_fresh).items()
-                if name not in ("no falls", "time from standstill within the paper's")}
-            walk["no falls"] = fresh["falls"] == 0
+            walk = acceptance.check_walking(model.name, fresh, ol_fresh)
             out += [f"The same walking-start targets on the fresh terrain seeds {min(seeds)}-"
                     f"{max(seeds)} (`hexpipe eval ... --seed 10`; none of them chose the "
                     "checkpoint): " + "; ".join(f"{name}: **{'yes' if ok else 'no'}**"

@@ -23,16 +23,30 @@ def check_targets(terrain: str, walk: dict, standing: dict, open_loop: dict,
     """{target: met} for one terrain (names as listed in docs/method.md and models/README.md)."""
     ttt = standing["time_to_target_speed_s"]
     every = standing.get("time_to_target_speed_s_n", standing["episodes"]) == standing["episodes"]
+    walking = check_walking(terrain, walk, open_loop, v_tar_mps)
+    return {
+        "speed within 0.005 of v_tar": walking["speed within 0.005 of v_tar"],
+        "no falls": walking["no falls"] and standing["falls"] == 0,
+        **{name: walking[name] for name in ("stability no worse than open-loop",
+                                            "lateral below open-loop", "lateral below the paper")},
+        "time from standstill within the paper's": every and ttt is not None
+        and ttt <= PAPER_TIME_TO_TARGET_S[terrain],
+        "reward above open-loop": walking["reward above open-loop"],
+    }
+
+
+def check_walking(terrain: str, walk: dict, open_loop: dict, v_tar_mps: float = 0.1
+                  ) -> dict[str, bool]:
+    """The targets a walking start alone decides (all but the time from standstill; falls of
+    the walking episodes only): e.g. on seeds without a standing-start eval."""
     return {
         "speed within 0.005 of v_tar":
             abs(walk["mean_forward_speed"] - v_tar_mps) <= SPEED_TOLERANCE_MPS,
-        "no falls": walk["falls"] == 0 and standing["falls"] == 0,
+        "no falls": walk["falls"] == 0,
         "stability no worse than open-loop": all(walk[k] <= open_loop[k] for k in STABILITY),
         "lateral below open-loop":
             walk["max_lateral_deviation_m"] < open_loop["max_lateral_deviation_m"],
         "lateral below the paper": walk["max_lateral_deviation_m"] < PAPER_LATERAL_M[terrain],
-        "time from standstill within the paper's": every and ttt is not None
-        and ttt <= PAPER_TIME_TO_TARGET_S[terrain],
         "reward above open-loop": walk["mean_episode_reward"] > open_loop["mean_episode_reward"],
     }
 
