@@ -69,16 +69,30 @@ def reproducing_config(cfg: dict) -> Path | None:
 def selection_lines(cfg: dict, pol: dict) -> list[str]:
     """Which terrain seeds chose the checkpoint, and how many of the metrics' seeds are among
     them (the trainer's periodic eval used the eval seeds until 2026-12-20)."""
-    base, n = cfg.get("eval_seed_base"), cfg.get("eval_episodes")
-    if base is None or n is None:
+    from hexpipe.analysis.rollout import validation_seeds
+
+    chosen = validation_seeds(cfg)
+    if not chosen:
         return []
-    chosen = set(range(base, base + n))
     seeds = [e["terrain_seed"] for e in pol.get("per_episode", []) if "terrain_seed" in e]
     shared = sum(1 for s in seeds if s in chosen)
-    return [f"- checkpoint chosen on terrain seeds {base}-{base + n - 1} (the training's periodic "
+    return [f"- checkpoint chosen on terrain seeds {chosen[0]}-{chosen[-1]} (the training's periodic "
             f"evaluation); {shared} of the {len(seeds)} terrain seeds below are among them"
             + (" (so those rows are not fully held out: `hexpipe eval --seed 10` scores fresh "
                "ground only)" if shared else "")]
+
+
+def gait_shape(env: dict) -> str:
+    """The model's CPG joint mapping where it differs from the default (JointMapping's)."""
+    from dataclasses import asdict
+
+    from hexpipe.cpg.mapping import JointMapping
+
+    default = asdict(JointMapping())
+    mapping = (env.get("cpg") or {}).get("mapping", {})
+    return "".join(f", {label} {mapping[key]} rad"
+                   for key, label in (("hip_amp_rad", "hip stroke"), ("knee_lift_rad", "knee lift"))
+                   if mapping.get(key, default[key]) != default[key])
 
 
 def wall_from_evaluations(model: Path) -> str:
@@ -214,12 +228,7 @@ def main() -> None:
                 f"{lam.get('lambda_action_rate', 0.0)}"
                 + (f", lambda_body_rate {lam['lambda_body_rate']}" if lam.get("lambda_body_rate")
                    else "")
-                + (f", hip stroke {env['cpg']['mapping']['hip_amp_rad']} rad"
-                   if (env.get("cpg") or {}).get("mapping", {}).get("hip_amp_rad", 0.25) != 0.25
-                   else "")
-                + (f", knee lift {env['cpg']['mapping']['knee_lift_rad']} rad"
-                   if (env.get("cpg") or {}).get("mapping", {}).get("knee_lift_rad", 0.45) != 0.45
-                   else "") + ", standing starts "
+                + gait_shape(env) + ", standing starts "
                 f"{env.get('standing_start_prob', 0.0)})",
                 *shipping_lines(cfg), *selection_lines(cfg, pol),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"

@@ -7,8 +7,9 @@
 #   open_loop_metrics.json          the open-loop CPG, same seeds, sensing and reward weights
 #   open_loop_standing_metrics.json its standing start
 #   fresh_metrics.json              walking start on 10 more terrain seeds (`--seed 10`:
-#   open_loop_fresh_metrics.json    900010-900019), none of which chose the checkpoint (the
-#                                   shipped runs validated on 900000-900002, 3 of the above)
+#   open_loop_fresh_metrics.json    900010-900019), none of which chose the checkpoint (low
+#                                   grass and tall grass were chosen on 900000-900002, 3 of
+#                                   metrics.json's seeds; the trainer now validates on 800000..)
 # plus the learning curve PNG, eval plots and the ONNX export (parity checked).
 # Usage: [BIN=.venv/bin] bash scripts/ship_model.sh runs/rocky-sac-cpg-robot-s0 rocky
 #        [BIN=.venv/bin] bash scripts/ship_model.sh - rocky    (re-evaluate the shipped policy

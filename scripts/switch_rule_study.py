@@ -25,8 +25,8 @@ import numpy as np
 
 from hexpipe import jsonio
 from hexpipe.classify.dataset import Episode
-from hexpipe.classify.train import boundary_delays
-from hexpipe.runtime.terrain import FeatureRing, SwitchLogic, TerrainClassifier
+from hexpipe.classify.train import active_labels, boundary_delays
+from hexpipe.runtime.terrain import FeatureRing, TerrainClassifier
 
 DT_S = 0.02  # the policy tick (50 Hz)
 
@@ -49,13 +49,9 @@ def probabilities(clf: TerrainClassifier, ep: Episode) -> list[np.ndarray | None
 
 
 def hysteresis_rule(labels, n: int):
-    def run(probs, initial):
-        logic, active = SwitchLogic(labels, n, initial), []
-        for p in probs:
-            if p is not None:
-                logic.update(labels[int(np.argmax(p))])
-            active.append(logic.active)
-        return active
+    def run(probs, initial):  # the runtime's SwitchLogic on the argmax decisions
+        decided = [None if p is None else labels[int(np.argmax(p))] for p in probs]
+        return active_labels(decided, labels, n, initial)
     return run
 
 
