@@ -34,6 +34,8 @@ def shipping_lines(cfg: dict) -> list[str]:
     ship = cfg.get("shipping")
     if not ship:
         return []
+    if "filter_alpha" not in ship:  # trained with the filter it ships with
+        return []
     return [f"- shipped with action filter alpha {ship['filter_alpha']} (trained with "
             f"{ship['trained_filter_alpha']}; `scripts/set_action_filter.py`, docs/method.md "
             "\"Action filter\")"]
@@ -71,10 +73,17 @@ def selection_lines(cfg: dict, pol: dict) -> list[str]:
     them (the trainer's periodic eval used the eval seeds until 2026-12-20)."""
     from hexpipe.analysis.rollout import validation_seeds
 
+    ship = cfg.get("shipping") or {}
+    seeds = [e["terrain_seed"] for e in pol.get("per_episode", []) if "terrain_seed" in e]
+    if "checkpoint_env_steps" in ship:  # a snapshot picked after training, not the trainer's best
+        first, last = ship["checkpoint_chosen_on_terrain_seeds"]
+        shared = sum(1 for s in seeds if first <= s <= last)
+        return [f"- checkpoint: the {ship['checkpoint_env_steps']}-step snapshot, chosen on terrain "
+                f"seeds {first}-{last} ({ship['checkpoint_chosen_by']}); {shared} of the "
+                f"{len(seeds)} terrain seeds below are among them"]
     chosen = validation_seeds(cfg)
     if not chosen:
         return []
-    seeds = [e["terrain_seed"] for e in pol.get("per_episode", []) if "terrain_seed" in e]
     shared = sum(1 for s in seeds if s in chosen)
     return [f"- checkpoint chosen on terrain seeds {chosen[0]}-{chosen[-1]} (the training's periodic "
             f"evaluation); {shared} of the {len(seeds)} terrain seeds below are among them"
@@ -229,7 +238,11 @@ def main() -> None:
                 + (f", lambda_body_rate {lam['lambda_body_rate']}" if lam.get("lambda_body_rate")
                    else "")
                 + gait_shape(env) + ", standing starts "
-                f"{env.get('standing_start_prob', 0.0)})",
+                f"{env.get('standing_start_prob', 0.0)}"
+                + ("" if "filter_alpha" in (cfg.get("shipping") or {}) else
+                   f", action filter {trained_alpha} in the loop" if (trained_alpha := (
+                       env.get("action_mapping") or {}).get("filter_alpha", 1.0)) != 1.0 else "")
+                + ")",
                 *shipping_lines(cfg), *selection_lines(cfg, pol),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else

@@ -21,12 +21,16 @@ KEPT_PREVIOUS: set[str] = set()
 SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loop's filter
 # The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
 # fine-tuned with `--init-from`, which then pins its parent).
-TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-knee.yaml"}
+TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml"}
+# The action filter a policy trained with, where not 1.0 (rocky's fine-tune ran the shipping
+# filter inside the training loop; the others had it set afterwards, scripts/set_action_filter.py).
+TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
     "low-grass": {"time from standstill within the paper's"},
-    # the knee-0.55 fine-tune of 2026-12-20 meets the speed (0.099; 0.094-0.099 on 40 seeds)
-    "rocky": {"time from standstill within the paper's"},
+    # the standstill fine-tune of 2026-12-22 settles from standstill in 1.06 s (paper 1.9) but
+    # walks at 0.093 m/s on these seeds (0.094 fresh, 0.100 on 900040-900049)
+    "rocky": {"speed within 0.005 of v_tar"},
     # every issue-11 target met; its reward is 4.3 % below the open loop's at filter 0.1 (0.3 %
     # at 0.2; hexpipe's own check)
     "tall-grass": {"reward above open-loop"},
@@ -72,10 +76,16 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert cfg["steps"] == shipped["steps"]
         # a fine-tuned policy pins the policy it started from
         assert bool(cfg.get("init_from_sha256")) == (name != "shipped.yaml")
-    # Trained without the action filter, shipped with it (scripts/set_action_filter.py): the
-    # model's env, every metric file and the ONNX contract carry the shipped value.
-    ship = cfg["shipping"]
-    assert ship["trained_filter_alpha"] == 1.0 and ship["filter_alpha"] == SHIPPED_FILTER_ALPHA
+    # Trained without the action filter and shipped with it (scripts/set_action_filter.py),
+    # or trained with it: the model's env, every metric file and the ONNX contract carry the
+    # shipped value.
+    ship = cfg.get("shipping") or {}
+    trained = TRAINED_FILTER_ALPHA.get(terrain, 1.0)
+    if trained != SHIPPED_FILTER_ALPHA:
+        assert ship["trained_filter_alpha"] == trained
+        assert ship["filter_alpha"] == SHIPPED_FILTER_ALPHA
+    else:
+        assert "trained_filter_alpha" not in ship
     assert env["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
     from hexpipe.runtime.policy import OnnxPolicy
 

@@ -2,38 +2,40 @@ terrain: rocky
 algo: sac
 controller: cpg
 steps: 30000
-seed: 1
+seed: 6
 n_envs: 1
 torch_threads: 1
 checkpoint_every: 5000
 keep_snapshots: true
-init_from: models/rocky/policy.zip
-init_from_sha256: 3c07114ead5e6b1bcae2c3cdad0da80a43a2353cebe212ce65dff08e8634104e
+init_from: /work/exp/s8/rocky-parent.zip
+init_from_sha256: fa75a6edb41361a1e9828dcbd16db14b7a7819ea69bb861d4d92b47e79d092aa
 eval_every: 5000
 eval_episodes: 5
 eval_episode_s: 10.0
 eval_seed_base: 800000
 success_speed_tolerance: 0.2
 env:
-  randomization:
-    enabled: true
-  standing_start_prob: 0.2
-  sensors:
-    preset: train
-    bus: lx115200
-    lin_vel_source: estimated
-    attitude_obs: heading_relative
+  action_mapping:
+    filter_alpha: 0.1
   cpg:
     mapping:
       knee_lift_rad: 0.55
+  randomization:
+    enabled: true
   reward:
-    lambda_v: 7.0
-    speed_scale_mps: 0.05
-    lambda_theta: 3.0
     fall_penalty: 50.0
-    speed_window_s: 1.0
     lambda_action_rate: 1.0
     lambda_body_rate: 2.0
+    lambda_theta: 6.0
+    lambda_v: 7.0
+    speed_scale_mps: 0.02
+    speed_window_s: 1.0
+  sensors:
+    attitude_obs: heading_relative
+    bus: lx115200
+    lin_vel_source: estimated
+    preset: train
+  standing_start_prob: 0.5
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -82,7 +84,7 @@ resolved_env:
   episode_s: 20.0
   v_tar_mps: 0.1
   vary_terrain_seed: true
-  standing_start_prob: 0.2
+  standing_start_prob: 0.5
   joint_action_scale_rad: 0.5
   control:
     sim_dt_s: 0.002
@@ -100,11 +102,11 @@ resolved_env:
     filter_alpha: 0.1
   reward:
     lambda_v: 7.0
-    lambda_theta: 3.0
+    lambda_theta: 6.0
     fall_penalty: 50.0
     speed_window_s: 1.0
     lambda_action_rate: 1.0
-    speed_scale_mps: 0.05
+    speed_scale_mps: 0.02
     lambda_body_rate: 2.0
   termination:
     max_tilt_rad: 0.8
@@ -168,6 +170,10 @@ resolved_env:
     center_source: null
 hexpipe_version: 0.1.0
 shipping:
-  trained_filter_alpha: 1.0
-  filter_alpha: 0.1
-  why: 'set after training: docs/method.md "Action filter"'
+  checkpoint_env_steps: 15000
+  checkpoint_chosen_on_terrain_seeds:
+  - 900040
+  - 900049
+  checkpoint_chosen_by: 'hexpipe eval --seed 40 --episodes 10 --sensing robot, walking
+    and standing starts, against the open loop on the same seeds (docs/method.md "Rocky:
+    trained for the standstill start")'
