@@ -134,6 +134,18 @@ def render(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def merged(previous: dict | None, fresh: dict) -> dict:
+    """`fresh` plus the terrains of `previous` it did not run (`--terrains rocky` re-runs one
+    policy and keeps the others' rows), when both used the same episodes, length and open-loop
+    setting; otherwise `fresh` alone (one table, one protocol)."""
+    same = previous and all(previous.get(k) == fresh.get(k)
+                            for k in ("episodes", "episode_s", "open_loop"))
+    if not same:
+        return fresh
+    both = {**previous.get("terrains", {}), **fresh.get("terrains", {})}
+    return {**fresh, "terrains": {t: both[t] for t in TERRAINS if t in both}}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--episodes", type=int, default=3)
@@ -151,15 +163,18 @@ def main() -> None:
         if args.episodes < 1 or args.episode_s <= 0:
             raise SystemExit("error: --episodes must be >= 1 and --episode-s > 0")
         start = time.perf_counter()
+        previous = json.loads(js.read_text()) if js.is_file() else None
 
         def save(partial: dict) -> None:
             partial["wall_s"] = round(time.perf_counter() - start, 1)
+            partial = merged(previous, partial)
             js.write_text(json.dumps(partial, indent=1) + "\n")
             md.write_text(render(partial))
 
         data = run(args.models, args.episodes, args.episode_s, open_loop=not args.no_open_loop,
                    terrains=tuple(args.terrains), on_terrain=save)
         save(data)
+        data = merged(previous, data)
     md.write_text(render(data))
     print(f"wrote {md}")
 

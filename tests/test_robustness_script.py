@@ -40,6 +40,21 @@ def test_render_writes_one_row_per_cell():
     assert "| nominal, robot sensing | 0.100 (0.120) | 0 (1) | 0.050 (-) |" in md
 
 
+def test_a_rerun_of_one_terrain_keeps_the_others_rows_under_the_same_protocol():
+    mod = _module()
+    proto = {"episodes": 2, "episode_s": 10.0, "open_loop": True}
+    previous = {**proto, "terrains": {t: {"policy_sha256": "old", "rows": []}
+                                      for t in ("low-grass", "rocky", "tall-grass")}}
+    fresh = {**proto, "wall_s": 1.0, "terrains": {"rocky": {"policy_sha256": "new", "rows": []}}}
+    out = mod.merged(previous, fresh)
+    assert list(out["terrains"]) == ["low-grass", "rocky", "tall-grass"]  # the table's order
+    assert [v["policy_sha256"] for v in out["terrains"].values()] == ["old", "new", "old"]
+    assert out["wall_s"] == 1.0
+    # another protocol (or no earlier file): the fresh run alone, never a mixed table
+    assert mod.merged({**previous, "episodes": 3}, fresh) == fresh
+    assert mod.merged(None, fresh) == fresh
+
+
 @pytest.mark.slow
 def test_matrix_runs_on_a_model(tmp_path):
     import shutil
