@@ -4,6 +4,7 @@ builds are deterministic per seed, and the CLI refuses bad input with one line a
 from __future__ import annotations
 
 import hashlib
+import re
 import time
 from pathlib import Path
 
@@ -37,6 +38,29 @@ def built(tmp_path_factory) -> dict[str, Path]:
 
 def _digest(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())}
+
+
+_DECIMAL = re.compile(r"-?\d+\.\d+(?:[eE][-+]?\d+)?")
+
+
+def _at_12_digits(obj):
+    """`obj` (parsed YAML) with every float at 12 significant digits (see below)."""
+    if isinstance(obj, dict):
+        return {k: _at_12_digits(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_at_12_digits(v) for v in obj]
+    return float(f"{obj:.12g}") if isinstance(obj, float) else obj
+
+
+def _digest_across_machines(folder: Path) -> dict[str, str]:
+    """`_digest`, with every decimal in an .xml file read at 12 significant digits: a terrain's
+    computed sizes (e.g. the heightfield's z range, a max over the generated heights) differ in
+    the last bit between CPUs (numpy's SIMD reductions), which says nothing about the scene."""
+    out = _digest(folder)
+    for p in sorted(folder.glob("*.xml")):
+        text = _DECIMAL.sub(lambda m: f"{float(m.group()):.12g}", p.read_text())
+        out[p.name] = hashlib.sha256(text.encode()).hexdigest()
+    return out
 
 
 def _ray_height(model, data, x: float, y: float) -> float:
@@ -282,8 +306,8 @@ def test_committed_default_terrain_is_up_to_date(tmp_path, name):
     committed = COMMITTED / name
     assert (committed / "preview.png").is_file()
     build(name, seed=0, out_dir=tmp_path / name)
-    fresh = _digest(tmp_path / name)
-    stored = {k: v for k, v in _digest(committed).items() if k != "preview.png"}
+    fresh = _digest_across_machines(tmp_path / name)
+    stored = {k: v for k, v in _digest_across_machines(committed).items() if k != "preview.png"}
     stale = sorted(k for k in set(fresh) | set(stored) if fresh.get(k) != stored.get(k)
                    and k != "terrain.yaml")
     assert stale == [], f"stale {stale} in {committed}: run `hexpipe build-terrain {name}`"
@@ -292,4 +316,4 @@ def test_committed_default_terrain_is_up_to_date(tmp_path, name):
     for meta in (stored_meta, fresh_meta):  # the CLI build records its preview, the API none
         meta.pop("preview")
         meta["files"].pop("preview", None)
-    assert stored_meta == fresh_meta
+    assert _at_12_digits(stored_meta) == _at_12_digits(fresh_meta)
