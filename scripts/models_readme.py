@@ -31,14 +31,20 @@ PAPER_TIME_TO_TARGET_S = acceptance.PAPER_TIME_TO_TARGET_S
 
 def shipping_lines(cfg: dict) -> list[str]:
     """What was set on the model after training (scripts/set_action_filter.py)."""
-    ship = cfg.get("shipping")
-    if not ship:
-        return []
-    if "filter_alpha" not in ship:  # trained with the filter it ships with
+    ship = cfg.get("shipping") or {}
+    if "filter_alpha" not in ship:  # nothing set after training (or trained with its filter)
         return []
     return [f"- shipped with action filter alpha {ship['filter_alpha']} (trained with "
             f"{ship['trained_filter_alpha']}; `scripts/set_action_filter.py`, docs/method.md "
             "\"Action filter\")"]
+
+
+def filter_in_the_loop(cfg: dict) -> str:
+    """", action filter A in the loop" for a policy that trained with its action filter."""
+    if "filter_alpha" in (cfg.get("shipping") or {}):  # set after training: shipping_lines
+        return ""
+    alpha = (cfg["resolved_env"].get("action_mapping") or {}).get("filter_alpha", 1.0)
+    return f", action filter {alpha} in the loop" if alpha != 1.0 else ""
 
 
 def reproducing_config(cfg: dict) -> Path | None:
@@ -238,11 +244,7 @@ def main() -> None:
                 + (f", lambda_body_rate {lam['lambda_body_rate']}" if lam.get("lambda_body_rate")
                    else "")
                 + gait_shape(env) + ", standing starts "
-                f"{env.get('standing_start_prob', 0.0)}"
-                + ("" if "filter_alpha" in (cfg.get("shipping") or {}) else
-                   f", action filter {trained_alpha} in the loop" if (trained_alpha := (
-                       env.get("action_mapping") or {}).get("filter_alpha", 1.0)) != 1.0 else "")
-                + ")",
+                f"{env.get('standing_start_prob', 0.0)}{filter_in_the_loop(cfg)})",
                 *shipping_lines(cfg), *selection_lines(cfg, pol),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
