@@ -49,7 +49,7 @@ def stance_feet_vx_mps(env, rot: np.ndarray) -> list[float]:
     from hexpipe.robot.names import FOOT_SITES
 
     m, d = env.model, env.data
-    touching = {int(m.geom_bodyid[g]) for c in d.contact[:d.ncon] for g in (c.geom1, c.geom2)}
+    touching = set(m.geom_bodyid[d.contact.geom.ravel()].tolist())  # bodies of every contact
     stance = env._stance_mask()
     vel6 = np.zeros(6)
     out = []
