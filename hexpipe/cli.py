@@ -478,6 +478,10 @@ def run_cmd(
     realtime: bool = typer.Option(True, "--realtime/--fast",
                                   help="sim: pace at wall-clock rate, or as fast as possible."),
     seed: int = typer.Option(0, "--seed", help="Seed of sensor noise, CPG start and terrain."),
+    start: str = typer.Option("walking", "--start",
+                              help="walking (CPG on its cycle) or standing (CPG at rest: the "
+                                   "gait grows from standstill, as `hexpipe eval --start "
+                                   "standing`)."),
     serial_port: str = typer.Option("/dev/ttyTHS1", "--serial-port", help="hiwonder: servo bus."),
     i2c_bus: int = typer.Option(1, "--i2c-bus", help="hiwonder: I2C bus of the MPU6050."),
     calibration: Path | None = typer.Option(None, "--calibration",
@@ -537,7 +541,7 @@ def run_cmd(
         classifier=str(classifier) if classifier else None, hysteresis=hysteresis,
         terrain=terrain, duration_s=duration, record=str(record) if record else None,
         rate_hz=rate, params=str(params) if params else None, realtime=realtime, seed=seed,
-        rt_priority=rt_priority,
+        start=start, rt_priority=rt_priority,
         safety=dataclasses.replace(SafetyConfig(), max_tilt_deg=max_tilt_deg),
         sensors=from_dict(SensorConfig, {"preset": sensors, "bus": bus}, "run options"),
         hiwonder=HiwonderConfig(serial_port=serial_port, i2c_bus=i2c_bus,
@@ -832,8 +836,10 @@ def compare_cmd(
     if joints:
         typer.echo(f"joints: mean RMSE {joints['mean_rmse_rad']:.4f} rad, worst "
                    f"{joints['worst_joint']} {joints['max_rmse_rad']:.4f} rad")
+    # the time-to-speed pair reads as the paper's Fig. 15 on a `hexpipe run --start standing` log
     for name in ("mean_forward_speed", "vertical_accel_std", "roll_angular_accel_std",
-                 "pitch_angular_accel_std", "max_lateral_deviation_m"):
+                 "pitch_angular_accel_std", "max_lateral_deviation_m",
+                 "time_to_reach_target_speed_s", "time_to_target_speed_s"):
         va, vb = metrics[a].get(name), metrics[b].get(name)
         fa = "-" if va is None else f"{va:.4g}"
         fb = "-" if vb is None else f"{vb:.4g}"

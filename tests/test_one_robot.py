@@ -28,13 +28,14 @@ OPEN = SafetyConfig(joint_lower_rad=(-10.0,) * 18, joint_upper_rad=(10.0,) * 18,
 
 
 def _env_observations(bus: str, lin_vel_source: str, actions: np.ndarray,
-                      attitude_obs: str = "quat", filter_alpha: float = 1.0):
+                      attitude_obs: str = "quat", filter_alpha: float = 1.0,
+                      start: str = "walking"):
     from hexpipe.sim.env import HexapodCPGEnv
 
     env = HexapodCPGEnv(terrain="flat", config={"sensors": {
         "preset": "robot", "bus": bus, "lin_vel_source": lin_vel_source,
         "attitude_obs": attitude_obs}, "action_mapping": {"filter_alpha": filter_alpha}})
-    obs = [env.reset(seed=11, options={"params": PARAMS})[0]]
+    obs = [env.reset(seed=11, options={"params": PARAMS, "start": start})[0]]
     for a in actions[:STEPS]:
         obs.append(env.step(a)[0])
     seeds = env.robot_seed, env.cpg_seed
@@ -43,7 +44,7 @@ def _env_observations(bus: str, lin_vel_source: str, actions: np.ndarray,
     return np.array(obs), seeds, cfg
 
 
-def _loop_observations(cfg, seeds, actions: np.ndarray) -> np.ndarray:
+def _loop_observations(cfg, seeds, actions: np.ndarray, start: str = "walking") -> np.ndarray:
     from hexpipe.runtime.sim_backend import SimBackend
     from hexpipe.sim.scene import load_scene
 
@@ -67,25 +68,28 @@ def _loop_observations(cfg, seeds, actions: np.ndarray) -> np.ndarray:
         rate_hz=1.0 / period, nominal_rate_cpm=cfg.cpg.rate_cpm, policy=policy,
         mapping=ActionMapping(**dataclasses.asdict(cfg.action_mapping)),
         duration_s=(STEPS + 0.5) * period, realtime=False,
-        rng=np.random.default_rng(seeds[1]))
+        rng=np.random.default_rng(seeds[1]), start=start)
     loop.run()
     scene.close()
     return np.array(seen[:STEPS + 1])
 
 
-@pytest.mark.parametrize("bus,lin_vel_source,attitude_obs,filter_alpha", [
-    ("lx115200", "estimated", "quat", 1.0), ("ideal", "estimated", "quat", 1.0),
-    ("lx115200", "true", "quat", 1.0),
+@pytest.mark.parametrize("bus,lin_vel_source,attitude_obs,filter_alpha,start", [
+    ("lx115200", "estimated", "quat", 1.0, "walking"),
+    ("ideal", "estimated", "quat", 1.0, "walking"),
+    ("lx115200", "true", "quat", 1.0, "walking"),
     # the stationary gyro readings: drawn by the env and by ControlLoop from the sim backend
-    ("lx115200", "estimated", "heading_relative", 1.0),
+    ("lx115200", "estimated", "heading_relative", 1.0, "walking"),
     # the action low-pass (action_mapping.filter_alpha): one filter in both
-    ("lx115200", "estimated", "heading_relative", 0.1)])
+    ("lx115200", "estimated", "heading_relative", 0.1, "walking"),
+    # the standing start (`hexpipe run --start standing`): one CPG at rest in both
+    ("lx115200", "estimated", "heading_relative", 0.1, "standing")])
 def test_env_and_control_loop_see_the_same_observations(bus, lin_vel_source, attitude_obs,
-                                                        filter_alpha):
+                                                        filter_alpha, start):
     actions = np.random.default_rng(5).uniform(-1, 1, (STEPS + 5, 2))
     env_obs, seeds, cfg = _env_observations(bus, lin_vel_source, actions, attitude_obs,
-                                            filter_alpha)
-    loop_obs = _loop_observations(cfg, seeds, actions)
+                                            filter_alpha, start)
+    loop_obs = _loop_observations(cfg, seeds, actions, start)
     assert loop_obs.shape == env_obs.shape == (STEPS + 1, 46)
     assert np.max(np.abs(env_obs.astype(np.float64) - loop_obs)) <= 1e-9
     assert np.ptp(env_obs[:, 10:28], axis=0).max() > 0.1  # it walked: joints moved

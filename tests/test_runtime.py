@@ -262,6 +262,35 @@ def test_loop_runs_duration_then_stands_down():
     assert result.ticks == pytest.approx(50 * (2.0 + SafetyConfig().stand_down_s), abs=2)
 
 
+@pytest.mark.parametrize("start", ["walking", "standing"])
+def test_start_mode_decides_whether_the_gait_grows_from_the_rest_pose(start):
+    """`hexpipe run --start standing`: the CPG at rest, so the first commands stay at the home
+    pose and the gait grows from there (the env's standing start); walking: on its cycle at
+    once (the safety layer's rate limit ramps the servos onto it). Both walk within 1 s."""
+    backend = FakeBackend()
+    _loop(backend, duration_s=2.0, start=start).run()
+    first = np.array([c for t, c in backend.commands if t < 0.1])
+    later = np.array([c for t, c in backend.commands if 1.0 < t < 2.0])
+    off_home = np.abs(first - JETHEXA.home_joint_rad).max()
+    if start == "standing":
+        assert off_home < 0.005
+    else:
+        assert off_home > 0.2
+    assert np.ptp(later, axis=0).max() > 0.4  # walking by now, full stride
+
+
+def test_bad_start_modes_are_refused():
+    from hexpipe.errors import HexpipeError
+    from hexpipe.stages.run import run
+
+    with pytest.raises(HexpipeError, match="use one of walking, standing"):
+        run(RunConfig(open_loop=True, realtime=False, start="sitting"), progress=False)
+    with pytest.raises(HexpipeError, match="drop --start"):
+        run(RunConfig(excite="chirp", realtime=False, start="standing"), progress=False)
+    with pytest.raises(ValueError, match="start must be one of"):
+        _loop(FakeBackend(), start="sitting")
+
+
 def test_pacer_counts_overruns_with_a_fake_clock():
     now = [0.0]
     pacer = Pacer(0.02, clock=lambda: now[0], sleep=lambda s: now.__setitem__(0, now[0] + s),

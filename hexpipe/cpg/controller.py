@@ -18,6 +18,13 @@ from hexpipe.robot.names import JOINT_NAMES
 
 DEFAULT_PARAMS = CPGParams()
 DEFAULT_MAPPING = JointMapping()
+# How a run starts (the env's reset option `start`, `hexpipe run --start`, `hexpipe eval
+# --start`): "walking", the CPG on its limit cycle; "standing", the CPG at rest and the robot
+# standing still (paper Fig. 15's protocol). The Hopf oscillator's rest (radius 0) is an
+# equilibrium it never leaves, so "at rest" is STANDING_RADIUS_FRAC R; it reaches 90 % of R in
+# about ln(1 / 1e-3) / (sigma R^2) = 0.7 s at sigma 10.
+START_MODES = ("walking", "standing")
+STANDING_RADIUS_FRAC = 1e-3
 
 
 class CPGController:
@@ -85,6 +92,13 @@ class CPGController:
                                    f"CPG step {self.cpg_dt_s} s; choose policy_dt = k * cpg_dt")
             self._substeps_for[dt_s] = n
         return n
+
+    def start_at_rest(self) -> np.ndarray:
+        """After `reset`: shrink every oscillator to STANDING_RADIUS_FRAC of its radius (phases
+        kept), so the gait grows from standstill; returns the joint references (~ the CPG's
+        centre pose)."""
+        self.network.scale_radius(STANDING_RADIUS_FRAC)
+        return self.joint_targets()
 
     def step(self, dt_s: float, command: CPGCommand | None = None) -> np.ndarray:
         """Advance dt_s at ``command``'s rate and return the joint references (18,) [rad].

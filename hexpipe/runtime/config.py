@@ -57,6 +57,9 @@ class RunConfig:
     params: str | None = None  # sim: a physical parameter set (YAML/JSON) from `randomize`
     realtime: bool = True  # sim: pace at wall-clock rate (False: as fast as possible)
     seed: int = 0
+    # walking: the CPG on its limit cycle at a random phase (servos ramp onto it); standing:
+    # the CPG at rest, the gait grows from standstill (the env's standing start, paper Fig. 15)
+    start: str = "walking"
     rt_priority: int | None = None  # SCHED_FIFO priority of the loop thread (1..99; needs root)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)

@@ -33,6 +33,7 @@ from hexpipe.control.action_mapping import ACTION_SIZE, ActionMapping
 from hexpipe.control.estimator import BodyVelocityEstimator
 from hexpipe.control.frame import joint_stamps  # noqa: F401 - re-exported
 from hexpipe.control.pipeline import ObservationPipeline
+from hexpipe.cpg.controller import START_MODES
 from hexpipe.errors import HexpipeError
 from hexpipe.logs import topics
 from hexpipe.robot.names import JOINT_NAMES
@@ -145,9 +146,15 @@ class ControlLoop:
                  realtime: bool = True, recorder=None, rng: np.random.Generator | None = None,
                  clock: Callable[[], float] = time.perf_counter,
                  sleep: Callable[[float], None] = time.sleep,
-                 on_tick: Callable[[int, float], None] | None = None) -> None:
+                 on_tick: Callable[[int, float], None] | None = None,
+                 start: str = "walking") -> None:
         if rate_hz <= 0:
             raise ValueError("rate_hz must be positive")
+        if start not in START_MODES:
+            raise ValueError(f"start must be one of {', '.join(START_MODES)}, got {start!r}")
+        # "standing": the CPG at rest, the gait grows from standstill (as the env's standing
+        # start, so a robot log of it measures the paper's time from standstill)
+        self.start = start
         self.backend, self.cpg, self.safety = backend, cpg, safety
         self.policy, self.mapping = policy, mapping or ActionMapping()
         self.action_filter = self.mapping.make_filter()
@@ -181,6 +188,8 @@ class ControlLoop:
         backend = self.backend
         frame = backend.start()
         self.cpg.reset(self.rng)
+        if self.start == "standing":
+            self.cpg.start_at_rest()
         self.action_filter.reset()
         self.pipeline.reset()
         if self.pipeline.needs_gyro_bias:  # heading_relative: the gyro at rest before the walk

@@ -37,8 +37,9 @@ the last `reward.speed_window_s`, or the policy period when 0).
 ## Start, termination, truncation
 Reset to the `home` keyframe (feet on the terrain's flat spawn pad) and a CPG already on its
 limit cycle ("walking"), or (CPG env, reset option `start="standing"` or a share
-`standing_start_prob` of episodes) a CPG at rest: radius STANDING_RADIUS_FRAC R, growing onto
-its cycle, so the robot starts standing still. Terminated on a fall: body tilt (angle of
+`standing_start_prob` of episodes) a CPG at rest (`CPGController.start_at_rest`: radius
+STANDING_RADIUS_FRAC R, the same as `hexpipe run --start standing`), growing onto its cycle, so
+the robot starts standing still. Terminated on a fall: body tilt (angle of
 the body z axis from vertical) above `termination.max_tilt_rad` (0.8 rad) or the torso box
 touching the ground. Truncated at `episode_s` (20 s).
 
@@ -63,6 +64,7 @@ from hexpipe.control.action_mapping import ActionMapping
 from hexpipe.control.cpg_config import controller_from_config
 from hexpipe.control.observation import OBS_SIZE
 from hexpipe.control.pipeline import ObservationPipeline
+from hexpipe.cpg.controller import START_MODES
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.names import SENSOR_ACC, SENSOR_GYRO
 from hexpipe.sim.env_config import EnvConfig, upgrade_env_dict
@@ -73,11 +75,6 @@ from hexpipe.sim.robot import SimRobot
 from hexpipe.sim.scene import load_scene
 
 GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])
-# A standing start's CPG radius, as a fraction of R: the Hopf oscillator's rest (radius 0) is
-# an equilibrium it never leaves, so "at rest" is this close to it; it reaches 90 % of R in
-# about ln(1 / 1e-3) / (sigma R^2) = 0.7 s at sigma 10.
-STANDING_RADIUS_FRAC = 1e-3
-START_MODES = ("walking", "standing")
 
 
 def resolve_config(config: EnvConfig | dict | None = None, **overrides) -> EnvConfig:
@@ -299,7 +296,7 @@ class HexapodCPGEnv(HexapodEnv):
         self.cpg.reset(rng)
         self.action_filter.reset()
         if self.start == "standing":  # at rest: the legs start from home and grow the gait
-            self.cpg.network.scale_radius(STANDING_RADIUS_FRAC)
+            self.cpg.start_at_rest()
 
     def _joint_targets(self, action: np.ndarray) -> np.ndarray:
         command = self.mapping.apply(self.action_filter(action), self.cfg.cpg.rate_cpm)

@@ -25,6 +25,7 @@ import numpy as np
 from hexpipe.config import to_dict
 from hexpipe.control.pipeline import ObservationPipeline
 from hexpipe.control.policy_spec import PolicySpec
+from hexpipe.cpg.controller import START_MODES
 from hexpipe.errors import HexpipeError
 from hexpipe.robot.spec import JETHEXA
 from hexpipe.runtime.config import BACKENDS, RunConfig
@@ -95,6 +96,11 @@ def _validate(cfg: RunConfig) -> None:
     if cfg.excite and (cfg.policy or cfg.policies or cfg.open_loop):
         raise HexpipeError("--excite drives the joints itself; drop --policy/--policies/"
                            "--open-loop")
+    if cfg.start not in START_MODES:
+        raise HexpipeError(f"--start {cfg.start!r} is not a start; use one of "
+                           f"{', '.join(START_MODES)}")
+    if cfg.excite and cfg.start != "walking":
+        raise HexpipeError("--excite drives the joints without the CPG; drop --start")
     if cfg.excite and cfg.duration_s is not None:
         raise HexpipeError("--excite runs for --seconds; drop --duration")
     if cfg.excite:
@@ -223,7 +229,8 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
                        nominal_rate_cpm=nominal_rate_cpm, policy=policy,
                        mapping=spec.action_mapping,
                        duration_s=cfg.resolved_duration_s, realtime=cfg.realtime,
-                       recorder=recorder, rng=np.random.default_rng(cfg.seed))
+                       recorder=recorder, rng=np.random.default_rng(cfg.seed),
+                       start=cfg.start)
     try:
         result = _run_with_progress(loop, cfg.resolved_duration_s, progress, cfg.rt_priority)
     finally:
