@@ -30,13 +30,19 @@ PAPER_TIME_TO_TARGET_S = acceptance.PAPER_TIME_TO_TARGET_S
 
 
 def shipping_lines(cfg: dict) -> list[str]:
-    """What was set on the model after training (scripts/set_action_filter.py)."""
+    """What was set on the model after training (scripts/set_action_filter.py,
+    scripts/set_heading_gain.py)."""
     ship = cfg.get("shipping") or {}
-    if "filter_alpha" not in ship:  # nothing set after training (or trained with its filter)
-        return []
-    return [f"- shipped with action filter alpha {ship['filter_alpha']} (trained with "
-            f"{ship['trained_filter_alpha']}; `scripts/set_action_filter.py`, docs/method.md "
-            "\"Action filter\")"]
+    lines = []
+    if "filter_alpha" in ship:  # else nothing set after training (or trained with its filter)
+        lines.append(f"- shipped with action filter alpha {ship['filter_alpha']} (trained with "
+                     f"{ship['trained_filter_alpha']}; `scripts/set_action_filter.py`, "
+                     "docs/method.md \"Action filter\")")
+    if ship.get("heading_gain"):
+        lines.append(f"- shipped with a heading hold on a1, gain {ship['heading_gain']} / rad "
+                     "(set after training; `scripts/set_heading_gain.py`, docs/method.md "
+                     "\"Heading hold\")")
+    return lines
 
 
 def filter_in_the_loop(cfg: dict) -> str:

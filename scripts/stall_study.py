@@ -26,6 +26,9 @@ from pathlib import Path
 import numpy as np
 
 TRAILING_S = 1.5  # the stall's speed window [s]
+# over the ground at least this fast during a "stall" along the start heading: it walks, but the
+# other way (it turned) [m/s]
+TURNED_MPS = 0.05
 
 
 def trailing_speed_mps(x_m: np.ndarray, dt_s: float, window_s: float = TRAILING_S) -> np.ndarray:
@@ -72,6 +75,7 @@ class Watcher:
 
         u = env.unwrapped
         self.x, self.v_true, self.v_est, self.z, self.swing, self.touch = [], [], [], [], [], []
+        self.xy, self.yaw = [], []
         tibia = {mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_tibia"): i
                  for i, leg in enumerate(LEGS)}
         self._leg_of_body = np.full(u.model.nbody, -1)
@@ -87,6 +91,8 @@ class Watcher:
         d = u.data
         rot = quat_to_matrix(d.qpos[3:7])
         self.x.append(float(d.qpos[0]))
+        self.xy.append(d.qpos[0:2].copy())
+        self.yaw.append(float(np.arctan2(rot[1, 0], rot[0, 0])))
         self.v_true.append(float(rot[:, 0] @ d.qvel[0:3]))
         self.v_est.append(float(u.pipeline.lin_vel[0]))
         self.z.append(float(d.qpos[2]))
@@ -119,14 +125,23 @@ def describe(w: Watcher, start: int, end: int, dt_s: float) -> dict:
     sel = swing[:, leg] & touching[:, leg]
     normal = touch[sel, leg].mean(0) if sel.any() else np.full(3, np.nan)
     horizontal = float(np.hypot(normal[0], normal[1]))
+    xy = np.asarray(w.xy)
+    ground = float(np.linalg.norm(xy[end - 1] - xy[start]) / max((end - 1 - start) * dt_s, dt_s))
+    if ground >= TURNED_MPS:
+        kind = "turned away (walks, not along the start heading)"
+    elif share[leg] >= 0.3 and horizontal > 0.5:
+        kind = "stuck: a foot against a rock face"
+    else:
+        kind = "stuck: feet slipping or scuffing (no rock face)"
     return {"start_s": round(start * dt_s, 2), "duration_s": round((end - start) * dt_s, 2),
+            "ground_speed_mps": ground,
+            "heading_deg": float(np.degrees(np.mean(w.yaw[start:end]) - w.yaw[0])),
             "true_mps": float(np.mean(w.v_true[start:end])),
             "estimate_mps": float(np.mean(w.v_est[start:end])),
             "torso_z_m": float(np.mean(w.z[start:end])),
             "swing_contact_share": {LEGS[i]: round(float(share[i]), 2) for i in range(6)},
             "worst_leg": LEGS[leg], "worst_leg_normal_abs": [round(float(v), 2) for v in normal],
-            "kind": ("a foot against a rock face" if share[leg] >= 0.3 and horizontal > 0.5
-                     else "feet slipping or scuffing (no rock face)")}
+            "kind": kind}
 
 
 def main() -> None:
@@ -183,17 +198,18 @@ def main() -> None:
         print(f"{terrain_seed}: {row['speed_mps']:.3f} m/s, {len(row['stalls'])} stall(s)",
               flush=True)
     env.close()
-    print("\n| terrain seed | speed [m/s] | stall: start / length [s] | true / estimate [m/s] | "
-          "torso z [m] | worst swing leg (share, |normal|) | kind | burst: x at its end, "
-          "speed (without -> with) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("\n| terrain seed | speed [m/s] | stall: start / length [s] | over the ground [m/s], "
+          "heading [deg] | body-x: true / estimate [m/s] | torso z [m] | worst swing leg "
+          "(share, abs normal) | kind | burst: x at its end, speed (without -> with) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         for s in r["stalls"]:
             b = r.get("burst")
             bt = (f"{b['x_end_of_burst_m'][0]:.2f} -> {b['x_end_of_burst_m'][1]:.2f} m, "
                   f"{b['speed_mps'][0]:.3f} -> {b['speed_mps'][1]:.3f}") if b else "-"
             print(f"| {r['terrain_seed']} | {r['speed_mps']:.3f} | {s['start_s']:.1f} / "
-                  f"{s['duration_s']:.1f} | {s['true_mps']:.3f} / {s['estimate_mps']:.3f} | "
+                  f"{s['duration_s']:.1f} | {s['ground_speed_mps']:.3f}, {s['heading_deg']:+.0f} | "
+                  f"{s['true_mps']:.3f} / {s['estimate_mps']:.3f} | "
                   f"{s['torso_z_m']:.3f} | {s['worst_leg']} ({s['swing_contact_share'][s['worst_leg']]:.2f}, "
                   f"{s['worst_leg_normal_abs']}) | {s['kind']} | {bt} |")
     if args.out:

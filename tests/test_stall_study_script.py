@@ -24,6 +24,7 @@ def test_a_long_stop_is_one_stall_and_a_short_one_is_none():
 def _watcher_arrays(script, normal, n=100):
     w = script.Watcher()
     w.x = list(np.zeros(n))
+    w.xy, w.yaw = list(np.zeros((n, 2))), [0.0] * n
     w.v_true, w.v_est, w.z = [0.0] * n, [0.12] * n, [0.11] * n
     swing = np.zeros((n, 6), bool)
     swing[:, 1] = True  # RF swings throughout
@@ -37,10 +38,13 @@ def test_a_swing_foot_on_a_horizontal_normal_is_a_rock_face_and_a_vertical_one_i
     script = load_script("stall_study")
     face = script.describe(_watcher_arrays(script, [0.64, 0.53, 0.56]), 0, 100, DT)
     assert face["worst_leg"] == "RF" and face["swing_contact_share"]["RF"] == 1.0
-    assert face["kind"] == "a foot against a rock face"
+    assert face["kind"] == "stuck: a foot against a rock face"
     assert face["estimate_mps"] == 0.12 and face["true_mps"] == 0.0
     top = script.describe(_watcher_arrays(script, [0.05, 0.1, 0.99]), 0, 100, DT)
-    assert top["kind"].startswith("feet slipping")
+    assert top["kind"].startswith("stuck: feet slipping")
+    turned = _watcher_arrays(script, [0.64, 0.53, 0.56])
+    turned.xy = list(np.c_[np.zeros(100), np.arange(100) * 0.1 * DT])  # walks along y
+    assert script.describe(turned, 0, 100, DT)["kind"].startswith("turned away")
 
 
 def test_the_watcher_follows_a_real_episode():

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexpipe.control.action_mapping import ActionMapping, HeadingHold
 from hexpipe.errors import HexpipeError
 from hexpipe.hashing import sha256_file
 
@@ -68,8 +69,8 @@ def load_policy(path: str | Path | None) -> LoadedPolicy:
         meta = policy.metadata
         train_cfg = meta.get("hexpipe.config") or {}
         env = train_cfg.get("resolved_env") or {}
-        return LoadedPolicy(policy, str(path), "cpg", env, sha256_file(path),
-                            validation_seeds(train_cfg))
+        return LoadedPolicy(HeadingHold.wrap(policy, policy.spec.action_mapping), str(path),
+                            "cpg", env, sha256_file(path), validation_seeds(train_cfg))
     config: dict = {}
     zip_path = path
     if path.is_dir():
@@ -87,6 +88,9 @@ def load_policy(path: str | Path | None) -> LoadedPolicy:
     env = config.get("resolved_env") or config.get("env") or {}
     controller = config.get("controller") or ("joints" if model.action_space.shape[0] == 18
                                               else "cpg")
+    if controller == "cpg":  # the heading hold set after training (config.yaml's env)
+        gain = float((env.get("action_mapping") or {}).get("heading_gain", 0.0))
+        act = HeadingHold.wrap(act, ActionMapping(heading_gain=gain))
     return LoadedPolicy(act, str(zip_path), controller, env, sha256_file(zip_path),
                         validation_seeds(config))
 

@@ -95,8 +95,11 @@ def _drivers(cfg: ClassifierConfig, say) -> tuple[dict, dict]:
             found[t] = OnnxPolicy(path)
         else:
             say(f"note: no policy for {t} in {cfg.policies_dir}; not used as a driver")
+    from hexpipe.control.action_mapping import HeadingHold
+
     policies, spec = shared_observation(found) if found else ({}, None)
-    drivers: dict = {"open-loop": None, **{f"policy:{t}": p for t, p in policies.items()}}
+    drivers: dict = {"open-loop": None, **{f"policy:{t}": HeadingHold.wrap(p, spec.action_mapping)
+                                           for t, p in policies.items()}}
     return drivers, base_env(policies, spec)
 
 

@@ -21,10 +21,22 @@ sampled at 50 Hz changes them every 20 ms: the shipped policies of 2026-12-15 mo
 (std) from one period to the next, and that jitter alone made their roll / pitch angular
 accelerations larger than the open-loop CPG's (docs/method.md "Action filter"). alpha 1 (the
 default) passes the action through unchanged, the behaviour of every policy trained before.
+
+`heading_gain` > 0 adds a proportional heading hold to the policy's a1:
+a1 <- clip(a1 - heading_gain * yaw), yaw [rad] the heading in the observation's quaternion
+(relative to the start heading under `sensors.attitude_obs: heading_relative`), positive to the
+left. The shipped policies learned next to no heading feedback: on rocky terrain seed 900035 the
+rocky policy's a1 stays at +0.06 to +0.16 while a rock field turns it 100 degrees to the left,
+and it walks on sideways (docs/method.md "Heading hold"). It belongs to the policy, not to the
+CPG: `HeadingHold` wraps the policy callable wherever one runs (`hexpipe run`, `hexpipe eval`,
+a switched set, the classifier's drivers), so the open-loop CPG, which has no policy, stays
+the plain baseline. It is set after a training (`scripts/set_heading_gain.py`), like the
+filter; `hexpipe train` refuses it. 0 (the default) leaves a1 as the policy gave it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +44,7 @@ import numpy as np
 from hexpipe.cpg.command import CPGCommand
 from hexpipe.robot.names import LEFT_LEGS, RIGHT_LEGS
 
-__all__ = ["ACTION_SIZE", "ActionFilter", "ActionMapping", "CPGCommand"]
+__all__ = ["ACTION_SIZE", "ActionFilter", "ActionMapping", "CPGCommand", "HeadingHold"]
 
 ACTION_SIZE = 2
 _LEFT_MASK = np.isin(np.arange(6), LEFT_LEGS).astype(np.float64)
@@ -45,10 +57,20 @@ class ActionMapping:
     rate_span: float = 0.5  # a0 = +-1 -> N0 * (1 +- 0.5)
     turn_span: float = 0.4  # a1 = +-1 -> stride 1 -+ 0.4 on the left, 1 +- 0.4 on the right
     filter_alpha: float = 1.0  # ActionFilter gain per policy period; 1: no filter
+    heading_gain: float = 0.0  # a1 -= heading_gain * yaw [1/rad] before the filter; 0: off
 
     def make_filter(self) -> ActionFilter:
         """The low-pass this mapping's actions go through (one per episode / run; `reset` it)."""
         return ActionFilter(self.filter_alpha)
+
+    def steer(self, action: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """The policy's action with the heading hold on a1 (module docstring), from the
+        observation the policy acted on; the action itself when heading_gain is 0."""
+        if self.heading_gain == 0.0:
+            return action
+        a = np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE).copy()
+        a[1] = min(max(a[1] - self.heading_gain * yaw_rad(obs), -1.0), 1.0)
+        return a
 
     def apply(self, action: np.ndarray, nominal_rate_cpm: float) -> CPGCommand:
         a0, a1 = np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE).tolist()
@@ -62,9 +84,37 @@ class ActionMapping:
     def to_dict(self) -> dict:
         return {"type": "rate_and_turn", "rate_span": self.rate_span,
                 "turn_span": self.turn_span, "filter_alpha": self.filter_alpha,
+                "heading_gain": self.heading_gain,
                 "a0": "gait rate N = N0 * (1 + rate_span * a0)",
                 "a1": "hip stride scale left 1 - turn_span * a1, right 1 + turn_span * a1",
                 "filter": "a -> y += filter_alpha * (clip(a) - y) per period, y = 0 at start"}
+
+
+class HeadingHold:
+    """A policy (obs -> action) with `mapping.steer` on its output; every other attribute is the
+    policy's own (a switcher's `decision`, an OnnxPolicy's `metadata`)."""
+
+    def __init__(self, policy, mapping: ActionMapping) -> None:
+        self.policy, self.mapping = policy, mapping
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self.mapping.steer(self.policy(obs), obs), dtype=np.float32)
+
+    def __getattr__(self, name: str):
+        return getattr(self.__dict__["policy"], name)
+
+    @staticmethod
+    def wrap(policy, mapping: ActionMapping):
+        """`policy` itself when there is none or the gain is 0 (the same floats as before)."""
+        if policy is None or mapping.heading_gain == 0.0:
+            return policy
+        return HeadingHold(policy, mapping)
+
+
+def yaw_rad(obs: np.ndarray) -> float:
+    """Heading [rad] of the observation's body quaternion (obs[0:4], w x y z), left positive."""
+    w, x, y, z = (float(v) for v in np.asarray(obs)[0:4])
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 class ActionFilter:

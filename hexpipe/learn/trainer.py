@@ -210,7 +210,10 @@ def resolve_train_config(overrides: dict, config_file: dict | None = None) -> Tr
     # Validate the env part now (unknown keys -> one-line error before any work).
     from hexpipe.sim.env import resolve_config
 
-    resolve_config(env_config_dict(cfg))
+    env = resolve_config(env_config_dict(cfg))
+    if env.action_mapping.heading_gain > 0:  # the policy wrappers apply it; training has none
+        raise HexpipeError("env.action_mapping.heading_gain is set on a trained policy "
+                           "(scripts/set_heading_gain.py), not trained with; drop it or set 0")
     from hexpipe.terrain.names import resolve_name
 
     return replace(cfg, terrain=resolve_name(cfg.terrain))

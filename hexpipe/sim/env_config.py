@@ -39,6 +39,10 @@ class ActionMappingConfig:
     turn_span: float = bounded(0.4, ge=0, lt=1)  # hip stride 1 -+ turn_span left / right
     # low-pass on the action per policy period (control.action_mapping.ActionFilter); 1: none
     filter_alpha: float = bounded(1.0, gt=0, le=1)
+    # proportional heading hold on the policy's a1 [1/rad] (control.action_mapping.HeadingHold):
+    # the policy wrappers apply it, not the env (the open loop has no policy); set after
+    # training only (scripts/set_heading_gain.py), `hexpipe train` refuses it; 0: off
+    heading_gain: float = bounded(0.0, ge=0, le=10)
 
 
 @dataclass(frozen=True)

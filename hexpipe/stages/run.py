@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hexpipe.config import to_dict
+from hexpipe.control.action_mapping import HeadingHold
 from hexpipe.control.pipeline import ObservationPipeline
 from hexpipe.control.policy_spec import PolicySpec
 from hexpipe.cpg.controller import START_MODES
@@ -171,6 +172,7 @@ def _run(cfg: RunConfig, progress: bool) -> dict:
         policy = OnnxPolicy(cfg.policy)
         policy_meta = policy.metadata
         spec = control_spec_from_metadata(policy_meta, cfg.policy)
+        policy = HeadingHold.wrap(policy, spec.action_mapping)  # as in `hexpipe eval`
         source, estimator = "policy metadata", spec.estimator
     else:
         spec = _env_defaults()

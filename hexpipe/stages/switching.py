@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexpipe.control.action_mapping import HeadingHold
 from hexpipe.errors import HexpipeError
 
 
@@ -55,6 +56,8 @@ def open_switching(policies_dir: str | Path, classifier_path: str | Path,
         hysteresis = 1
     policies = load_policy_set(policies_dir, clf.labels)
     policies, spec = shared_observation(policies)
+    # one action mapping for the set (load_policy_set checks it): each policy's heading hold
+    policies = {lab: HeadingHold.wrap(p, spec.action_mapping) for lab, p in policies.items()}
     rate_hz = 1.0 / spec.control.policy_dt_s
     if abs(rate_hz - clf.rate_hz) > 1e-6:
         raise HexpipeError(f"classifier {classifier_path} runs at {clf.rate_hz:g} Hz but the "

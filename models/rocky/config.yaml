@@ -100,6 +100,7 @@ resolved_env:
     rate_span: 0.5
     turn_span: 0.4
     filter_alpha: 0.1
+    heading_gain: 0.5
   reward:
     lambda_v: 7.0
     lambda_theta: 6.0
@@ -177,3 +178,6 @@ shipping:
   checkpoint_chosen_by: 'hexpipe eval --seed 40 --episodes 10 --sensing robot, walking
     and standing starts, against the open loop on the same seeds (docs/method.md "Rocky:
     trained for the standstill start")'
+  heading_gain: 0.5
+  heading_gain_why: 'set after training (session 9), chosen on terrain seeds 900020-900049:
+    docs/method.md "Heading hold"'

@@ -90,6 +90,7 @@ resolved_env:
     rate_span: 0.5
     turn_span: 0.4
     filter_alpha: 0.1
+    heading_gain: 0.5
   reward:
     lambda_v: 7.0
     lambda_theta: 3.0
@@ -162,3 +163,6 @@ shipping:
   trained_filter_alpha: 1.0
   filter_alpha: 0.1
   why: 'set after training: docs/method.md "Action filter"'
+  heading_gain: 0.5
+  heading_gain_why: 'set after training (session 9), chosen on terrain seeds 900020-900049:
+    docs/method.md "Heading hold"'

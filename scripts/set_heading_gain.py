@@ -1,0 +1,56 @@
+"""Set a shipped model's heading hold (`action_mapping.heading_gain`) after training.
+
+The hold adds -heading_gain * yaw to the policy's a1 (docs/method.md "Heading hold";
+control.action_mapping.HeadingHold), so it can be set on a trained policy: this writes it into
+models/<terrain>/config.yaml's `resolved_env` -- what `hexpipe eval` and `hexpipe export` (-> the
+ONNX PolicySpec -> `hexpipe run` on the robot) read -- and records it under `shipping:`. The
+open-loop CPG is not affected (it has no policy). Re-evaluate and re-export afterwards:
+  PYTHONPATH=. python scripts/set_heading_gain.py models/rocky 0.5
+  bash scripts/ship_model.sh - rocky
+  hexpipe export models/rocky --out models/rocky/policy.onnx --terrain rocky
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hexpipe.config import dump_yaml, load_yaml
+from hexpipe.errors import HexpipeError
+
+
+def set_gain(model: Path, gain: float, why: str) -> dict:
+    path = model / "config.yaml"
+    config = load_yaml(path)
+    env = config.get("resolved_env")
+    if not isinstance(env, dict):
+        raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
+    if not 0.0 <= gain <= 10.0:
+        raise HexpipeError(f"heading gain {gain} is out of range; give 0 .. 10 [1/rad]")
+    if gain > 0 and (env.get("sensors") or {}).get("attitude_obs") == "heading_free":
+        raise HexpipeError(f"{model} observes no heading (attitude_obs heading_free); a heading "
+                           "hold needs heading_relative or quat")
+    env = {**env, "action_mapping": {**(env.get("action_mapping") or {}),
+                                     "heading_gain": float(gain)}}
+    shipping = {**(config.get("shipping") or {}), "heading_gain": float(gain),
+                "heading_gain_why": why}
+    config = {**config, "resolved_env": env, "shipping": shipping}
+    dump_yaml(config, path)
+    return shipping
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("model", type=Path)
+    parser.add_argument("gain", type=float)
+    parser.add_argument("--why", default="set after training: docs/method.md \"Heading hold\"")
+    args = parser.parse_args()
+    try:
+        print(set_gain(args.model, args.gain, args.why))
+    except HexpipeError as exc:
+        raise SystemExit(f"error: {exc}") from None
+
+
+if __name__ == "__main__":
+    main()

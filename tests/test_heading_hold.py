@@ -1,0 +1,106 @@
+"""The heading hold on the policy's a1 (action_mapping.heading_gain, docs/method.md "Heading
+hold"): the sign steers back, the policy wrappers apply it and the open-loop CPG never sees it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hexpipe.control.action_mapping import ActionMapping, HeadingHold, yaw_rad
+
+
+def _obs_with_yaw(yaw: float) -> np.ndarray:
+    obs = np.zeros(46)
+    obs[0], obs[3] = math.cos(yaw / 2), math.sin(yaw / 2)  # a rotation about z
+    return obs
+
+
+def test_steer_subtracts_gain_times_yaw_from_a1_and_clips():
+    assert yaw_rad(_obs_with_yaw(0.3)) == pytest.approx(0.3)
+    m = ActionMapping(heading_gain=0.5)
+    np.testing.assert_allclose(m.steer(np.array([0.2, 0.1]), _obs_with_yaw(0.4)), [0.2, -0.1])
+    np.testing.assert_allclose(m.steer(np.array([0.0, -0.9]), _obs_with_yaw(1.0)), [0.0, -1.0])
+    raw = np.array([0.2, 0.1])
+    assert ActionMapping().steer(raw, _obs_with_yaw(0.4)) is raw  # gain 0: untouched
+
+
+def test_wrap_keeps_the_policy_when_off_and_delegates_its_attributes():
+    def policy(obs):
+        return np.array([0.0, 0.5])
+
+    policy.metadata = {"a": 1}
+    assert HeadingHold.wrap(policy, ActionMapping()) is policy
+    assert HeadingHold.wrap(None, ActionMapping(heading_gain=1.0)) is None
+    held = HeadingHold.wrap(policy, ActionMapping(heading_gain=1.0))
+    assert held.metadata == {"a": 1}
+    np.testing.assert_allclose(held(_obs_with_yaw(0.25)), [0.0, 0.25])
+
+
+def _yaw_after(policy, seconds: float = 8.0) -> float:
+    from hexpipe.sim.env import HexapodCPGEnv
+
+    env = HexapodCPGEnv(terrain="flat", episode_s=seconds, config={
+        "sensors": {"preset": "robot", "attitude_obs": "heading_relative"}})
+    obs, _ = env.reset(seed=3)
+    for _ in range(env.max_steps):
+        obs, *_ = env.step(policy(obs))
+    q = env.data.qpos[3:7]
+    env.close()
+    return math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+
+
+def test_the_hold_steers_a_turning_policy_back_in_closed_loop():
+    def turner(obs):  # a1 > 0 lengthens the right legs' stride: a turn to the left
+        return np.array([0.0, 0.5], dtype=np.float32)
+
+    free = _yaw_after(turner)
+    held = _yaw_after(HeadingHold(turner, ActionMapping(heading_gain=2.0)))
+    assert free > 0.3  # it turned left by more than 17 degrees
+    assert abs(held) < 0.5 * free  # the hold pulled the heading back towards the start
+
+
+def test_the_env_does_not_apply_it_so_the_open_loop_stays_the_baseline():
+    from hexpipe.sim.env import HexapodCPGEnv
+
+    def run(gain):
+        env = HexapodCPGEnv(terrain="flat", episode_s=1.0, config={
+            "sensors": {"attitude_obs": "heading_relative"},
+            "action_mapping": {"heading_gain": gain}})
+        env.reset(seed=0)
+        for _ in range(env.max_steps):
+            env.step(np.zeros(2, dtype=np.float32))
+        out = env.data.qpos.copy()
+        env.close()
+        return out
+
+    np.testing.assert_array_equal(run(0.0), run(0.5))
+
+
+def test_training_refuses_a_heading_gain():
+    from hexpipe.errors import HexpipeError
+    from hexpipe.learn.trainer import resolve_train_config
+
+    with pytest.raises(HexpipeError, match="set_heading_gain"):
+        resolve_train_config({}, {"env": {"action_mapping": {"heading_gain": 0.5}}})
+
+
+def test_set_heading_gain_writes_the_env_and_the_shipping_note(tmp_path):
+    from script_module import load_script
+
+    from hexpipe.config import dump_yaml, load_yaml
+    from hexpipe.errors import HexpipeError
+
+    script = load_script("set_heading_gain")
+    model = tmp_path / "m"
+    model.mkdir()
+    dump_yaml({"resolved_env": {"action_mapping": {"filter_alpha": 0.1},
+                                "sensors": {"attitude_obs": "heading_relative"}}},
+              model / "config.yaml")
+    script.set_gain(model, 0.5, "why")
+    cfg = load_yaml(model / "config.yaml")
+    assert cfg["resolved_env"]["action_mapping"] == {"filter_alpha": 0.1, "heading_gain": 0.5}
+    assert cfg["shipping"]["heading_gain"] == 0.5
+    dump_yaml({"resolved_env": {"sensors": {"attitude_obs": "heading_free"}}},
+              model / "config.yaml")
+    with pytest.raises(HexpipeError, match="heading_free"):
+        script.set_gain(model, 0.5, "why")
