@@ -104,3 +104,38 @@ def test_set_heading_gain_writes_the_env_and_the_shipping_note(tmp_path):
               model / "config.yaml")
     with pytest.raises(HexpipeError, match="heading_free"):
         script.set_gain(model, 0.5, "why")
+
+
+def test_hexpipe_run_records_the_held_action_of_a_shipped_policy(tmp_path):
+    """`hexpipe run` wraps the policy from its PolicySpec, as `hexpipe eval` does: the logged
+    action is the raw policy output on the logged observation, steered."""
+    import json
+    from pathlib import Path
+
+    from mcap.reader import make_reader
+
+    from hexpipe.logs import topics
+    from hexpipe.runtime.config import RunConfig
+    from hexpipe.runtime.policy import OnnxPolicy
+    from hexpipe.stages.run import run
+
+    onnx = Path(__file__).resolve().parents[1] / "models" / "rocky" / "policy.onnx"
+    raw = OnnxPolicy(onnx)
+    mapping = raw.spec.action_mapping
+    assert mapping.heading_gain > 0
+    rec = tmp_path / "run.mcap"
+    run(RunConfig(policy=str(onnx), terrain="flat", duration_s=2.0, realtime=False,
+                  record=str(rec)), progress=False)
+    with open(rec, "rb") as f:
+        msgs = [(ch.topic, json.loads(m.data)) for _, ch, m in make_reader(f).iter_messages()
+                if ch.message_encoding == "json"]
+    obs = [m["obs"] for t, m in msgs if t == topics.OBSERVATION]
+    act = [m for t, m in msgs if t == topics.ACTION]
+    steered = [k for k in range(20, 90) if act[k]["policy"]]
+    assert len(steered) > 50
+    diffs = []
+    for k in steered:
+        o = np.array(obs[k])
+        np.testing.assert_allclose(act[k]["action"], mapping.steer(raw(o), o), atol=1e-6)
+        diffs.append(abs(act[k]["action"][1] - float(raw(o)[1])))
+    assert max(diffs) > 1e-5  # the hold acted (the heading moves while it walks)
