@@ -86,6 +86,7 @@ def _drivers(cfg: ClassifierConfig, say) -> tuple[dict, dict]:
     """({name: driver}, env): the open-loop CPG and each terrain's policy in policies_dir, and
     the env that runs them as the robot will (`runtime.policy_set`: their action filter and
     shared attitude input, the settings `hexpipe eval --policies` uses too)."""
+    from hexpipe.control.action_mapping import HeadingHold
     from hexpipe.runtime.policy import OnnxPolicy
     from hexpipe.runtime.policy_set import base_env, shared_observation
 
@@ -95,8 +96,6 @@ def _drivers(cfg: ClassifierConfig, say) -> tuple[dict, dict]:
             found[t] = OnnxPolicy(path)
         else:
             say(f"note: no policy for {t} in {cfg.policies_dir}; not used as a driver")
-    from hexpipe.control.action_mapping import HeadingHold
-
     policies, spec = shared_observation(found) if found else ({}, None)
     drivers: dict = {"open-loop": None, **{f"policy:{t}": HeadingHold.wrap(p, spec.action_mapping)
                                            for t, p in policies.items()}}

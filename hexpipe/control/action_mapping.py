@@ -112,7 +112,9 @@ class HeadingHold:
 
 
 def yaw_rad(obs: np.ndarray) -> float:
-    """Heading [rad] of the observation's body quaternion (obs[0:4], w x y z), left positive."""
+    """Heading [rad] of the observation's body quaternion (obs[0:4], w x y z), left positive:
+    its Z-Y-X Euler yaw (`quaternion.heading_twist`'s angle differs at second order in roll and
+    pitch; the shipped gain was chosen with this one)."""
     w, x, y, z = (float(v) for v in np.asarray(obs)[0:4])
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
