@@ -34,11 +34,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from hexpipe import jsonio
+from hexpipe.cpg.controller import START_MODES
 from hexpipe.errors import HexpipeError
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 from hexpipe.stages.eval_env import eval_env_config, make_out_dir
 
-STARTS = ("walking", "standing")
 # What each `sensing` sets in the env's sensors section (the preset comes from `sensors`).
 SENSING = {"robot": {"bus": "lx115200", "lin_vel_source": "estimated"},
            "ideal": {"bus": "ideal", "lin_vel_source": "true"}}
@@ -76,8 +76,9 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
 
     if open_loop == (policy is not None):
         raise HexpipeError("give exactly one of --policy PATH or --open-loop")
-    if start not in STARTS:
-        raise HexpipeError(f"--start = {start!r} is not allowed; use one of {', '.join(STARTS)}")
+    if start not in START_MODES:
+        raise HexpipeError(f"--start = {start!r} is not allowed; use one of "
+                           f"{', '.join(START_MODES)}")
     if sensing is not None and sensing not in SENSING:
         raise HexpipeError(f"--sensing = {sensing!r} is not allowed; use one of "
                            f"{', '.join(SENSING)}")
