@@ -14,7 +14,7 @@ held-out seeds x 20 s, nominal physics, robot sensing, walking and standing star
 open-loop CPG on the same seeds), with the run's wall-clock at that step (evaluations.csv).
 Run: .venv/bin/python benchmarks/bench_train.py [--steps 1500] [--threads 1] [--runs runs/*]
      [--acceptance-episodes 10] [--snapshot-every 10000] [--ship-filter-alpha 0.2]
-     [--no-throughput] [--out F.json]
+     [--ship-heading-gain 0.5] [--no-throughput] [--out F.json]
 """
 
 from __future__ import annotations
@@ -69,11 +69,13 @@ def _wall_at(run: Path, steps: int) -> float | None:
 
 
 def acceptance_curve(run: Path, episodes: int, scratch: Path,
-                     ship_filter_alpha: float | None = None, every: int = 1) -> dict | None:
+                     ship_filter_alpha: float | None = None, every: int = 1,
+                     ship_heading_gain: float | None = None) -> dict | None:
     """Each snapshot of `run` against issue 11's acceptance; None without snapshots.
-    `ship_filter_alpha`: the action filter set on each snapshot as when shipping a model
-    (scripts/set_action_filter.py), None: the run's own. `every`: score only snapshots whose
-    step count is a multiple of it (the last one always)."""
+    `ship_filter_alpha` / `ship_heading_gain`: the action filter / heading hold set on each
+    snapshot as when shipping a model (scripts/set_action_filter.py, set_heading_gain.py), None:
+    the run's own. `every`: score only snapshots whose step count is a multiple of it (the last
+    one always)."""
     import yaml
 
     from hexpipe.analysis.acceptance import missed
@@ -90,6 +92,11 @@ def acceptance_curve(run: Path, episodes: int, scratch: Path,
         from hexpipe.control.action_mapping import with_filter_alpha
 
         cfg = with_filter_alpha(cfg, ship_filter_alpha)
+    if ship_heading_gain is not None:
+        from hexpipe.control.action_mapping import with_heading_gain
+
+        cfg = with_heading_gain(cfg, ship_heading_gain)
+    if ship_filter_alpha is not None or ship_heading_gain is not None:
         config = scratch / "config.yaml"
         config.write_text(yaml.safe_dump(cfg))
     open_loop = _eval(terrain, None, config, episodes, "walking", scratch / "open_loop")
@@ -109,7 +116,7 @@ def acceptance_curve(run: Path, episodes: int, scratch: Path,
             first = row
         print(f"  {run.name} {steps:>6} steps: {'all met' if not miss else 'missed ' + ', '.join(miss)}")
     return {"algo": cfg["algo"], "seed": cfg["seed"], "terrain": terrain,
-            "ship_filter_alpha": ship_filter_alpha,
+            "ship_filter_alpha": ship_filter_alpha, "ship_heading_gain": ship_heading_gain,
             "open_loop_stability": [open_loop[k] for k in ("vertical_accel_std",
                                                            "roll_angular_accel_std",
                                                            "pitch_angular_accel_std")],
@@ -129,6 +136,8 @@ def main() -> None:
                         help="score only snapshots at multiples of this many steps")
     parser.add_argument("--ship-filter-alpha", type=float, default=None,
                         help="action filter set on each snapshot, as when shipping a model")
+    parser.add_argument("--ship-heading-gain", type=float, default=None,
+                        help="heading hold [1/rad] set on each snapshot, as when shipping a model")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     setups = {
@@ -161,7 +170,8 @@ def main() -> None:
 
             with tempfile.TemporaryDirectory(prefix="bench-train-") as tmp:
                 curve = acceptance_curve(Path(run), args.acceptance_episodes, Path(tmp),
-                                         args.ship_filter_alpha, args.snapshot_every)
+                                         args.ship_filter_alpha, args.snapshot_every,
+                                         args.ship_heading_gain)
             if curve is not None:
                 row["acceptance"] = curve
                 hit = curve["first_all_met"]

@@ -16,6 +16,7 @@ import argparse
 from pathlib import Path
 
 from hexpipe.config import dump_yaml, load_yaml
+from hexpipe.control.action_mapping import HEADING_GAIN_MAX, with_heading_gain
 from hexpipe.errors import HexpipeError
 
 
@@ -25,16 +26,15 @@ def set_gain(model: Path, gain: float, why: str) -> dict:
     env = config.get("resolved_env")
     if not isinstance(env, dict):
         raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
-    if not 0.0 <= gain <= 10.0:
-        raise HexpipeError(f"heading gain {gain} is out of range; give 0 .. 10 [1/rad]")
+    if not 0.0 <= gain <= HEADING_GAIN_MAX:
+        raise HexpipeError(f"heading gain {gain} is out of range; give 0 .. "
+                           f"{HEADING_GAIN_MAX:g} [1/rad]")
     if gain > 0 and (env.get("sensors") or {}).get("attitude_obs") == "heading_free":
         raise HexpipeError(f"{model} observes no heading (attitude_obs heading_free); a heading "
                            "hold needs heading_relative or quat")
-    env = {**env, "action_mapping": {**(env.get("action_mapping") or {}),
-                                     "heading_gain": float(gain)}}
     shipping = {**(config.get("shipping") or {}), "heading_gain": float(gain),
                 "heading_gain_why": why}
-    config = {**config, "resolved_env": env, "shipping": shipping}
+    config = {**with_heading_gain(config, gain), "shipping": shipping}
     dump_yaml(config, path)
     return shipping
 

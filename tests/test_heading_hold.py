@@ -104,6 +104,23 @@ def test_set_heading_gain_writes_the_env_and_the_shipping_note(tmp_path):
               model / "config.yaml")
     with pytest.raises(HexpipeError, match="heading_free"):
         script.set_gain(model, 0.5, "why")
+    with pytest.raises(HexpipeError, match="out of range"):
+        script.set_gain(model, 11.0, "why")
+
+
+def test_with_heading_gain_sets_the_env_every_consumer_reads_and_checks_the_range():
+    """The one way scripts set the hold on a trained policy's config (set_heading_gain,
+    bench_train --ship-heading-gain): load_policy's env, the original untouched."""
+    from hexpipe.control.action_mapping import with_heading_gain
+    from hexpipe.sim.env import resolve_config
+
+    config = {"terrain": "rocky", "resolved_env": {"action_mapping": {"filter_alpha": 0.1}}}
+    got = with_heading_gain(config, 0.5)
+    assert got["resolved_env"]["action_mapping"] == {"filter_alpha": 0.1, "heading_gain": 0.5}
+    assert config["resolved_env"]["action_mapping"] == {"filter_alpha": 0.1}
+    assert resolve_config(got["resolved_env"]).action_mapping.heading_gain == 0.5
+    with pytest.raises(ValueError, match="heading_gain"):
+        with_heading_gain(config, -0.1)
 
 
 def test_hexpipe_run_records_the_held_action_of_a_shipped_policy(tmp_path):

@@ -156,3 +156,19 @@ def with_filter_alpha(config: dict, alpha: float, section: str = "resolved_env")
     env = dict(config.get(section) or {})
     env["action_mapping"] = {**(env.get("action_mapping") or {}), "filter_alpha": float(alpha)}
     return {**config, section: env}
+
+
+HEADING_GAIN_MAX = 10.0  # [1/rad] the env config's bound (sim.env_config: heading_gain)
+
+
+def with_heading_gain(config: dict, gain: float, section: str = "resolved_env") -> dict:
+    """A copy of a run's / model's config dict whose `section` env has
+    `action_mapping.heading_gain` = gain: the heading hold set on a trained policy
+    (scripts/set_heading_gain.py ships it, bench_train --ship-heading-gain evaluates with it).
+    Raises ValueError out of [0, HEADING_GAIN_MAX]."""
+    gain = float(gain)
+    if not 0.0 <= gain <= HEADING_GAIN_MAX:
+        raise ValueError(f"heading_gain must be in [0, {HEADING_GAIN_MAX:g}] 1/rad, got {gain}")
+    env = dict(config.get(section) or {})
+    env["action_mapping"] = {**(env.get("action_mapping") or {}), "heading_gain": gain}
+    return {**config, section: env}

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hexpipe.config import bounded
+from hexpipe.control.action_mapping import HEADING_GAIN_MAX
 from hexpipe.control.cpg_config import CPGConfig
 from hexpipe.control.estimator import EstimatorConfig
 from hexpipe.control.periods import ControlConfig
@@ -42,7 +43,7 @@ class ActionMappingConfig:
     # proportional heading hold on the policy's a1 [1/rad] (control.action_mapping.HeadingHold):
     # the policy wrappers apply it, not the env (the open loop has no policy); set after
     # training only (scripts/set_heading_gain.py), `hexpipe train` refuses it; 0: off
-    heading_gain: float = bounded(0.0, ge=0, le=10)
+    heading_gain: float = bounded(0.0, ge=0, le=HEADING_GAIN_MAX)
 
 
 @dataclass(frozen=True)
