@@ -167,7 +167,10 @@ def classifier_section(folder: Path) -> list[str]:
             f"p95 {d['p95_s']:.2f} s, max {d['max_s']:.2f} s, {d['within_1s']} of {d['n']} within "
             f"1 s, {d['missed']} missed. Retrain: `hexpipe train-classifier --out "
             f"models/classifier --window {cfg['window']} --width {cfg['width']} --stem-stride "
-            f"{cfg.get('stem_stride', 2)} --force`.", ""]
+            f"{cfg.get('stem_stride', 2)} --splice-min-new-frac "
+            f"{cfg.get('splice_min_new_frac', 0.4):g}"
+            + (f" --hysteresis {cfg['hysteresis']}" if cfg.get("hysteresis") else "")
+            + " --force`.", ""]
 
 
 def main() -> None:

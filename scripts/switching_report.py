@@ -24,6 +24,7 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 LABELS = ("low-grass", "rocky", "tall-grass")
@@ -295,6 +296,26 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
     return row
 
 
+def _classifier_recipe(classifier: Path) -> dict:
+    """What HOW says of the classifier's training, from its config.yaml (beside the ONNX)."""
+    cfg = {}
+    path = classifier.parent / "config.yaml"
+    if path.is_file():
+        cfg = yaml.safe_load(path.read_text()).get("classifier") or {}
+    frac = float(cfg.get("splice_min_new_frac", 0.4))
+    if int(cfg.get("hysteresis", 0)) > 0:
+        text = (f"The hysteresis in the metadata ({int(cfg['hysteresis'])}) was set at training "
+                "(`--hysteresis`), chosen in closed loop on validation course seeds "
+                "(docs/switch_rule_study.md); `hysteresis_sweep` in metrics.json is the offline "
+                "trade, and the `hysteresis N` rows show it in closed loop.")
+    else:
+        text = ("The hysteresis in the metadata is chosen on held-out course episodes "
+                "(`hysteresis_sweep`: of the choices with at most one spurious switch per "
+                "episode and no boundary missed, the most boundaries within 1 s); the "
+                "`hysteresis N` rows show the trade in closed loop.")
+    return {"new_pct": f"{100 * frac:g}", "hysteresis_text": text}
+
+
 HOW = """## How it works
 
 - **Features** (`hexpipe/runtime/terrain.py`, the same code in training and on the robot): each
@@ -313,10 +334,7 @@ HOW = """## How it works
   plus training courses (randomized physics, new heightfields: every label-pure window and the
   windows across their real boundaries) and synthetic terrain changes (the tail of one
   terrain's stream joined phase-matched to the head of another's); a window across a change is
-  labelled by the new terrain once it fills 40 % of the window. The
-  hysteresis in the metadata is chosen on held-out course episodes (`hysteresis_sweep`: of the
-  choices with at most one spurious switch per episode and no boundary missed, the most
-  boundaries within 1 s); the `hysteresis N` rows show the trade in closed loop.
+  labelled by the new terrain once it fills {new_pct} % of the window. {hysteresis_text}
 - **Accuracy on a course** counts windows fully inside one terrain: every row on one segment
   and the whole robot (torso x +- 0.2 m) clear of the 0.5 m blended transition bands.
   Scores in `models/classifier/metrics.json` come from the exported ONNX through the runtime
@@ -388,7 +406,7 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              + _rel(args.config) + "`): `hexpipe eval --terrain T --policies models --classifier "
                "models/classifier/classifier.onnx`, `hexpipe eval --terrain T --policy "
                "models/<terrain>/policy.onnx`, `hexpipe eval --terrain T --open-loop`.", ""]
-    lines += HOW.splitlines() + [""]
+    lines += HOW.format(**_classifier_recipe(args.classifier)).splitlines() + [""]
     for terrain in terrains:
         base = max((r["mean_reward"] for r in rows[terrain] if "accuracy" not in r),
                    default=float("nan"))  # the best of the single policies and the open loop

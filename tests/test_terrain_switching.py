@@ -502,6 +502,26 @@ def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path
     assert "| switched (classifier) | 90.0 | -10.0% |" in md
     assert "| single: low-grass policy | 900 / 30.0 / 0.100 (0) | not reached |" in md
     assert md.count("/ 30.0 /") == 3  # the open loop has no per-segment row
+    # "How it works" states the shipped classifier's own labelling share and hysteresis
+    import yaml
+
+    own = yaml.safe_load((SHIPPED.parent / "config.yaml").read_text())["classifier"]
+    assert f"once it fills {100 * own['splice_min_new_frac']:g} % of the window" in md
+
+
+def test_switching_report_says_how_the_hysteresis_was_chosen(tmp_path):
+    """The report's recipe text follows the classifier's config.yaml: a hysteresis set at
+    training is named with its closed-loop choice, 0 means the offline sweep chose it."""
+    import yaml
+    from script_module import load_script
+
+    rep = load_script("switching_report")
+    onnx = tmp_path / "classifier.onnx"
+    for hyst, frac, want in ((5, 0.2, "(5) was set at training"), (0, 0.4, "`hysteresis_sweep`: of")):
+        (tmp_path / "config.yaml").write_text(yaml.safe_dump(
+            {"classifier": {"hysteresis": hyst, "splice_min_new_frac": frac}}))
+        got = rep._classifier_recipe(onnx)
+        assert want in got["hysteresis_text"] and got["new_pct"] == f"{100 * frac:g}"
 
 
 @pytest.mark.skipif(not (MODELS / "rocky" / "policy.onnx").is_file(), reason="no shipped policy")

@@ -15,7 +15,7 @@ classifier:
   window: 100
   stride: 5
   splice_ratio: 0.5
-  splice_min_new_frac: 0.4
+  splice_min_new_frac: 0.2
   epochs: 40
   batch_size: 256
   lr: 0.002
@@ -24,7 +24,7 @@ classifier:
   demean: true
   dropout: 0.3
   torch_threads: 1
-  hysteresis: 0
+  hysteresis: 5
   sensors: robot
   policies_dir: models
 metadata:
@@ -90,7 +90,7 @@ metadata:
   - imu.accel.z
   rate_hz: 50.0
   window_s: 2.0
-  hysteresis: 8
+  hysteresis: 5
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order
