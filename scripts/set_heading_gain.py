@@ -26,15 +26,17 @@ def set_gain(model: Path, gain: float, why: str) -> dict:
     env = config.get("resolved_env")
     if not isinstance(env, dict):
         raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
-    if not 0.0 <= gain <= HEADING_GAIN_MAX:
+    try:
+        held = with_heading_gain(config, gain)  # the range check
+    except ValueError:
         raise HexpipeError(f"heading gain {gain} is out of range; give 0 .. "
-                           f"{HEADING_GAIN_MAX:g} [1/rad]")
+                           f"{HEADING_GAIN_MAX:g} [1/rad]") from None
     if gain > 0 and (env.get("sensors") or {}).get("attitude_obs") == "heading_free":
         raise HexpipeError(f"{model} observes no heading (attitude_obs heading_free); a heading "
                            "hold needs heading_relative or quat")
     shipping = {**(config.get("shipping") or {}), "heading_gain": float(gain),
                 "heading_gain_why": why}
-    config = {**with_heading_gain(config, gain), "shipping": shipping}
+    config = {**held, "shipping": shipping}
     dump_yaml(config, path)
     return shipping
 

@@ -375,9 +375,11 @@ def _slug(terrain: str) -> str:
 def _commit(*paths: Path) -> str:
     """The last commit of `paths`, "+ uncommitted changes" when the working tree differs (a
     report generated before its files were committed names the commit it started from)."""
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args, "--", *map(str, paths)], cwd=ROOT,
+                              capture_output=True, text=True, check=True).stdout.strip()
+
     try:
-        git = lambda *a: subprocess.run(["git", *a, "--", *map(str, paths)], cwd=ROOT,  # noqa: E731
-                                        capture_output=True, text=True, check=True).stdout.strip()
         dirty = git("status", "--porcelain")
         return git("log", "-1", "--format=%h") + (" + uncommitted changes" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
