@@ -145,7 +145,12 @@ def classifier_section(folder: Path) -> list[str]:
     m = load_json(folder / "metrics.json")
     if not m:
         return []
-    cfg = yaml.safe_load((folder / "config.yaml").read_text())["classifier"]
+    from hexpipe.classify.train import ClassifierConfig
+    from hexpipe.config import to_dict
+
+    # a key the file lacks (an older classifier) is the ClassifierConfig default
+    cfg = {**to_dict(ClassifierConfig()),
+           **yaml.safe_load((folder / "config.yaml").read_text())["classifier"]}
     d = m["detection_delay"]
     pct = lambda acc: " / ".join(f"{acc[t] * 100:.1f} %" for t in m["labels"])  # noqa: E731
     return ["## classifier", "",
@@ -153,7 +158,7 @@ def classifier_section(folder: Path) -> list[str]:
             f"The blind terrain classifier for policy switching (`hexpipe run --policies models "
             f"--classifier models/classifier/classifier.onnx`; docs/switching.md): a 1-D CNN "
             f"({m['export']['parameters']} parameters, width {cfg['width']}, first-conv stride "
-            f"{cfg.get('stem_stride', 2)}) over the last {cfg['window']} policy ticks of 53 "
+            f"{cfg['stem_stride']}) over the last {cfg['window']} policy ticks of 53 "
             f"features, ONNX opset {m['export']['opset']}. Rollouts: {m['train_episodes']} "
             f"training episodes, drivers {', '.join(m['drivers'])} in their own env (action "
             f"filter, attitude input), robot sensing.", "",
@@ -167,9 +172,9 @@ def classifier_section(folder: Path) -> list[str]:
             f"p95 {d['p95_s']:.2f} s, max {d['max_s']:.2f} s, {d['within_1s']} of {d['n']} within "
             f"1 s, {d['missed']} missed. Retrain: `hexpipe train-classifier --out "
             f"models/classifier --window {cfg['window']} --width {cfg['width']} --stem-stride "
-            f"{cfg.get('stem_stride', 2)} --splice-min-new-frac "
-            f"{cfg.get('splice_min_new_frac', 0.4):g}"
-            + (f" --hysteresis {cfg['hysteresis']}" if cfg.get("hysteresis") else "")
+            f"{cfg['stem_stride']} --splice-min-new-frac "
+            f"{cfg['splice_min_new_frac']:g}"
+            + (f" --hysteresis {cfg['hysteresis']}" if cfg["hysteresis"] else "")
             + " --force`.", ""]
 
 

@@ -297,13 +297,17 @@ def _row(name: str, m: dict, clf: dict | None = None) -> dict:
 
 
 def _classifier_recipe(classifier: Path) -> dict:
-    """What HOW says of the classifier's training, from its config.yaml (beside the ONNX)."""
-    cfg = {}
+    """What HOW says of the classifier's training, from its config.yaml (beside the ONNX; a
+    key it lacks is the `ClassifierConfig` default)."""
+    from hexpipe.classify.train import ClassifierConfig
+    from hexpipe.config import to_dict
+
+    cfg = to_dict(ClassifierConfig())
     path = classifier.parent / "config.yaml"
     if path.is_file():
-        cfg = yaml.safe_load(path.read_text()).get("classifier") or {}
-    frac = float(cfg.get("splice_min_new_frac", 0.4))
-    if int(cfg.get("hysteresis", 0)) > 0:
+        cfg.update(yaml.safe_load(path.read_text()).get("classifier") or {})
+    frac = float(cfg["splice_min_new_frac"])
+    if int(cfg["hysteresis"]) > 0:
         text = (f"The hysteresis in the metadata ({int(cfg['hysteresis'])}) was set at training "
                 "(`--hysteresis`), chosen in closed loop on validation course seeds "
                 "(docs/switch_rule_study.md); `hysteresis_sweep` in metrics.json is the offline "
