@@ -1,5 +1,6 @@
 """The heading hold on the policy's a1 (action_mapping.heading_gain, docs/method.md "Heading
-hold"): the sign steers back, the policy wrappers apply it and the open-loop CPG never sees it."""
+hold"): the sign steers back, the policy wrappers (and a training with it in the loop) apply it
+and the open-loop CPG never sees it."""
 
 import math
 
@@ -76,12 +77,42 @@ def test_the_env_does_not_apply_it_so_the_open_loop_stays_the_baseline():
     np.testing.assert_array_equal(run(0.0), run(0.5))
 
 
-def test_training_refuses_a_heading_gain():
-    from hexpipe.errors import HexpipeError
-    from hexpipe.learn.trainer import resolve_train_config
+def test_training_runs_the_hold_in_the_loop_as_eval_and_run_apply_it():
+    """A config with the hold trains with it (the agent acts through the same steer that
+    `HeadingHold` applies after training), its open-loop baseline stays the plain CPG, and the
+    joints controller, which has no a1, refuses it."""
+    from dataclasses import replace
 
-    with pytest.raises(HexpipeError, match="set_heading_gain"):
-        resolve_train_config({}, {"env": {"action_mapping": {"heading_gain": 0.5}}})
+    from hexpipe.errors import HexpipeError
+    from hexpipe.learn.trainer import make_env, resolve_train_config
+
+    cfg = resolve_train_config({"terrain": "flat"}, {"env": {
+        "episode_s": 2.0, "sensors": {"attitude_obs": "heading_relative"},
+        "action_mapping": {"heading_gain": 2.0}}})
+    cfg = replace(cfg, eval_episode_s=2.0)
+
+    def turner(obs):
+        return np.array([0.0, 0.5], dtype=np.float32)
+
+    def rollout(env, policy):
+        obs, _ = env.reset(seed=3, options={"terrain_seed": 0})
+        done = False
+        while not done:
+            obs, _, term, trunc, _ = env.step(policy(obs))
+            done = term or trunc
+        out = env.unwrapped.data.qpos.copy()
+        env.close()
+        return out
+
+    in_loop = rollout(make_env(cfg, evaluation=True), turner)
+    plain = make_env(cfg, evaluation=True, heading_hold=False)
+    wrapped = rollout(plain, HeadingHold(turner, ActionMapping(heading_gain=2.0)))
+    np.testing.assert_array_equal(in_loop, wrapped)
+    free = rollout(make_env(cfg, evaluation=True, heading_hold=False), turner)
+    assert not np.array_equal(free, in_loop)  # the hold acted
+    with pytest.raises(HexpipeError, match="joints"):
+        resolve_train_config({"controller": "joints"},
+                             {"env": {"action_mapping": {"heading_gain": 0.5}}})
 
 
 def test_set_heading_gain_writes_the_env_and_the_shipping_note(tmp_path):

@@ -31,7 +31,8 @@ and it walks on sideways (docs/method.md "Heading hold"). It belongs to the poli
 CPG: `HeadingHold` wraps the policy callable wherever one runs (`hexpipe run`, `hexpipe eval`,
 a switched set, the classifier's drivers), so the open-loop CPG, which has no policy, stays
 the plain baseline. It is set after a training (`scripts/set_heading_gain.py`), like the
-filter; `hexpipe train` refuses it. 0 (the default) leaves a1 as the policy gave it.
+filter, or in a train config, where the trainer runs it in the loop (`learn.wrappers.
+HeadingHoldInLoop`). 0 (the default) leaves a1 as the policy gave it.
 """
 
 from __future__ import annotations

@@ -46,18 +46,26 @@ def env_config_dict(cfg: TrainConfig, evaluation: bool = False) -> dict:
     return env
 
 
-def make_env(cfg: TrainConfig, evaluation: bool = False):
+def make_env(cfg: TrainConfig, evaluation: bool = False, heading_hold: bool = True):
+    """The training (or the trainer's evaluation) env of `cfg`, with the heading hold of
+    `env.action_mapping.heading_gain` in the loop unless `heading_hold` is False (the open-loop
+    baseline: the plain CPG)."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
     import hexpipe.sim  # noqa: F401  (registers the env ids)
-    from hexpipe.learn.wrappers import EpisodeSpeed
+    from hexpipe.learn.wrappers import EpisodeSpeed, HeadingHoldInLoop
     from hexpipe.sim.env import resolve_config
 
     env_cfg = env_config_dict(cfg, evaluation)
     resolved = resolve_config(env_cfg)
     steps = int(round(resolved.episode_s / resolved.control.policy_dt_s))
     env = EpisodeSpeed(gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps))
+    if heading_hold and cfg.controller == "cpg" and resolved.action_mapping.heading_gain > 0:
+        from hexpipe.control.action_mapping import ActionMapping
+
+        env = HeadingHoldInLoop(env, ActionMapping(
+            heading_gain=resolved.action_mapping.heading_gain))
     # SB3's Monitor: info["episode"] = {r, l, t, episode_forward_speed} at each episode's end
     # (progress.csv and SB3's rollout/ep_rew_mean read it).
     return Monitor(env, info_keywords=EPISODE_INFO_KEYWORDS)
@@ -192,7 +200,7 @@ class OpenLoopCPG:
 
 
 def open_loop_baseline(cfg: TrainConfig) -> dict:
-    env = make_env(replace(cfg, controller="cpg"), evaluation=True)
+    env = make_env(replace(cfg, controller="cpg"), evaluation=True, heading_hold=False)
     try:
         return evaluate(OpenLoopCPG(), env, cfg)
     finally:
@@ -211,9 +219,9 @@ def resolve_train_config(overrides: dict, config_file: dict | None = None) -> Tr
     from hexpipe.sim.env import resolve_config
 
     env = resolve_config(env_config_dict(cfg))
-    if env.action_mapping.heading_gain > 0:  # the policy wrappers apply it; training has none
-        raise HexpipeError("env.action_mapping.heading_gain is set on a trained policy "
-                           "(scripts/set_heading_gain.py), not trained with; drop it or set 0")
+    if env.action_mapping.heading_gain > 0 and cfg.controller != "cpg":
+        raise HexpipeError("env.action_mapping.heading_gain steers the CPG's a1; the "
+                           f"'{cfg.controller}' controller has none: drop it or set 0")
     from hexpipe.terrain.names import resolve_name
 
     return replace(cfg, terrain=resolve_name(cfg.terrain))

@@ -42,7 +42,8 @@ class ActionMappingConfig:
     filter_alpha: float = bounded(1.0, gt=0, le=1)
     # proportional heading hold on the policy's a1 [1/rad] (control.action_mapping.HeadingHold):
     # the policy wrappers apply it, not the env (the open loop has no policy); set after
-    # training only (scripts/set_heading_gain.py), `hexpipe train` refuses it; 0: off
+    # training (scripts/set_heading_gain.py), or in a train config, where the trainer runs it
+    # in the loop (learn.wrappers.HeadingHoldInLoop); 0: off
     heading_gain: float = bounded(0.0, ge=0, le=HEADING_GAIN_MAX)
 
 
