@@ -217,7 +217,7 @@ def test_keep_snapshots_keeps_each_checkpoint_policy(tmp_path):
 
 
 def test_init_from_fine_tunes_a_shipped_policy(tmp_path, tiny_config):
-    """`--init-from models/rocky`: the run starts from the shipped weights (no gradient step
+    """`--init-from models/low-grass` (a SAC model): the run starts from the shipped weights (no gradient step
     yet below learning_starts: the saved policy is the shipped one, tensor for tensor), the
     config pins the file; a missing source or another network is one line."""
     import torch
@@ -228,7 +228,7 @@ def test_init_from_fine_tunes_a_shipped_policy(tmp_path, tiny_config):
     from hexpipe.stages import train as stage
 
     root = Path(__file__).resolve().parents[1]
-    shipped = root / "models" / "rocky" / "policy.zip"
+    shipped = root / "models" / "low-grass" / "policy.zip"
     out = tmp_path / "ft"
     r = hexpipe("train", "--terrain", "flat", "--steps", "60", "--config", str(tiny_config),
                 "--init-from", str(shipped.parent), "--out", str(out), "--no-progress")
