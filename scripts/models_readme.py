@@ -190,9 +190,8 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("runs"))
     args = parser.parse_args()
     out = ["# Shipped policies", "",
-           "One CPG policy per terrain (SAC or CrossQ, whichever met issue 11's targets "
-           "faster: each section names its algorithm and its `hexpipe train` command), trained "
-           "on this project's 2-core, no-GPU machine under the robot's own "
+           "One CPG policy per terrain (each section names its algorithm and its `hexpipe "
+           "train` command), trained on this project's 2-core, no-GPU machine under the robot's own "
            "sensing (joints read round-robin on the LX bus, the `train` sensor preset, the "
            "attitude filter's orientation -- `attitude heading_free`: yaw removed; "
            "`attitude heading_relative`: on a gyro whose bias was averaged at standstill before "

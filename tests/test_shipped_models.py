@@ -21,24 +21,23 @@ KEPT_PREVIOUS: set[str] = set()
 SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loop's filter
 SHIPPED_HEADING_GAIN = 0.5  # the heading hold (docs/method.md "Heading hold")
 # The algorithm a model trained with, where not SAC (issue 11: ship whichever of SAC and CrossQ
-# meets the targets faster; rocky's CrossQ run did, docs/method.md "Fifth round").
-TRAINED_ALGO: dict[str, str] = {"rocky": "crossq"}
+# meets the targets faster; docs/method.md "Fifth round" says why rocky's CrossQ is not shipped).
+TRAINED_ALGO: dict[str, str] = {}
 # The committed config a model trained with, where not configs/shipped.yaml.
-TRAINING_CONFIG: dict[str, str] = {"rocky": "algo_study_hold.yaml"}
-# Models fine-tuned with `--init-from` (they pin their parent's sha256); none now.
-FINE_TUNED: set[str] = set()
+TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml"}
+# Models fine-tuned with `--init-from` (they pin their parent's sha256).
+FINE_TUNED: set[str] = {"rocky"}
 # The action filter a policy trained with, where not 1.0 (rocky ran the shipping filter inside
 # the training loop; the others had it set afterwards, scripts/set_action_filter.py).
 TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1}
 # Models that trained with the heading hold in the loop (learn.wrappers.HeadingHoldInLoop); the
-# others had it set afterwards (scripts/set_heading_gain.py).
-TRAINED_WITH_HOLD: set[str] = {"rocky"}
+# others had it set afterwards (scripts/set_heading_gain.py). None of the shipped ones.
+TRAINED_WITH_HOLD: set[str] = set()
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
     "low-grass": {"time from standstill within the paper's"},
-    # CrossQ with the heading hold in the loop, its 10k snapshot (session 11): every target met,
-    # 0.100 m/s on these seeds and 0.096 on the fresh ones (the SAC fine-tune before it: 0.098
-    # and 0.090)
+    # the standstill fine-tune of 2026-12-22 with the heading hold (0.5 / rad, session 9): every
+    # target met; 0.098 m/s on these seeds (0.093 without the hold), 0.090 on the fresh ones
     "rocky": set(),
     # every issue-11 target met; its reward is 2.6 % below the open loop's at filter 0.1 with the
     # heading hold (4.3 % without it, 0.3 % at filter 0.2; hexpipe's own check)

@@ -1,14 +1,14 @@
 terrain: rocky
-algo: crossq
+algo: sac
 controller: cpg
 steps: 30000
-seed: 1
+seed: 6
 n_envs: 1
 torch_threads: 1
 checkpoint_every: 5000
 keep_snapshots: true
-init_from: null
-init_from_sha256: null
+init_from: /work/exp/s8/rocky-parent.zip
+init_from_sha256: fa75a6edb41361a1e9828dcbd16db14b7a7819ea69bb861d4d92b47e79d092aa
 eval_every: 5000
 eval_episodes: 5
 eval_episode_s: 10.0
@@ -17,7 +17,6 @@ success_speed_tolerance: 0.2
 env:
   action_mapping:
     filter_alpha: 0.1
-    heading_gain: 0.5
   cpg:
     mapping:
       knee_lift_rad: 0.55
@@ -47,7 +46,7 @@ sac:
   net_arch:
   - 256
   - 256
-  learning_starts: 1000
+  learning_starts: 500
   train_freq: 1
   gradient_steps: 1
 ppo:
@@ -172,15 +171,13 @@ resolved_env:
     center_source: null
 hexpipe_version: 0.1.0
 shipping:
-  checkpoint_env_steps: 10000
+  checkpoint_env_steps: 15000
   checkpoint_chosen_on_terrain_seeds:
-  - 900000
-  - 900009
-  checkpoint_chosen_by: 'benchmarks/bench_train.py --ship-heading-gain 0.5 --snapshot-every
-    5000: the first snapshot of the run to meet issue 11''s whole acceptance on these
-    seeds, walking and standing starts; screened on terrain seeds 900040-900049 as
-    well (docs/method.md "Fifth round")'
-  algo_why: 'issue 11: ship whichever of SAC and CrossQ meets the targets faster;
-    this CrossQ run met the whole acceptance at 10 000 env steps (5.3 min of wall
-    clock, two runs sharing 2 cores), no SAC run from scratch did within 30 000 (docs/method.md
-    "SAC vs CrossQ on rocky")'
+  - 900040
+  - 900049
+  checkpoint_chosen_by: 'hexpipe eval --seed 40 --episodes 10 --sensing robot, walking
+    and standing starts, against the open loop on the same seeds (docs/method.md "Rocky:
+    trained for the standstill start")'
+  heading_gain: 0.5
+  heading_gain_why: 'set after training (session 9), chosen on terrain seeds 900020-900049:
+    docs/method.md "Heading hold"'
