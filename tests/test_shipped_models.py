@@ -19,20 +19,13 @@ STABILITY = acceptance.STABILITY
 KEPT_PREVIOUS: set[str] = set()
 # The action filter the policies ship with (docs/method.md "Action filter").
 SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loop's filter
-SHIPPED_HEADING_GAIN = 0.5  # the heading hold (docs/method.md "Heading hold")
-# The algorithm a model trained with, where not SAC (issue 11: ship whichever of SAC and CrossQ
-# meets the targets faster; docs/method.md "Fifth round" says why rocky's CrossQ is not shipped).
-TRAINED_ALGO: dict[str, str] = {}
-# The committed config a model trained with, where not configs/shipped.yaml.
+SHIPPED_HEADING_GAIN = 0.5  # the heading hold, set after training (docs/method.md "Heading hold")
+# The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
+# fine-tuned with `--init-from`, which then pins its parent).
 TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml"}
-# Models fine-tuned with `--init-from` (they pin their parent's sha256).
-FINE_TUNED: set[str] = {"rocky"}
-# The action filter a policy trained with, where not 1.0 (rocky ran the shipping filter inside
-# the training loop; the others had it set afterwards, scripts/set_action_filter.py).
+# The action filter a policy trained with, where not 1.0 (rocky's fine-tune ran the shipping
+# filter inside the training loop; the others had it set afterwards, scripts/set_action_filter.py).
 TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1}
-# Models that trained with the heading hold in the loop (learn.wrappers.HeadingHoldInLoop); the
-# others had it set afterwards (scripts/set_heading_gain.py). None of the shipped ones.
-TRAINED_WITH_HOLD: set[str] = set()
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
     "low-grass": {"time from standstill within the paper's"},
@@ -65,8 +58,7 @@ def test_shipped_model_files_and_training_setup(terrain):
                  "learning_curve.png", "policy.onnx", "evaluations.csv"):
         assert (folder / name).is_file(), name
     cfg = yaml.safe_load((folder / "config.yaml").read_text())
-    assert cfg["terrain"] == terrain and cfg["controller"] == "cpg"
-    assert cfg["algo"] == TRAINED_ALGO.get(terrain, "sac")
+    assert cfg["terrain"] == terrain and cfg["algo"] == "sac" and cfg["controller"] == "cpg"
     # Trained under the robot's sensing with the shipped reward (configs/shipped.yaml).
     env = cfg["resolved_env"]
     assert env["randomization"]["enabled"] is True
@@ -84,7 +76,7 @@ def test_shipped_model_files_and_training_setup(terrain):
                                          **(shipped["env"].get("cpg") or {}).get("mapping", {})}
         assert cfg["steps"] == shipped["steps"]
         # a fine-tuned policy pins the policy it started from
-        assert bool(cfg.get("init_from_sha256")) == (terrain in FINE_TUNED)
+        assert bool(cfg.get("init_from_sha256")) == (name != "shipped.yaml")
     # Trained without the action filter and shipped with it (scripts/set_action_filter.py),
     # or trained with it: the model's env, every metric file and the ONNX contract carry the
     # shipped value.
@@ -96,13 +88,9 @@ def test_shipped_model_files_and_training_setup(terrain):
     else:
         assert "trained_filter_alpha" not in ship
     assert env["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
-    # The heading hold on every model (one action mapping for a switched set), trained with or
-    # set after training: the model's env, the metric files and the ONNX contract carry it.
-    assert env["action_mapping"]["heading_gain"] == SHIPPED_HEADING_GAIN
-    if terrain in TRAINED_WITH_HOLD:
-        assert "heading_gain" not in ship
-    else:
-        assert ship["heading_gain"] == SHIPPED_HEADING_GAIN
+    # The heading hold, set after training on every model (one action mapping for a switched
+    # set): the model's env, the metric files and the ONNX contract carry it.
+    assert ship["heading_gain"] == env["action_mapping"]["heading_gain"] == SHIPPED_HEADING_GAIN
     from hexpipe.runtime.policy import OnnxPolicy
 
     spec = OnnxPolicy(folder / "policy.onnx").metadata["hexpipe.policy_spec"]
