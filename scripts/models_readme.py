@@ -26,7 +26,6 @@ ROWS = [("mean_episode_reward", "reward (20 s)", "{:.1f}"),
 # The paper's numbers (Wang et al. 2025): max lateral deviation over 2 m (Figs. 19-21) and time
 # to the target speed from standstill (Fig. 15); one definition in hexpipe.analysis.acceptance.
 PAPER_LATERAL_M = acceptance.PAPER_LATERAL_M
-ALGO_NAMES = {"sac": "SAC", "crossq": "CrossQ", "ppo": "PPO"}
 PAPER_TIME_TO_TARGET_S = acceptance.PAPER_TIME_TO_TARGET_S
 
 
@@ -46,18 +45,12 @@ def shipping_lines(cfg: dict) -> list[str]:
     return lines
 
 
-def in_the_loop(cfg: dict) -> str:
-    """", action filter A in the loop" (and ", heading hold G / rad in the loop") for a policy
-    that trained with its action filter (heading hold); what was set after training is in
-    `shipping_lines`."""
-    ship = cfg.get("shipping") or {}
-    mapping = cfg["resolved_env"].get("action_mapping") or {}
-    alpha, gain = mapping.get("filter_alpha", 1.0), mapping.get("heading_gain", 0.0)
-    out = f", action filter {alpha} in the loop" if alpha != 1.0 and "filter_alpha" not in ship \
-        else ""
-    if gain and not ship.get("heading_gain"):
-        out += f", heading hold {gain} / rad in the loop"
-    return out
+def filter_in_the_loop(cfg: dict) -> str:
+    """", action filter A in the loop" for a policy that trained with its action filter."""
+    if "filter_alpha" in (cfg.get("shipping") or {}):  # set after training: shipping_lines
+        return ""
+    alpha = (cfg["resolved_env"].get("action_mapping") or {}).get("filter_alpha", 1.0)
+    return f", action filter {alpha} in the loop" if alpha != 1.0 else ""
 
 
 def reproducing_config(cfg: dict) -> Path | None:
@@ -77,7 +70,7 @@ def reproducing_config(cfg: dict) -> Path | None:
         try:
             got = to_dict(resolve_train_config(
                 {"terrain": cfg["terrain"], "steps": cfg["steps"], "seed": cfg["seed"],
-                 "algo": cfg.get("algo"), "controller": None}, merge(load_yaml(path), extra)))
+                 "algo": None, "controller": None}, merge(load_yaml(path), extra)))
         except (HexpipeError, TypeError, ValueError):  # not a training config
             continue
         # fields newer than the model, at their defaults (init_from, keep_snapshots, ...)
@@ -190,8 +183,8 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("runs"))
     args = parser.parse_args()
     out = ["# Shipped policies", "",
-           "One CPG policy per terrain (each section names its algorithm and its `hexpipe "
-           "train` command), trained on this project's 2-core, no-GPU machine under the robot's own "
+           "One CPG+SAC policy per terrain, trained with `hexpipe train --config "
+           "configs/shipped.yaml` on this project's 2-core, no-GPU machine under the robot's own "
            "sensing (joints read round-robin on the LX bus, the `train` sensor preset, the "
            "attitude filter's orientation -- `attitude heading_free`: yaw removed; "
            "`attitude heading_relative`: on a gyro whose bias was averaged at standstill before "
@@ -236,8 +229,7 @@ def main() -> None:
         env = cfg.get("resolved_env", {})
         vel = env.get("sensors", {}).get("lin_vel_source", "true")
         source = reproducing_config(cfg)
-        algo = f" --algo {cfg['algo']}" if cfg.get("algo", "sac") != "sac" else ""
-        cmd = (f"hexpipe train --terrain {cfg['terrain']}{algo} --seed {cfg['seed']} --steps "
+        cmd = (f"hexpipe train --terrain {cfg['terrain']} --seed {cfg['seed']} --steps "
                f"{cfg['steps']} --config {source or f'models/{model.name}/config.yaml'}")
         kept = "" if source else (" (an earlier configs/shipped.yaml; kept because the "
                                   "policy retrained under today's was not better)")
@@ -253,8 +245,7 @@ def main() -> None:
                     "robot sensing, walking start (`scripts/model_clips.py`; any episode: "
                     "`hexpipe eval ... --video walk.mp4`).", ""]
         out += [
-                f"- trained with: `{cmd}`{kept} ({ALGO_NAMES.get(cfg['algo'], cfg['algo'])} + "
-                f"{cfg['controller']}, seed "
+                f"- trained with: `{cmd}`{kept} ({cfg['algo'].upper()} + {cfg['controller']}, seed "
                 f"{cfg['seed']}, {cfg['steps']} env steps, domain randomization "
                 f"{'on' if env.get('randomization', {}).get('enabled') else 'off'}, body velocity "
                 f"from {'the IMU + leg-odometry estimator' if vel == 'estimated' else 'ground truth + noise'}, "
@@ -267,7 +258,7 @@ def main() -> None:
                 + (f", lambda_body_rate {lam['lambda_body_rate']}" if lam.get("lambda_body_rate")
                    else "")
                 + gait_shape(env) + ", standing starts "
-                f"{env.get('standing_start_prob', 0.0)}{in_the_loop(cfg)})",
+                f"{env.get('standing_start_prob', 0.0)}{filter_in_the_loop(cfg)})",
                 *shipping_lines(cfg), *selection_lines(cfg, pol),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
