@@ -217,9 +217,9 @@ def test_keep_snapshots_keeps_each_checkpoint_policy(tmp_path):
 
 
 def test_init_from_fine_tunes_a_shipped_policy(tmp_path, tiny_config):
-    """`--init-from models/low-grass` (a SAC model): the run starts from the shipped weights (no gradient step
-    yet below learning_starts: the saved policy is the shipped one, tensor for tensor), the
-    config pins the file; a missing source or another network is one line."""
+    """`--init-from models/low-grass` (a SAC model): the run starts from the shipped weights
+    (no gradient step yet below learning_starts: the saved policy is the shipped one, tensor
+    for tensor), the config pins the file; a missing source or another network is one line."""
     import torch
     from stable_baselines3 import SAC
 

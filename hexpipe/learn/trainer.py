@@ -61,7 +61,7 @@ def make_env(cfg: TrainConfig, evaluation: bool = False, heading_hold: bool = Tr
     resolved = resolve_config(env_cfg)
     steps = int(round(resolved.episode_s / resolved.control.policy_dt_s))
     env = EpisodeSpeed(gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps))
-    if heading_hold and cfg.controller == "cpg" and resolved.action_mapping.heading_gain > 0:
+    if heading_hold and resolved.action_mapping.heading_gain > 0:  # cpg only: resolve_train_config
         from hexpipe.control.action_mapping import ActionMapping
 
         env = HeadingHoldInLoop(env, ActionMapping(
