@@ -70,6 +70,26 @@ class PPOConfig:
 
 
 @dataclass(frozen=True)
+class HandoverConfig:
+    """Episodes that start mid-walk under another terrain's policy (`learn.handover`)."""
+
+    # ONNX policies that lead before the handover: a model folder (its policy.onnx) or a .onnx
+    # file each; resolved to files, and pinned by `policies_sha256`, when the run starts
+    policies: tuple[str, ...] = ()
+    policies_sha256: tuple[str, ...] = ()
+    prob: float = bounded(0.0, ge=0, le=1)  # share of training episodes that start by a handover
+    min_s: float = bounded(1.0, ge=0, le=3600)  # leading time, uniform in [min_s, max_s] [s]
+    max_s: float = bounded(4.0, ge=0, le=3600)
+    # the cross-fade [policy ticks]: stages.switching.open_switching's default, what a switched
+    # set runs with on the course and on the robot
+    blend_ticks: int = bounded(10, ge=0, le=1000)
+
+    @property
+    def enabled(self) -> bool:
+        return self.prob > 0 and bool(self.policies)
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     terrain: str = "rocky"
     algo: str = "sac"
@@ -97,6 +117,8 @@ class TrainConfig:
     # Success threshold: tracks v_tar within 20 %, no falls, and beats the open-loop CPG reward.
     success_speed_tolerance: float = bounded(0.2, ge=0, le=1)
     env: dict = field(default_factory=lambda: {"randomization": {"enabled": True}})
+    # episodes that start mid-walk under another terrain's policy (learn.handover); off: none
+    handover: HandoverConfig = field(default_factory=HandoverConfig)
     sac: SACConfig = field(default_factory=SACConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     crossq: CrossQConfig = field(default_factory=CrossQConfig)

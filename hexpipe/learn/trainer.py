@@ -60,7 +60,13 @@ def make_env(cfg: TrainConfig, evaluation: bool = False, heading_hold: bool = Tr
     env_cfg = env_config_dict(cfg, evaluation)
     resolved = resolve_config(env_cfg)
     steps = int(round(resolved.episode_s / resolved.control.policy_dt_s))
-    env = EpisodeSpeed(gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps))
+    env = gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps)
+    if cfg.handover.enabled and not evaluation and heading_hold:  # training episodes only
+        from hexpipe.control.policy_spec import PolicySpec
+        from hexpipe.learn.handover import HandoverStart
+
+        env = HandoverStart(env, cfg.handover, PolicySpec.from_env(to_dict(resolved))[0])
+    env = EpisodeSpeed(env)  # outside the handover: the agent's own part of the episode
     if heading_hold and resolved.action_mapping.heading_gain > 0:  # cpg only: resolve_train_config
         from hexpipe.control.action_mapping import ActionMapping
 
@@ -222,6 +228,12 @@ def resolve_train_config(overrides: dict, config_file: dict | None = None) -> Tr
     if env.action_mapping.heading_gain > 0 and cfg.controller != "cpg":
         raise HexpipeError("env.action_mapping.heading_gain steers the CPG's a1; the "
                            f"'{cfg.controller}' controller has none: drop it or set 0")
+    if cfg.handover.enabled and cfg.controller != "cpg":
+        raise HexpipeError("handover starts hand a CPG over between policies; the "
+                           f"'{cfg.controller}' controller has none: drop handover")
+    from hexpipe.learn.handover import resolve_handover
+
+    cfg = replace(cfg, handover=resolve_handover(cfg.handover))
     from hexpipe.terrain.names import resolve_name
 
     return replace(cfg, terrain=resolve_name(cfg.terrain))
@@ -252,7 +264,11 @@ class Trainer:
         data = load_yaml(cfg_path)
         data.pop("hexpipe_version", None)
         data.pop("resolved_env", None)
-        return cls(from_dict(TrainConfig, data, str(cfg_path)), run_dir, resume=True)
+        from hexpipe.learn.handover import resolve_handover
+
+        cfg = from_dict(TrainConfig, data, str(cfg_path))
+        # the leading policies the run started with, unchanged (their pinned sha256)
+        return cls(replace(cfg, handover=resolve_handover(cfg.handover)), run_dir, resume=True)
 
     # ---- persistence ---------------------------------------------------------------------
     def _write_config(self) -> None:

@@ -383,12 +383,16 @@ def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
 
 
 def _shared_contract(policy) -> dict:
+    return spec_contract(policy.spec)
+
+
+def spec_contract(policy_spec) -> dict:
     """What one CPG and loop need the policies to agree on: the controller, the periods, the
     oscillator network (gait, rate, Hopf parameters, CPG step) and the action mapping. Their
     joint mappings (gait shape: hip stroke, knee lift) may differ: the switcher runs the active
     policy's (`PolicySwitcher(mappings=...)`)."""
-    spec = policy.spec.to_dict()
-    cpg = policy.spec.make_cpg().to_config()
+    spec = policy_spec.to_dict()
+    cpg = policy_spec.make_cpg().to_config()
     cpg.pop("mapping")
     return {"controller": spec["controller"], "control": spec["control"], "cpg": cpg,
             "action_mapping": spec["action_mapping"]}
