@@ -3,9 +3,9 @@
 Why: on a course (and on the robot) a per-terrain policy rarely starts its walk. The switcher
 (`runtime.terrain.PolicySwitcher`) hands it the loop mid-stride, with the CPG's phase, rate and
 stride, the action filter's state and the body's motion left by the previous terrain's policy.
-A policy trained only from its own starts may take over from those states worse than its
-walk alone promises (docs/method.md "Fifth round": a CrossQ rocky policy that beats the SAC
-one alone earns less than it on a course's rocky segment, after the low-grass policy).
+A policy trained only from its own starts never meets those states in training
+(docs/method.md "Sixth round" measured what training with them changes for a CrossQ rocky
+policy).
 
 `HandoverStart` makes that part of training: on a share `prob` of resets it drives the env with
 one of the `policies` (exported ONNX policies, each behind its own heading hold and running its
@@ -100,6 +100,8 @@ class _Lead:
                                f"'{own_spec.sensors.attitude_obs}'; lead with a policy that "
                                "observes what this run does")
         self.path = path
+        # a model folder's name (its terrain), or the file's own
+        self.name = path.parent.name if path.name == "policy.onnx" else path.stem
         self.act = HeadingHold.wrap(policy, policy.spec.action_mapping)
         self.mapping = policy.spec.make_cpg().mapping
 
@@ -142,7 +144,7 @@ class HandoverStart(gym.Wrapper):
                     break
             if not done:
                 self._lead, self._blend_left, self._obs = lead, self.cfg.blend_ticks, obs
-                self.lead_steps, self.lead_name = steps, lead.path.parent.name
+                self.lead_steps, self.lead_name = steps, lead.name
                 if self._blend_left == 0:
                     cpg.set_mapping(self.own_mapping)
                 return obs, info
