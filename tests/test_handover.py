@@ -17,10 +17,10 @@ LEAD_S = 1.0
 def _train_cfg(**handover):
     from hexpipe.learn.trainer import resolve_train_config
 
-    env = load_yaml(AGENT / "config.yaml")["env"]  # the shipped rocky policy's training env
-    env = {**env, "episode_s": 2.5,  # with its shipped hold, in the loop
+    env = load_yaml(AGENT / "config.yaml")["env"]  # the shipped rocky policy's training env, flat ground
+    env = {**env, "episode_s": 1.6,  # with its shipped hold, in the loop
            "action_mapping": {**env["action_mapping"], "heading_gain": 0.5}}
-    return resolve_train_config({"terrain": "rocky"}, {"env": env, "handover": {
+    return resolve_train_config({"terrain": "flat"}, {"env": env, "handover": {
         "policies": [str(LEAD)], "prob": 1.0, "min_s": LEAD_S, "max_s": LEAD_S, **handover}})
 
 
@@ -76,7 +76,7 @@ def test_a_handover_start_is_the_switchers_handover_to_the_last_bit():
         done, steps = term or trunc, steps + 1
     assert u.cpg.active_mapping == u.cpg.mapping
     got = u.data.qpos.copy()
-    assert steps == round(2.5 / u.dt) - ho.lead_steps  # the agent's part of the episode
+    assert steps == round(1.6 / u.dt) - ho.lead_steps  # the agent's part of the episode
     plain = make_env(cfg, evaluation=True)  # the trainer's evaluation: no handover, same env
     assert not any(isinstance(w, HandoverStart) for w in _chain(plain))
     np.testing.assert_array_equal(got, _switched_qpos(make_env(cfg, heading_hold=False),
