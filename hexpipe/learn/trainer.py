@@ -49,7 +49,8 @@ def env_config_dict(cfg: TrainConfig, evaluation: bool = False) -> dict:
 def make_env(cfg: TrainConfig, evaluation: bool = False, heading_hold: bool = True):
     """The training (or the trainer's evaluation) env of `cfg`, with the heading hold of
     `env.action_mapping.heading_gain` in the loop unless `heading_hold` is False (the open-loop
-    baseline: the plain CPG)."""
+    baseline: the plain CPG), and `cfg.handover`'s starts on training episodes only (not on
+    the evaluation's or the baseline's)."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 

@@ -356,7 +356,7 @@ def policy_file(policies_dir: Path, label: str) -> Path | None:
 def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
     """One `OnnxPolicy` per label from `policies_dir`; one line if a label has none or the
     policies disagree on what the shared CPG and loop must be (periods, CPG network, action
-    mapping, controller): one CPG keeps running through every switch (`_shared_contract`)."""
+    mapping, controller): one CPG keeps running through every switch (`spec_contract`)."""
     policies_dir = Path(policies_dir)
     if not policies_dir.is_dir():
         raise HexpipeError(f"--policies {policies_dir} is not a folder; give the folder that "
@@ -371,19 +371,15 @@ def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
                            f"{', '.join(labels)}; expected {policies_dir}/<terrain>/policy.onnx)")
     policies = {lab: loader(p) for lab, p in paths.items()}
     first_label = next(iter(policies))
-    ref = _shared_contract(policies[first_label])
+    ref = spec_contract(policies[first_label].spec)
     for lab, pol in policies.items():
-        got = _shared_contract(pol)
+        got = spec_contract(pol.spec)
         for key in ref:
             if got[key] != ref[key]:
                 raise HexpipeError(f"policy {paths[lab]} has {key} {got[key]} but "
                                    f"{paths[first_label]} has {ref[key]}; switched policies "
                                    "must share one CPG and one loop rate")
     return policies
-
-
-def _shared_contract(policy) -> dict:
-    return spec_contract(policy.spec)
 
 
 def spec_contract(policy_spec) -> dict:
