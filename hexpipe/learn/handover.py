@@ -23,8 +23,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from hexpipe.cpg.mapping import blend_mappings
 from hexpipe.errors import HexpipeError
 from hexpipe.learn.config import HandoverConfig
+from hexpipe.runtime.terrain import fade_weight, spec_contract
 
 # Leading runs that fall before the handover are redrawn (a new reset) this many times, then
 # the episode starts plain: a leading policy that cannot walk the terrain must not stall training.
@@ -81,7 +83,6 @@ class _Lead:
     def __init__(self, path: Path, own_spec) -> None:
         from hexpipe.control.action_mapping import HeadingHold
         from hexpipe.runtime.policy import OnnxPolicy
-        from hexpipe.runtime.terrain import spec_contract
 
         policy = OnnxPolicy(path)
         want, got = spec_contract(own_spec), spec_contract(policy.spec)
@@ -153,9 +154,7 @@ class HandoverStart(gym.Wrapper):
 
     def step(self, action):
         if self._blend_left > 0:  # PolicySwitcher's cross-fade: the lead's share falls linearly
-            from hexpipe.cpg.mapping import blend_mappings
-
-            weight = 1.0 - self._blend_left / (self.cfg.blend_ticks + 1)
+            weight = fade_weight(self._blend_left, self.cfg.blend_ticks)
             old = np.asarray(self._lead.act(self._obs), np.float32).reshape(-1)
             action = (weight * np.asarray(action, np.float32).reshape(-1)
                       + (1.0 - weight) * old).astype(np.float32)

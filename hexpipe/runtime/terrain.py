@@ -229,6 +229,12 @@ class SwitchLogic:
         return True
 
 
+def fade_weight(ticks_left: int, blend_ticks: int) -> float:
+    """The new policy's share of the action at a handover tick with `ticks_left` of
+    `blend_ticks` to go: 1 / (blend_ticks + 1) on the switch tick, rising linearly to 1."""
+    return 1.0 - ticks_left / (blend_ticks + 1)
+
+
 class PolicySwitcher:
     """The control loop's policy: classify the terrain every tick, act with that terrain's policy.
 
@@ -329,7 +335,7 @@ class PolicySwitcher:
         action = np.asarray(self.policies[self.logic.active](obs), np.float32).reshape(-1)
         weight = 1.0
         if self.blend_left > 0:  # cross-fade: the old policy's share falls to 0 linearly
-            weight = 1.0 - self.blend_left / (self.blend_ticks + 1)
+            weight = fade_weight(self.blend_left, self.blend_ticks)
             old = np.asarray(self.policies[self.logic.previous](obs), np.float32).reshape(-1)
             action = (weight * action + (1.0 - weight) * old).astype(np.float32)
             self.blend_left -= 1
