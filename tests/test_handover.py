@@ -55,6 +55,9 @@ def test_a_handover_start_is_the_switchers_handover_to_the_last_bit():
     """The training env (handover prob 1, the heading hold in the loop) driven by the shipped
     rocky policy after the low-grass policy led: the same qpos as the switcher handing the same
     env from one to the other at that tick (action cross-fade, heading holds, CPG mappings)."""
+    from dataclasses import replace
+
+    from hexpipe.learn.config import HandoverConfig
     from hexpipe.learn.handover import HandoverStart
     from hexpipe.learn.trainer import make_env
     from hexpipe.runtime.policy import OnnxPolicy
@@ -79,8 +82,8 @@ def test_a_handover_start_is_the_switchers_handover_to_the_last_bit():
     assert steps == round(1.6 / u.dt) - ho.lead_steps  # the agent's part of the episode
     plain = make_env(cfg, evaluation=True)  # the trainer's evaluation: no handover, same env
     assert not any(isinstance(w, HandoverStart) for w in _chain(plain))
-    np.testing.assert_array_equal(got, _switched_qpos(make_env(cfg, heading_hold=False),
-                                                      5, ho.lead_steps))
+    same_env = make_env(replace(cfg, handover=HandoverConfig()), heading_hold=False)
+    np.testing.assert_array_equal(got, _switched_qpos(same_env, 5, ho.lead_steps))
 
 
 def _chain(env):

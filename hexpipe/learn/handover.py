@@ -137,17 +137,13 @@ class HandoverStart(gym.Wrapper):
             lead = self.leads[int(self._rng.integers(len(self.leads)))]
             steps = int(round(self._rng.uniform(self.cfg.min_s, self.cfg.max_s) / dt_s))
             cpg.set_mapping(lead.mapping)
-            done = False
             for _ in range(steps):
                 obs, _, term, trunc, info = self.env.step(lead.act(obs))
                 if term or trunc:
-                    done = True
                     break
-            if not done:
+            else:  # it walked the whole lead: hand over (step() fades, then runs our mapping)
                 self._lead, self._blend_left, self._obs = lead, self.cfg.blend_ticks, obs
                 self.lead_steps, self.lead_name = steps, lead.name
-                if self._blend_left == 0:
-                    cpg.set_mapping(self.own_mapping)
                 return obs, info
             obs, info = self.env.reset(options=options)  # the env's rng goes on: a new start
         return obs, info

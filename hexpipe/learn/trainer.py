@@ -50,7 +50,7 @@ def make_env(cfg: TrainConfig, evaluation: bool = False, heading_hold: bool = Tr
     """The training (or the trainer's evaluation) env of `cfg`, with the heading hold of
     `env.action_mapping.heading_gain` in the loop unless `heading_hold` is False (the open-loop
     baseline: the plain CPG), and `cfg.handover`'s starts on training episodes only (not on
-    the evaluation's or the baseline's)."""
+    the evaluation's, which the baseline runs too)."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
@@ -62,7 +62,7 @@ def make_env(cfg: TrainConfig, evaluation: bool = False, heading_hold: bool = Tr
     resolved = resolve_config(env_cfg)
     steps = int(round(resolved.episode_s / resolved.control.policy_dt_s))
     env = gym.make(cfg.env_id, config=env_cfg, max_episode_steps=steps)
-    if cfg.handover.enabled and not evaluation and heading_hold:  # training episodes only
+    if cfg.handover.enabled and not evaluation:  # training episodes only
         from hexpipe.control.policy_spec import PolicySpec
         from hexpipe.learn.handover import HandoverStart
 
