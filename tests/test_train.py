@@ -251,3 +251,29 @@ def test_init_from_fine_tunes_a_shipped_policy(tmp_path, tiny_config):
         stage.run("flat", 60, None, None, None, narrow, tmp_path / "y", None, False,
                   init_from=shipped)
     assert "\n" not in str(err.value)
+
+
+def test_init_from_with_a_fixed_entropy_coefficient(tmp_path):
+    """A fine-tune may fix SAC's temperature (`sac.ent_coef: "0.002"`): the shipped policy's
+    weights come over, its learned temperature does not (SB3 keeps none for a fixed one), and
+    the run trains with the fixed value; a value SB3 cannot read is one line before any env."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from hexpipe.errors import HexpipeError
+    from hexpipe.stages import train as stage
+
+    shipped = Path(__file__).resolve().parents[1] / "models" / "low-grass" / "policy.zip"
+    fixed = tmp_path / "fixed.yaml"
+    fixed.write_text(yaml.safe_dump({**TINY, "sac": {**TINY["sac"], "ent_coef": "0.002"}}))
+    out = tmp_path / "ft"
+    stage.run("flat", 60, None, None, None, fixed, out, None, False, init_from=shipped)
+    got, want = (SAC.load(p, device="cpu") for p in (out / "model.zip", shipped))
+    assert got.log_ent_coef is None and float(got.ent_coef_tensor) == pytest.approx(0.002)
+    for (k, a), (_, b) in zip(got.policy.state_dict().items(), want.policy.state_dict().items()):
+        assert torch.equal(a, b), k
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**TINY, "sac": {**TINY["sac"], "ent_coef": "atuo"}}))
+    with pytest.raises(HexpipeError, match="sac.ent_coef 'atuo' is not valid") as err:
+        stage.run("flat", 60, None, None, None, bad, tmp_path / "z", None, False)
+    assert "\n" not in str(err.value)

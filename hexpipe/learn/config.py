@@ -12,6 +12,22 @@ ALGOS = ("sac", "ppo", "crossq")
 CONTROLLERS = ("cpg", "joints")
 
 
+def _check_ent_coef(algo: str, value) -> None:
+    """SB3's entropy temperature: "auto" (learned, from 1), "auto_X" (learned, from X) or a fixed
+    X > 0; anything else would only fail when the model is built, after the env is up."""
+    text = str(value)
+    number = text[len("auto_"):] if text.startswith("auto_") else text
+    if text == "auto":
+        return
+    try:
+        ok = float(number) > 0
+    except ValueError:
+        ok = False
+    if not ok:
+        raise HexpipeError(f"{algo}.ent_coef {value!r} is not valid; use auto, auto_X (learned, "
+                           "starting at X > 0) or a fixed X > 0, e.g. 0.01")
+
+
 @dataclass(frozen=True)
 class SACConfig:
     """SAC hyperparameters: Wang et al. 2025, Table 1, except tau (see below)."""
@@ -133,6 +149,8 @@ class TrainConfig:
             raise HexpipeError(f"--steps must be positive, got {self.steps}")
         if self.n_envs < 1:
             raise HexpipeError(f"n_envs must be >= 1, got {self.n_envs}")
+        for algo in ("sac", "crossq"):
+            _check_ent_coef(algo, getattr(self, algo).ent_coef)
 
     @property
     def env_id(self) -> str:

@@ -175,7 +175,10 @@ def init_weights(model, cfg: TrainConfig, vec_env) -> None:
     except RuntimeError as exc:
         raise HexpipeError(f"--init-from {src_path}: its network does not match this config's "
                            f"net_arch ({str(exc).splitlines()[0]})") from None
-    if hasattr(src, "log_ent_coef") and hasattr(model, "log_ent_coef"):
+    # A learned temperature (ent_coef "auto") is carried over; a fixed one (e.g. "0.002": SB3
+    # keeps log_ent_coef None) is the new config's own choice.
+    if (getattr(src, "log_ent_coef", None) is not None
+            and getattr(model, "log_ent_coef", None) is not None):
         import torch
 
         with torch.no_grad():
