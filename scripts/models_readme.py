@@ -31,7 +31,7 @@ PAPER_TIME_TO_TARGET_S = acceptance.PAPER_TIME_TO_TARGET_S
 
 def shipping_lines(cfg: dict) -> list[str]:
     """What was set on the model after training (scripts/set_action_filter.py,
-    scripts/set_heading_gain.py)."""
+    scripts/set_heading_gain.py, scripts/set_start_gate.py)."""
     ship = cfg.get("shipping") or {}
     lines = []
     if "filter_alpha" in ship:  # else nothing set after training (or trained with its filter)
@@ -42,6 +42,11 @@ def shipping_lines(cfg: dict) -> list[str]:
         lines.append(f"- shipped with a heading hold on a1, gain {ship['heading_gain']} / rad "
                      "(set after training; `scripts/set_heading_gain.py`, docs/method.md "
                      "\"Heading hold\")")
+    if ship.get("start_gate_radius"):
+        lines.append(f"- shipped with a start gate at {ship['start_gate_radius']} R: from "
+                     "standstill the CPG runs open loop until every hip reaches it, then the "
+                     "filter starts at the policy's action (set after training; "
+                     "`scripts/set_start_gate.py`, docs/method.md \"Low grass from standstill\")")
     return lines
 
 

@@ -163,7 +163,7 @@ def test_metadata_present_and_decoded(exported_small, small_sac_dir):
     assert spec["action_size"] == 2 == policy.action_size
     assert spec["control"] == CONFIG["env"]["control"] == policy.control
     assert spec["action_mapping"] == {"rate_span": 0.3, "turn_span": 0.4, "filter_alpha": 1.0,
-                                      "heading_gain": 0.0}
+                                      "heading_gain": 0.0, "start_gate_radius": 0.0}
     assert spec["cpg"] == CONFIG["env"]["cpg"]
     assert policy.spec.nominal_rate_cpm == 72.0
     assert meta["hexpipe.config"] == CONFIG
@@ -184,7 +184,7 @@ def test_defaults_when_config_missing(small_sac_dir, rollout_npy, tmp_path):
     spec = meta["hexpipe.policy_spec"]
     assert spec["control"] == {"sim_dt_s": 0.002, "cpg_dt_s": 0.005, "policy_dt_s": 0.02}
     assert spec["action_mapping"] == {"rate_span": 0.5, "turn_span": 0.4, "filter_alpha": 1.0,
-                                      "heading_gain": 0.0}
+                                      "heading_gain": 0.0, "start_gate_radius": 0.0}
     assert meta["hexpipe.config"] == {}
 
 
@@ -209,7 +209,7 @@ def test_training_run_dir_and_resolved_env(small_sac_dir, rollout_npy, tmp_path)
     assert spec["control"] == resolved["control"]
     assert spec["cpg"] == resolved["cpg"]
     assert spec["action_mapping"] == {"rate_span": 0.25, "turn_span": 0.1, "filter_alpha": 0.3,
-                                      "heading_gain": 0.0}
+                                      "heading_gain": 0.0, "start_gate_radius": 0.0}
 
 
 def test_ppo_mean_action_clipped(rollout_npy, tmp_path):

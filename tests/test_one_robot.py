@@ -29,12 +29,13 @@ OPEN = SafetyConfig(joint_lower_rad=(-10.0,) * 18, joint_upper_rad=(10.0,) * 18,
 
 def _env_observations(bus: str, lin_vel_source: str, actions: np.ndarray,
                       attitude_obs: str = "quat", filter_alpha: float = 1.0,
-                      start: str = "walking"):
+                      start: str = "walking", start_gate_radius: float = 0.0):
     from hexpipe.sim.env import HexapodCPGEnv
 
     env = HexapodCPGEnv(terrain="flat", config={"sensors": {
         "preset": "robot", "bus": bus, "lin_vel_source": lin_vel_source,
-        "attitude_obs": attitude_obs}, "action_mapping": {"filter_alpha": filter_alpha}})
+        "attitude_obs": attitude_obs}, "action_mapping": {
+            "filter_alpha": filter_alpha, "start_gate_radius": start_gate_radius}})
     obs = [env.reset(seed=11, options={"params": PARAMS, "start": start})[0]]
     for a in actions[:STEPS]:
         obs.append(env.step(a)[0])
@@ -93,6 +94,20 @@ def test_env_and_control_loop_see_the_same_observations(bus, lin_vel_source, att
     assert loop_obs.shape == env_obs.shape == (STEPS + 1, 46)
     assert np.max(np.abs(env_obs.astype(np.float64) - loop_obs)) <= 1e-9
     assert np.ptp(env_obs[:, 10:28], axis=0).max() > 0.1  # it walked: joints moved
+
+
+def test_env_and_control_loop_run_the_same_start_gate():
+    """The standing start's gate (action_mapping.start_gate_radius) sits in the one
+    ActionFilter: the env and ControlLoop hold the CPG open loop for the same ticks and hand
+    over to the policy on the same one."""
+    actions = np.random.default_rng(6).uniform(-1, 1, (STEPS + 5, 2))
+    args = ("lx115200", "estimated", actions, "heading_relative", 0.1, "standing")
+    env_obs, seeds, cfg = _env_observations(*args, start_gate_radius=0.9)
+    assert cfg.action_mapping.start_gate_radius == 0.9
+    loop_obs = _loop_observations(cfg, seeds, actions, "standing")
+    assert np.max(np.abs(env_obs.astype(np.float64) - loop_obs)) <= 1e-9
+    ungated, _, _ = _env_observations(*args)
+    assert np.max(np.abs(env_obs - ungated)) > 1e-3  # the gate acted
 
 
 def test_sim_backend_joint_ages_follow_the_bus_model():

@@ -33,6 +33,16 @@ a switched set, the classifier's drivers), so the open-loop CPG, which has no po
 the plain baseline. It is set after a training (`scripts/set_heading_gain.py`), like the
 filter, or in a train config, where the trainer runs it in the loop (`learn.wrappers.
 HeadingHoldInLoop`). 0 (the default) leaves a1 as the policy gave it.
+
+`start_gate_radius` g > 0 is a start gate for a standing start (the CPG at rest, growing onto
+its cycle): the CPG runs open loop (command 0) until every hip oscillator's radius reaches g R,
+then the filter state jumps to the policy's action of that period. Why: the policy observes no
+CPG radius, and one trained without the filter in its loop never learned what to command while
+the gait grows (its command then hardly moves the robot, so nothing shaped it): the shipped
+low-grass policy asks for half the gait rate for 0.5 s, and the filter (alpha 0.1) carries that
+into the first steps, 0.16 s of its time from standstill (docs/method.md "Low grass from
+standstill"). It sits in `ActionFilter`, so the env, `ControlLoop` and the replay run the same
+gate; a start on the limit cycle never closes it. 0 (the default): no gate.
 """
 
 from __future__ import annotations
@@ -59,10 +69,11 @@ class ActionMapping:
     turn_span: float = 0.4  # a1 = +-1 -> stride 1 -+ 0.4 on the left, 1 +- 0.4 on the right
     filter_alpha: float = 1.0  # ActionFilter gain per policy period; 1: no filter
     heading_gain: float = 0.0  # a1 -= heading_gain * yaw [1/rad] before the filter; 0: off
+    start_gate_radius: float = 0.0  # standing start: open-loop until hips >= this x R; 0: off
 
     def make_filter(self) -> ActionFilter:
         """The low-pass this mapping's actions go through (one per episode / run; `reset` it)."""
-        return ActionFilter(self.filter_alpha)
+        return ActionFilter(self.filter_alpha, self.start_gate_radius)
 
     def steer(self, action: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """The policy's action with the heading hold on a1 (module docstring), from the
@@ -86,9 +97,12 @@ class ActionMapping:
         return {"type": "rate_and_turn", "rate_span": self.rate_span,
                 "turn_span": self.turn_span, "filter_alpha": self.filter_alpha,
                 "heading_gain": self.heading_gain,
+                "start_gate_radius": self.start_gate_radius,
                 "a0": "gait rate N = N0 * (1 + rate_span * a0)",
                 "a1": "hip stride scale left 1 - turn_span * a1, right 1 + turn_span * a1",
-                "filter": "a -> y += filter_alpha * (clip(a) - y) per period, y = 0 at start"}
+                "filter": "a -> y += filter_alpha * (clip(a) - y) per period, y = 0 at start",
+                "start_gate": "standing start: command 0 until every hip radius >= "
+                              "start_gate_radius * R, then y = clip(a)"}
 
 
 class HeadingHold:
@@ -123,24 +137,53 @@ def yaw_rad(obs: np.ndarray) -> float:
 class ActionFilter:
     """First-order low-pass on the clipped policy action (module docstring): the command the
     CPG sees is y_k = y_(k-1) + alpha (clip(a_k) - y_(k-1)), y = 0 after `reset`. alpha 1 returns
-    the action itself, so an unfiltered policy's numbers are unchanged to the last bit."""
+    the action itself, so an unfiltered policy's numbers are unchanged to the last bit.
 
-    def __init__(self, alpha: float = 1.0) -> None:
+    `start_gate_radius` g > 0 (module docstring, "start gate"): when the first command after
+    `reset` finds the CPG's hips below g R (a standing start), the CPG gets the open-loop command
+    (0) until every hip reaches g R; on that tick the filter state is set to the policy's action,
+    so its command applies from then on without the filter's lag. A run that starts on the
+    limit cycle never closes the gate: its numbers are the same floats as without one."""
+
+    def __init__(self, alpha: float = 1.0, start_gate_radius: float = 0.0) -> None:
         alpha = float(alpha)
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"action filter_alpha must be in (0, 1], got {alpha}")
-        self.alpha = alpha
-        self._y = np.zeros(ACTION_SIZE)
+        gate = float(start_gate_radius)
+        if not 0.0 <= gate < 1.0:
+            raise ValueError(f"action start_gate_radius must be in [0, 1), got {gate}")
+        self.alpha, self.start_gate_radius = alpha, gate
+        self.reset()
 
     def reset(self) -> None:
         self._y = np.zeros(ACTION_SIZE)
+        # "armed": the first command decides (a CPG at rest closes the gate); "open": filter
+        self._gate = "armed" if self.start_gate_radius > 0.0 else "open"
 
     @property
     def value(self) -> np.ndarray:
         """The filtered action now (what the mapping received last)."""
         return self._y.copy()
 
-    def __call__(self, action: np.ndarray) -> np.ndarray:
+    @property
+    def gate_closed(self) -> bool:
+        """True while a standing start holds the CPG on the open-loop command."""
+        return self._gate == "closed"
+
+    def __call__(self, action: np.ndarray, hip_radius_frac: float = 1.0) -> np.ndarray:
+        """The command for this period; `hip_radius_frac`: the smallest hip oscillator radius
+        over R now (`CPGController.hip_radius_frac`), read only while the gate is not open."""
+        if self._gate != "open":
+            below = float(hip_radius_frac) < self.start_gate_radius
+            if self._gate == "armed":
+                self._gate = "closed" if below else "open"
+            if self._gate == "closed":
+                if below:
+                    return np.zeros(ACTION_SIZE)
+                self._gate = "open"
+                self._y = np.clip(np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE),
+                                  -1.0, 1.0)
+                return self._y.copy()
         if self.alpha == 1.0:
             return action
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(ACTION_SIZE), -1.0, 1.0)

@@ -86,7 +86,7 @@ class PolicySpec:
             raise HexpipeError(f"action mapping {kind!r} is not known to this hexpipe; use "
                                f"{ACTION_MAPPING_TYPE!r}")
         mapping = {k: v for k, v in mapping.items() if k in ("rate_span", "turn_span", "filter_alpha",
-                                                           "heading_gain")}
+                                                           "heading_gain", "start_gate_radius")}
         data = {"controller": controller,
                 "action_mapping": mapping,
                 "cpg": env.get("cpg") or to_dict(CPGConfig()),

@@ -100,6 +100,10 @@ class CPGController:
         self.network.scale_radius(STANDING_RADIUS_FRAC)
         return self.joint_targets()
 
+    def hip_radius_frac(self) -> float:
+        """The smallest hip oscillator radius over R (the action filter's start gate)."""
+        return self.network.hip_radius_frac()
+
     def step(self, dt_s: float, command: CPGCommand | None = None) -> np.ndarray:
         """Advance dt_s at ``command``'s rate and return the joint references (18,) [rad].
 

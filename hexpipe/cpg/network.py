@@ -369,6 +369,11 @@ class HopfCPG:
         u, v = self.uv()
         return np.stack((u, v), axis=1)
 
+    def hip_radius_frac(self) -> float:
+        """The smallest hip oscillator radius over R [-]: ~0 at rest, 1 on the limit cycle."""
+        u, v = self.uv()
+        return float(np.hypot(u[0::3], v[0::3]).min()) / self.params.amplitude_R
+
     def hip_in_stance(self) -> np.ndarray:
         """(6,) bool: hip oscillator in its stance half (v < 0)."""
         return self.uv()[1][0::3] < 0.0

@@ -232,6 +232,10 @@ def resolve_train_config(overrides: dict, config_file: dict | None = None) -> Tr
     if env.action_mapping.heading_gain > 0 and cfg.controller != "cpg":
         raise HexpipeError("env.action_mapping.heading_gain steers the CPG's a1; the "
                            f"'{cfg.controller}' controller has none: drop it or set 0")
+    if env.action_mapping.start_gate_radius > 0 and cfg.controller != "cpg":
+        raise HexpipeError("env.action_mapping.start_gate_radius holds the CPG's command at a "
+                           f"standing start; the '{cfg.controller}' controller has none: drop "
+                           "it or set 0")
     if cfg.handover.enabled and cfg.controller != "cpg":
         raise HexpipeError("handover starts hand a CPG over between policies; the "
                            f"'{cfg.controller}' controller has none: drop handover")

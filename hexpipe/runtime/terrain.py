@@ -390,11 +390,15 @@ def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
 
 def spec_contract(policy_spec) -> dict:
     """What one CPG and loop need the policies to agree on: the controller, the periods, the
-    oscillator network (gait, rate, Hopf parameters, CPG step) and the action mapping. Their
-    joint mappings (gait shape: hip stroke, knee lift) may differ: the switcher runs the active
-    policy's (`PolicySwitcher(mappings=...)`)."""
+    oscillator network (gait, rate, Hopf parameters, CPG step) and the action mapping but its
+    start gate. Their joint mappings (gait shape: hip stroke, knee lift) may differ: the
+    switcher runs the active policy's (`PolicySwitcher(mappings=...)`)."""
     spec = policy_spec.to_dict()
     cpg = policy_spec.make_cpg().to_config()
     cpg.pop("mapping")
+    # The start gate acts only while a standing start's gait grows (~0.7 s), before the
+    # classifier's first window is full: the run's loop takes the first policy's (one trained
+    # with the filter in its loop, e.g. the shipped rocky one, has none).
+    mapping = {k: v for k, v in spec["action_mapping"].items() if k != "start_gate_radius"}
     return {"controller": spec["controller"], "control": spec["control"], "cpg": cpg,
-            "action_mapping": spec["action_mapping"]}
+            "action_mapping": mapping}

@@ -299,7 +299,8 @@ class HexapodCPGEnv(HexapodEnv):
             self.cpg.start_at_rest()
 
     def _joint_targets(self, action: np.ndarray) -> np.ndarray:
-        command = self.mapping.apply(self.action_filter(action), self.cfg.cpg.rate_cpm)
+        command = self.mapping.apply(self.action_filter(action, self.cpg.hip_radius_frac()),
+                                     self.cfg.cpg.rate_cpm)
         return self.cpg.step(self.dt, command)
 
     def _stance_mask(self) -> np.ndarray | None:

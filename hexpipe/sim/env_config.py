@@ -45,6 +45,10 @@ class ActionMappingConfig:
     # training (scripts/set_heading_gain.py), or in a train config, where the trainer runs it
     # in the loop (learn.wrappers.HeadingHoldInLoop); 0: off
     heading_gain: float = bounded(0.0, ge=0, le=HEADING_GAIN_MAX)
+    # standing start: the CPG runs open loop until every hip radius >= start_gate_radius R, then
+    # the filter starts at the policy's action (control.action_mapping.ActionFilter); set after
+    # training (scripts/set_start_gate.py) on a policy trained without the filter; 0: off
+    start_gate_radius: float = bounded(0.0, ge=0, lt=1)
 
 
 @dataclass(frozen=True)
