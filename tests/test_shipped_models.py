@@ -20,8 +20,6 @@ KEPT_PREVIOUS: set[str] = set()
 # The action filter the policies ship with (docs/method.md "Action filter").
 SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loop's filter
 SHIPPED_HEADING_GAIN = 0.5  # the heading hold, set after training (docs/method.md "Heading hold")
-# the standing start's gate on the policies trained without the filter (scripts/set_start_gate.py)
-SHIPPED_START_GATE = 0.9
 # The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
 # fine-tuned with `--init-from`, which then pins its parent).
 TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml"}
@@ -30,9 +28,7 @@ TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml"}
 TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
-    # every target met since the start gate (0.9 R, session 13): 1.17 s from standstill (1.36
-    # without it), against the paper's 1.2
-    "low-grass": set(),
+    "low-grass": {"time from standstill within the paper's"},
     # the standstill fine-tune of 2026-12-22 with the heading hold (0.5 / rad, session 9): every
     # target met; 0.098 m/s on these seeds (0.093 without the hold), 0.090 on the fresh ones
     "rocky": set(),
@@ -100,12 +96,6 @@ def test_shipped_model_files_and_training_setup(terrain):
     spec = OnnxPolicy(folder / "policy.onnx").metadata["hexpipe.policy_spec"]
     assert spec["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
     assert spec["action_mapping"]["heading_gain"] == SHIPPED_HEADING_GAIN
-    # The standing start's gate, set after training on the policies that trained without the
-    # filter (rocky learned its start with the filter in the loop): env, ONNX and metric files.
-    gate = SHIPPED_START_GATE if trained == 1.0 else 0.0
-    assert env["action_mapping"].get("start_gate_radius", 0.0) == gate
-    assert ship.get("start_gate_radius", 0.0) == gate
-    assert spec["action_mapping"].get("start_gate_radius", 0.0) == gate  # older exports: none
     walk, ol = _load(terrain)
     stand, ol_stand = _load(terrain, "standing_")
     for m, start in ((walk, "walking"), (ol, "walking"), (stand, "standing"),
@@ -124,7 +114,6 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert m["config"]["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
         # (the open-loop files carry the model's env; the hold acts on a policy only)
         assert m["config"]["action_mapping"]["heading_gain"] == SHIPPED_HEADING_GAIN
-        assert m["config"]["action_mapping"].get("start_gate_radius", 0.0) == gate
         assert [e["terrain_seed"] for e in m["per_episode"]] == \
             [e["terrain_seed"] for e in walk["per_episode"]]
     # The same protocol on 10 more terrain seeds, none of which chose the checkpoint (the

@@ -91,7 +91,6 @@ resolved_env:
     turn_span: 0.4
     filter_alpha: 0.1
     heading_gain: 0.5
-    start_gate_radius: 0.9
   reward:
     lambda_v: 7.0
     lambda_theta: 3.0
@@ -167,7 +166,3 @@ shipping:
   heading_gain: 0.5
   heading_gain_why: 'set after training (session 9), chosen on terrain seeds 900020-900049:
     docs/method.md "Heading hold"'
-  start_gate_radius: 0.9
-  start_gate_why: 'set after training (session 13), chosen on terrain seeds 900040-900049
-    (gate 0.6 / 0.9, with and without starting the filter at the policy''s action):
-    docs/method.md "Low grass from standstill"'
