@@ -13,20 +13,16 @@ re-export afterwards:
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
-from hexpipe.config import dump_yaml, load_yaml
+from hexpipe.config import dump_yaml
 from hexpipe.control.action_mapping import with_filter_alpha
 from hexpipe.errors import HexpipeError
+from hexpipe.shipping import load_model_config, setting_main
 
 
 def set_filter(model: Path, alpha: float, why: str) -> dict:
-    path = model / "config.yaml"
-    config = load_yaml(path)
-    env = config.get("resolved_env")
-    if not isinstance(env, dict):
-        raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
+    path, config, env = load_model_config(model)
     shipping = dict(config.get("shipping") or {})
     shipping.setdefault("trained_filter_alpha",
                         float((env.get("action_mapping") or {}).get("filter_alpha", 1.0)))
@@ -42,16 +38,8 @@ def set_filter(model: Path, alpha: float, why: str) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model", type=Path)
-    parser.add_argument("alpha", type=float)
-    parser.add_argument("--why", default="set after training: docs/method.md \"Action filter\"")
-    args = parser.parse_args()
-    try:
-        print(set_filter(args.model, args.alpha, args.why))
-    except HexpipeError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    setting_main(__doc__, "alpha", set_filter,
+                 "set after training: docs/method.md \"Action filter\"")
 
 
 if __name__ == "__main__":

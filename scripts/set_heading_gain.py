@@ -12,20 +12,16 @@ open-loop CPG is not affected (it has no policy). Re-evaluate and re-export afte
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
-from hexpipe.config import dump_yaml, load_yaml
+from hexpipe.config import dump_yaml
 from hexpipe.control.action_mapping import HEADING_GAIN_MAX, with_heading_gain
 from hexpipe.errors import HexpipeError
+from hexpipe.shipping import load_model_config, setting_main
 
 
 def set_gain(model: Path, gain: float, why: str) -> dict:
-    path = model / "config.yaml"
-    config = load_yaml(path)
-    env = config.get("resolved_env")
-    if not isinstance(env, dict):
-        raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
+    path, config, env = load_model_config(model)
     try:
         held = with_heading_gain(config, gain)  # the range check
     except ValueError:
@@ -42,16 +38,7 @@ def set_gain(model: Path, gain: float, why: str) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model", type=Path)
-    parser.add_argument("gain", type=float)
-    parser.add_argument("--why", default="set after training: docs/method.md \"Heading hold\"")
-    args = parser.parse_args()
-    try:
-        print(set_gain(args.model, args.gain, args.why))
-    except HexpipeError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    setting_main(__doc__, "gain", set_gain, "set after training: docs/method.md \"Heading hold\"")
 
 
 if __name__ == "__main__":

@@ -14,20 +14,16 @@ records it under `shipping:`. Walking starts are not affected. Re-evaluate and r
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
-from hexpipe.config import dump_yaml, load_yaml
+from hexpipe.config import dump_yaml
 from hexpipe.control.action_mapping import ActionFilter
 from hexpipe.errors import HexpipeError
+from hexpipe.shipping import load_model_config, setting_main
 
 
 def set_gate(model: Path, radius: float, why: str) -> dict:
-    path = model / "config.yaml"
-    config = load_yaml(path)
-    env = config.get("resolved_env")
-    if not isinstance(env, dict):
-        raise HexpipeError(f"{path} has no resolved_env: ship a run trained by `hexpipe train`")
+    path, config, env = load_model_config(model)
     try:
         ActionFilter(1.0, radius)  # the range check
     except ValueError:
@@ -42,17 +38,8 @@ def set_gate(model: Path, radius: float, why: str) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model", type=Path)
-    parser.add_argument("radius", type=float)
-    parser.add_argument("--why", default="set after training: docs/method.md \"Low grass from "
-                                         "standstill\"")
-    args = parser.parse_args()
-    try:
-        print(set_gate(args.model, args.radius, args.why))
-    except HexpipeError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    setting_main(__doc__, "radius", set_gate,
+                 "set after training: docs/method.md \"Low grass from standstill\"")
 
 
 if __name__ == "__main__":

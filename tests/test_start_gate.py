@@ -98,3 +98,36 @@ def test_set_start_gate_script_and_the_trainer_refuse_what_cannot_work(tmp_path)
     with pytest.raises(HexpipeError, match="joints"):
         resolve_train_config({"controller": "joints"},
                              {"env": {"action_mapping": {"start_gate_radius": 0.9}}})
+
+
+def test_setting_scripts_command_line(tmp_path):
+    """scripts/set_*.py share hexpipe.shipping.setting_main: MODEL VALUE [--why]; what was
+    recorded on stdout, a bad value or a folder that is no trained model one line, status 1."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from hexpipe.config import dump_yaml, load_yaml
+
+    root = Path(__file__).resolve().parents[1]
+    model = tmp_path / "m"
+    model.mkdir()
+    dump_yaml({"resolved_env": {"action_mapping": {"filter_alpha": 0.1}}}, model / "config.yaml")
+
+    def script(name, *args):
+        return subprocess.run([sys.executable, str(root / "scripts" / f"{name}.py"), *args],
+                              capture_output=True, text=True, cwd=root)
+
+    ok = script("set_start_gate", str(model), "0.8", "--why", "a test")
+    assert ok.returncode == 0 and "'start_gate_why': 'a test'" in ok.stdout
+    assert load_yaml(model / "config.yaml")["shipping"]["start_gate_radius"] == 0.8
+    for name, value in (("set_start_gate", "1.5"), ("set_action_filter", "0"),
+                        ("set_heading_gain", "-1")):
+        bad = script(name, str(model), value)
+        assert bad.returncode == 1 and bad.stderr.startswith("error: ")
+        assert bad.stderr.strip().count("\n") == 0, bad.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    dump_yaml({"terrain": "rocky"}, empty / "config.yaml")
+    bad = script("set_heading_gain", str(empty), "0.5")
+    assert bad.returncode == 1 and "has no resolved_env" in bad.stderr
