@@ -36,12 +36,13 @@ HeadingHoldInLoop`). 0 (the default) leaves a1 as the policy gave it.
 
 `start_gate_radius` g > 0 is a start gate for a standing start (the CPG at rest, growing onto
 its cycle): the CPG runs open loop (command 0) until every hip oscillator's radius reaches g R,
-then the filter state jumps to the policy's action of that period. Why: the policy observes no
-CPG radius, and one trained without the filter in its loop never learned what to command while
-the gait grows (its command then hardly moves the robot, so nothing shaped it): the shipped
-low-grass policy asks for half the gait rate for 0.5 s, and the filter (alpha 0.1) carries that
-into the first steps, 0.16 s of its time from standstill (docs/method.md "Low grass from
-standstill"). It sits in `ActionFilter`, so the env, `ControlLoop` and the replay run the same
+then the filter state jumps to the policy's action of that period. The idea: the policy
+observes no CPG radius, and one trained without the filter in its loop never learned what to
+command while the gait grows (its command then hardly moves the robot, so nothing shaped it):
+the shipped low-grass policy asks for half the gait rate for 0.5 s, and the filter (alpha 0.1)
+carries that into its first steps. Measured on 60 terrain seeds it does not shorten that
+policy's time from standstill (docs/method.md "Low grass from standstill"), so no shipped
+policy sets it. It sits in `ActionFilter`, so the env, `ControlLoop` and the replay run the same
 gate; a start on the limit cycle never closes it. 0 (the default): no gate.
 """
 

@@ -47,7 +47,8 @@ class ActionMappingConfig:
     heading_gain: float = bounded(0.0, ge=0, le=HEADING_GAIN_MAX)
     # standing start: the CPG runs open loop until every hip radius >= start_gate_radius R, then
     # the filter starts at the policy's action (control.action_mapping.ActionFilter); set after
-    # training (scripts/set_start_gate.py) on a policy trained without the filter; 0: off
+    # training (scripts/set_start_gate.py) or in a train config (the env runs it); 0: off (no
+    # shipped policy has one: docs/method.md "Low grass from standstill")
     start_gate_radius: float = bounded(0.0, ge=0, lt=1)
 
 
