@@ -20,8 +20,11 @@ def test_gate_holds_the_open_loop_command_then_starts_the_filter_at_the_policy_a
     assert not gate.gate_closed
     b = np.array([0.2, -0.1])
     np.testing.assert_allclose(gate(b, 0.5), [-1.0 + 0.1 * 1.2, 0.3 - 0.1 * 0.4])  # filters now
+    assert not gate.needs_radius  # open: callers need not compute the radius any more
     gate.reset()  # a new episode arms it again
+    assert gate.needs_radius
     np.testing.assert_array_equal(gate(a, 1e-3), 0.0)
+    assert not ActionFilter(0.1).needs_radius
 
 
 def test_gate_never_closes_on_a_start_from_the_limit_cycle():

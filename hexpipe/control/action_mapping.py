@@ -171,6 +171,12 @@ class ActionFilter:
         """True while a standing start holds the CPG on the open-loop command."""
         return self._gate == "closed"
 
+    @property
+    def needs_radius(self) -> bool:
+        """Whether the next call reads `hip_radius_frac` (the gate is armed or closed); callers
+        skip computing it otherwise (every period of a run without a gate)."""
+        return self._gate != "open"
+
     def __call__(self, action: np.ndarray, hip_radius_frac: float = 1.0) -> np.ndarray:
         """The command for this period; `hip_radius_frac`: the smallest hip oscillator radius
         over R now (`CPGController.hip_radius_frac`), read only while the gate is not open."""

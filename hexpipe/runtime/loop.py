@@ -250,8 +250,10 @@ class ControlLoop:
                         self.safety.trip(now, "nan_action", action=action.tolist())
                         action = np.zeros(ACTION_SIZE)
                 self.timing.policy_s.append(self.clock() - t_pol)
-                command = self.mapping.apply(
-                    self.action_filter(action, self.cpg.hip_radius_frac()), self.nominal_rate_cpm)
+                radius = (self.cpg.hip_radius_frac() if self.action_filter.needs_radius
+                          else 1.0)
+                command = self.mapping.apply(self.action_filter(action, radius),
+                                             self.nominal_rate_cpm)
                 # The CPG integrates one loop period at its own cpg_dt (as the sim env does).
                 targets = self.cpg.step(self.period_s, command)
                 safe = self.safety.filter(targets, now, self.period_s)

@@ -299,8 +299,8 @@ class HexapodCPGEnv(HexapodEnv):
             self.cpg.start_at_rest()
 
     def _joint_targets(self, action: np.ndarray) -> np.ndarray:
-        command = self.mapping.apply(self.action_filter(action, self.cpg.hip_radius_frac()),
-                                     self.cfg.cpg.rate_cpm)
+        radius = self.cpg.hip_radius_frac() if self.action_filter.needs_radius else 1.0
+        command = self.mapping.apply(self.action_filter(action, radius), self.cfg.cpg.rate_cpm)
         return self.cpg.step(self.dt, command)
 
     def _stance_mask(self) -> np.ndarray | None:
