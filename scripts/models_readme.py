@@ -139,6 +139,22 @@ def load_json(path: Path) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
+def standing60_row(st60: dict) -> str:
+    """The time from standstill over 60 terrain seeds, and the means of its six sets of 10 (the
+    first is standing_metrics.json's): how far one 10-seed mean is from the policy's."""
+    times = [e.get("time_to_target_speed_s") for e in st60["per_episode"]]
+    seeds = [e["terrain_seed"] for e in st60["per_episode"]]
+    sets = []
+    for k in range(0, len(times), 10):
+        got = [t for t in times[k:k + 10] if t is not None]
+        sets.append(fmt(sum(got) / len(got), "{:.2f}") if got else "-")
+    settled = sum(t is not None for t in times)
+    return (f"| time to v_tar +-10 %, from standstill, {len(times)} terrain seeds {min(seeds)}-"
+            f"{max(seeds)} [s] (episodes that got there; each 10 seeds' mean) | "
+            f"{fmt(st60.get('time_to_target_speed_s'), '{:.2f}')} ({settled}/{len(times)}; "
+            f"{' / '.join(sets)}) | - |")
+
+
 def fmt(value, pattern):
     if value is None:
         return "-"
@@ -201,6 +217,8 @@ def main() -> None:
            "seeds, 20 s episodes, nominal physics, the robot's sensing: LX bus round-robin, "
            "estimated velocity, the JetHexa's sensor preset), `standing_metrics.json` (the same "
            "with `--start standing`: from standstill, the CPG at rest), "
+           "`standing60_metrics.json` (the standing start on 60 terrain seeds, 900000-900059: a "
+           "10-seed mean of the time from standstill moves by about +-0.1 s with the seeds), "
            "`open_loop_metrics.json` / `open_loop_standing_metrics.json` (the open-loop CPG on "
            "the same seeds, sensing and reward weights: `--config <model>/config.yaml`), "
            "`fresh_metrics.json` / `open_loop_fresh_metrics.json` (the walking start on 10 more "
@@ -223,6 +241,7 @@ def main() -> None:
         ol = json.loads((model / "open_loop_metrics.json").read_text())
         pol_st = load_json(model / "standing_metrics.json")
         ol_st = load_json(model / "open_loop_standing_metrics.json")
+        st60 = load_json(model / "standing60_metrics.json")
         fresh = load_json(model / "fresh_metrics.json")  # seeds that chose nothing
         ol_fresh = load_json(model / "open_loop_fresh_metrics.json")
         run, summary = None, {}
@@ -286,6 +305,8 @@ def main() -> None:
                 out.append("| time to first reach 90 % of v_tar, from standstill [s] (the paper's "
                            f"reading of Fig. 15) | {fmt(pol_st.get(first), '{:.2f}')} | "
                            f"{fmt(ol_st.get(first), '{:.2f}')} |")
+        if st60:
+            out.append(standing60_row(st60))
         paper = (f"paper: lateral {PAPER_LATERAL_M.get(model.name)} m over 2 m, "
                  f"{PAPER_TIME_TO_TARGET_S.get(model.name)} s from standstill")
         checks = (acceptance.check_targets(model.name, pol, pol_st, ol).items()

@@ -6,6 +6,9 @@
 #   standing_metrics.json           standing start (time to v_tar from standstill)
 #   open_loop_metrics.json          the open-loop CPG, same seeds, sensing and reward weights
 #   open_loop_standing_metrics.json its standing start
+#   standing60_metrics.json         the standing start on 60 terrain seeds (900000-900059, the
+#                                   10 above among them): a 10-seed mean of the time from
+#                                   standstill moves by +-0.1 s with the seeds
 #   fresh_metrics.json              walking start on 10 more terrain seeds (`--seed 10`:
 #   open_loop_fresh_metrics.json    900010-900019), none of which chose the checkpoint (low
 #                                   grass and tall grass were chosen on 900000-900002, 3 of
@@ -31,6 +34,8 @@ $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --start standing --out "$tmp/stan
 $BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --out "$tmp/open_loop"
 $BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --start standing \
   --out "$tmp/open_loop_standing"
+$BIN/hexpipe eval --policy "$OUT" --terrain "$TERRAIN" --episodes 60 --sensing robot \
+  --start standing --out "$tmp/standing60"
 $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --seed 10 --out "$tmp/fresh"
 $BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --seed 10 \
   --out "$tmp/open_loop_fresh"
@@ -38,6 +43,7 @@ cp "$tmp/policy/metrics.json" "$OUT/metrics.json"
 cp "$tmp/fresh/metrics.json" "$OUT/fresh_metrics.json"
 cp "$tmp/open_loop_fresh/metrics.json" "$OUT/open_loop_fresh_metrics.json"
 cp "$tmp/standing/metrics.json" "$OUT/standing_metrics.json"
+cp "$tmp/standing60/metrics.json" "$OUT/standing60_metrics.json"
 cp "$tmp/policy/speed.png" "$OUT/eval_speed.png"
 cp "$tmp/standing/speed.png" "$OUT/eval_speed_standing.png"
 cp "$tmp/policy/path.png" "$OUT/eval_path.png"

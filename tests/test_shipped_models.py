@@ -116,6 +116,19 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert m["config"]["action_mapping"]["heading_gain"] == SHIPPED_HEADING_GAIN
         assert [e["terrain_seed"] for e in m["per_episode"]] == \
             [e["terrain_seed"] for e in walk["per_episode"]]
+    # The standing start on 60 terrain seeds, the 10 above first: the same episodes to the
+    # last digit there (episode k runs seed k on terrain 900000 + k), 50 more after them.
+    st60 = json.loads((folder / "standing60_metrics.json").read_text())
+    assert st60["episodes"] == 60 and st60["start"] == "standing" and st60["seed"] == 0
+    def env_of(m):  # keys newer than the file at their defaults (start_gate_radius 0)
+        mapping = {k: v for k, v in m["config"]["action_mapping"].items()
+                   if not (k == "start_gate_radius" and v == 0.0)}
+        return {**m["config"], "action_mapping": mapping}
+
+    assert st60["sensing"] == "robot" and env_of(st60) == env_of(stand)
+    assert st60["policy_sha256"] == stand["policy_sha256"]
+    assert st60["per_episode"][:10] == stand["per_episode"]
+    assert [e["terrain_seed"] for e in st60["per_episode"]] == list(range(900000, 900060))
     # The same protocol on 10 more terrain seeds, none of which chose the checkpoint (the
     # training's periodic evaluation ran on eval_seed_base + k): a fully held-out score.
     fresh, ol_fresh = _load(terrain, "fresh_")
