@@ -15,9 +15,8 @@ def test_gate_holds_the_open_loop_command_then_starts_the_filter_at_the_policy_a
     a = np.array([-0.8, 0.3])
     for r in (1e-3, 0.2, 0.89):
         np.testing.assert_array_equal(gate(a, r), 0.0)
-        assert gate.gate_closed
+        assert gate.needs_radius
     np.testing.assert_array_equal(gate(np.array([-1.5, 0.3]), 0.9), [-1.0, 0.3])  # clipped
-    assert not gate.gate_closed
     b = np.array([0.2, -0.1])
     np.testing.assert_allclose(gate(b, 0.5), [-1.0 + 0.1 * 1.2, 0.3 - 0.1 * 0.4])  # filters now
     assert not gate.needs_radius  # open: callers need not compute the radius any more

@@ -167,11 +167,6 @@ class ActionFilter:
         return self._y.copy()
 
     @property
-    def gate_closed(self) -> bool:
-        """True while a standing start holds the CPG on the open-loop command."""
-        return self._gate == "closed"
-
-    @property
     def needs_radius(self) -> bool:
         """Whether the next call reads `hip_radius_frac` (the gate is armed or closed); callers
         skip computing it otherwise (every period of a run without a gate)."""

@@ -16,9 +16,9 @@ def _check_ent_coef(algo: str, value) -> None:
     """SB3's entropy temperature: "auto" (learned, from 1), "auto_X" (learned, from X) or a fixed
     X > 0; anything else would only fail when the model is built, after the env is up."""
     text = str(value)
-    number = text[len("auto_"):] if text.startswith("auto_") else text
     if text == "auto":
         return
+    number = text[len("auto_"):] if text.startswith("auto_") else text
     try:
         ok = float(number) > 0
     except ValueError:
