@@ -251,6 +251,8 @@ def eval_cmd(
     policy: Path | None = typer.Option(None, "--policy",
                                           help="Model dir, SB3 zip or policy.onnx."),
     open_loop: bool = typer.Option(False, "--open-loop", help="CPG with zero policy action."),
+    hold: bool = typer.Option(False, "--hold", help="With --open-loop: behind the --config's "
+                              "heading hold (the baseline 'CPG + hold, nothing learned')."),
     episodes: int = typer.Option(5, "--episodes"),
     seed: int = typer.Option(0, "--seed", help="First episode seed (held-out terrain seeds)."),
     episode_s: float | None = typer.Option(None, "--episode-s", help="Episode length [s] "
@@ -318,9 +320,9 @@ def eval_cmd(
     if oracle and policies is None:
         fail("--oracle needs --policies DIR and --classifier FILE (policy switching)")
     if policies is not None or classifier is not None:  # policy switching (issue 14b)
-        if policies is None or classifier is None or policy is not None or open_loop:
+        if policies is None or classifier is None or policy is not None or open_loop or hold:
             fail("policy switching needs --policies DIR and --classifier FILE, without "
-                 "--policy / --open-loop")
+                 "--policy / --open-loop / --hold")
         from hexpipe.stages import switching_eval
 
         m = switching_eval.run(terrain, policies, classifier, episodes, seed, out, episode_s,
@@ -335,7 +337,7 @@ def eval_cmd(
         return
     m = stage.run(terrain, policy, open_loop, episodes, seed, out, episode_s, params=params,
                   sensors=sensors, start=start, sensing=sensing, config=config, video=video,
-                  video_episodes=video_episodes)
+                  video_episodes=video_episodes, hold=hold)
     ttt = m.get("time_to_target_speed_s")
     typer.echo(f"{m['terrain']}: reward {m['mean_episode_reward']:.1f}, speed "
                f"{m['mean_forward_speed']:.3f} m/s, lateral (2 m) "

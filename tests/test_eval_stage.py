@@ -239,3 +239,28 @@ def test_cpg_episodes_carry_the_gait_phase_the_settle_metric_uses():
     ph = np.unwrap(traj.gait_phase_rad)
     rate_hz = (ph[-1] - ph[0]) / (2 * np.pi * (traj.t_s[-1] - traj.t_s[0]))
     assert rate_hz == pytest.approx(1.0, abs=0.01)  # 60 cycles/min
+
+
+def test_eval_open_loop_with_hold_is_the_cpg_behind_the_configs_heading_hold(tmp_path):
+    """`--open-loop --hold`: the zero action through the --config's heading hold (the baseline
+    "CPG + hold, nothing learned"); it steers where the plain open loop does not, and each
+    misuse is one line."""
+    from hexpipe.errors import HexpipeError
+    from hexpipe.stages import eval as stage
+
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump({"env": {"action_mapping": {"heading_gain": 2.0}}}))
+    kw = dict(episodes=1, episode_s=3.0, progress=False, config=config)
+    plain = stage.run("rocky", None, True, out=tmp_path / "p", **kw)
+    held = stage.run("rocky", None, True, out=tmp_path / "h", hold=True, **kw)
+    assert held["hold"] is True and plain["hold"] is False and held["open_loop"] is True
+    assert held["policy"] == "open-loop + heading hold 2"
+    assert held["per_episode"][0]["mean_yaw_rate"] != plain["per_episode"][0]["mean_yaw_rate"]
+    rocky = Path(__file__).resolve().parents[1] / "models" / "rocky"
+    for call, match in ((dict(policy=rocky, open_loop=False), "--open-loop"),
+                        (dict(policy=None, open_loop=True, config=None), "heading_gain > 0")):
+        args = {**kw, **call}
+        with pytest.raises(HexpipeError, match=match) as err:
+            stage.run("rocky", args.pop("policy"), args.pop("open_loop"), out=tmp_path / "x",
+                      hold=True, **args)
+        assert "\n" not in str(err.value)

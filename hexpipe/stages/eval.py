@@ -44,18 +44,41 @@ SENSING = {"robot": {"bus": "lx115200", "lin_vel_source": "estimated"},
            "ideal": {"bus": "ideal", "lin_vel_source": "true"}}
 
 
+def open_loop_with_hold(gain: float):
+    """The open-loop CPG (action 0) behind the heading hold at `gain` [1/rad]: nothing learned,
+    the baseline a policy's learned part is measured against (docs/method.md "A tuned CPG with
+    the heading hold")."""
+    import numpy as np
+
+    from hexpipe.analysis.rollout import LoadedPolicy
+    from hexpipe.control.action_mapping import ACTION_SIZE, ActionMapping, HeadingHold
+
+    if gain <= 0:
+        raise HexpipeError("--hold needs a heading hold to apply: give --config with "
+                           "env.action_mapping.heading_gain > 0 (e.g. a shipped model's "
+                           "config.yaml)")
+
+    def zero(obs):
+        return np.zeros(ACTION_SIZE, dtype=np.float32)
+
+    return LoadedPolicy(HeadingHold(zero, ActionMapping(heading_gain=gain)),
+                        f"open-loop + heading hold {gain:g}", "cpg", {})
+
+
 def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, seed: int = 0,
         out: Path | None = None, episode_s: float | None = None, progress: bool = True,
         params: Path | None = None, sensors: str | None = None, start: str = "walking",
         sensing: str | None = None, config: Path | None = None, video: Path | None = None,
         video_episodes: int = 1, video_fps: float | None = None,
-        video_size: tuple[int, int] | None = None) -> dict:
+        video_size: tuple[int, int] | None = None, hold: bool = False) -> dict:
     from hexpipe.stages import eval_course
 
     if eval_course.is_course_terrain(terrain):  # a mixed-terrain course (issue 14)
         if video is not None:
             raise HexpipeError("--video is not supported on a course yet; evaluate a single "
                                "terrain to render one")
+        if hold:
+            raise HexpipeError("--hold is not supported on a course; evaluate a single terrain")
         if start != "walking" or sensing is not None:
             raise HexpipeError("eval on a course supports --start walking only and no "
                                "--sensing; drop them or evaluate a single terrain")
@@ -76,6 +99,9 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
 
     if open_loop == (policy is not None):
         raise HexpipeError("give exactly one of --policy PATH or --open-loop")
+    if hold and not open_loop:
+        raise HexpipeError("--hold puts the open-loop CPG behind the config's heading hold; "
+                           "give it with --open-loop (a policy carries its own hold)")
     if start not in START_MODES:
         raise HexpipeError(f"--start = {start!r} is not allowed; use one of "
                            f"{', '.join(START_MODES)}")
@@ -121,6 +147,8 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
     elif sensors is not None:  # the sensor preset to evaluate under (e.g. the robot's own)
         sensor_overrides = {"preset": sensors}
     env_cfg = eval_env_config(env_source, terrain, episode_s, sensor_overrides)
+    if hold:  # the baseline "tuned CPG + heading hold": what the policy adds beyond those two
+        loaded = open_loop_with_hold(env_cfg.action_mapping.heading_gain)
     out = make_out_dir(out, Path("runs") / f"eval-{terrain}")
     env_id = ("hexpipe/HexapodCPG-v0" if loaded.controller == "cpg"
               else "hexpipe/HexapodJoints-v0")
@@ -158,7 +186,8 @@ def run(terrain: str, policy: Path | None, open_loop: bool, episodes: int = 5, s
                      & {EVAL_TERRAIN_SEED_BASE + seed + k for k in range(episodes)})
     metrics = {**aggregate(per_episode), "terrain": terrain, "policy": loaded.source,
                "policy_sha256": loaded.sha256, "controller": loaded.controller,
-               "open_loop": open_loop, "seed": seed, "start": start, "sensing": sensing,
+               "open_loop": open_loop, "hold": hold, "seed": seed, "start": start,
+               "sensing": sensing,
                "per_episode": per_episode, "selection_overlap_terrain_seeds": overlap,
                "config": to_dict(env_cfg), "hexpipe_version": hexpipe.__version__,
                "platform": platform_info()}  # a policy's exact numbers hold on this platform
