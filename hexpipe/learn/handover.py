@@ -85,11 +85,9 @@ class _Lead:
         from hexpipe.runtime.policy import OnnxPolicy
 
         policy = OnnxPolicy(path)
-        want, got = spec_contract(own_spec), spec_contract(policy.spec)
         # the heading gain may differ: each policy runs its own hold (set after training too)
-        for side in (want, got):
-            side["action_mapping"] = {k: v for k, v in side["action_mapping"].items()
-                                      if k != "heading_gain"}
+        want, got = (spec_contract(spec, also_free=("heading_gain",))
+                     for spec in (own_spec, policy.spec))
         for key in want:
             if got[key] != want[key]:
                 raise HexpipeError(f"handover policy {path} has {key} {got[key]} but this run "

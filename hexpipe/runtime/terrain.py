@@ -388,17 +388,19 @@ def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
     return policies
 
 
-def spec_contract(policy_spec) -> dict:
+def spec_contract(policy_spec, also_free: tuple[str, ...] = ()) -> dict:
     """What one CPG and loop need the policies to agree on: the controller, the periods, the
     oscillator network (gait, rate, Hopf parameters, CPG step) and the action mapping but its
-    start gate. Their joint mappings (gait shape: hip stroke, knee lift) may differ: the
-    switcher runs the active policy's (`PolicySwitcher(mappings=...)`)."""
+    start gate (and the `also_free` action-mapping keys a caller lets differ, e.g. the
+    handover's heading_gain). Their joint mappings (gait shape: hip stroke, knee lift) may
+    differ: the switcher runs the active policy's (`PolicySwitcher(mappings=...)`)."""
     spec = policy_spec.to_dict()
     cpg = policy_spec.make_cpg().to_config()
     cpg.pop("mapping")
     # The start gate acts only while a standing start's gait grows (~0.7 s), before the
     # classifier's first window is full: the run's loop takes the first policy's (one trained
     # with the filter in its loop, e.g. the shipped rocky one, has none).
-    mapping = {k: v for k, v in spec["action_mapping"].items() if k != "start_gate_radius"}
+    free = ("start_gate_radius", *also_free)
+    mapping = {k: v for k, v in spec["action_mapping"].items() if k not in free}
     return {"controller": spec["controller"], "control": spec["control"], "cpg": cpg,
             "action_mapping": mapping}
