@@ -155,6 +155,22 @@ def standing60_row(st60: dict) -> str:
             f"{' / '.join(sets)}) | - |")
 
 
+def tuned_lines(model: Path, tuned_cfg: dict | None) -> list[str]:
+    """How the baseline "tuned CPG + hold" was made (tuned_cpg.yaml's search record)."""
+    if not tuned_cfg:
+        return []
+    t = tuned_cfg["tuned_cpg"]
+    first, last = t["terrain_seeds"]
+    tried = ", ".join(f"{r:g}: {v:.3f}" for r, v in t["tried"])
+    return [f"- tuned CPG + hold (the column below; nothing learned): the open-loop CPG at "
+            f"{t['rate_cpm']:g} cycles/min (nominal {t['nominal_rate_cpm']:g}) behind the model's "
+            f"own heading hold and filter, the rate searched on terrain seeds {first}-{last} "
+            f"(walking start, robot sensing; cycles/min: m/s {tried}; "
+            f"`scripts/tune_cpg_rate.py`); rerun: `hexpipe eval --open-loop --hold --config "
+            f"models/{model.name}/tuned_cpg.yaml --terrain {model.name} --episodes 10 --sensing "
+            "robot`"]
+
+
 def fmt(value, pattern):
     if value is None:
         return "-"
@@ -223,6 +239,10 @@ def main() -> None:
            "the same seeds, sensing and reward weights: `--config <model>/config.yaml`), "
            "`fresh_metrics.json` / `open_loop_fresh_metrics.json` (the walking start on 10 more "
            "terrain seeds, `--seed 10`, none of which chose the checkpoint), "
+           "`tuned_cpg_metrics.json` / `tuned_cpg_standing_metrics.json` (the baseline \"tuned "
+           "CPG + hold, nothing learned\": the open-loop CPG at the gait rate that walks v_tar, "
+           "searched on other seeds and kept in `tuned_cpg.yaml`, behind the model's own heading "
+           "hold: `bash scripts/ship_tuned_cpg.sh <terrain>`), "
            "`learning_curve.png`, `evaluations.csv`, and `policy.onnx` (`hexpipe export`, parity "
            "checked) for the robot.", "",
            "Ship a run: `bash scripts/ship_model.sh runs/<run> <terrain>`; regenerate the clips "
@@ -244,6 +264,13 @@ def main() -> None:
         st60 = load_json(model / "standing60_metrics.json")
         fresh = load_json(model / "fresh_metrics.json")  # seeds that chose nothing
         ol_fresh = load_json(model / "open_loop_fresh_metrics.json")
+        # the baseline "tuned CPG + heading hold, nothing learned" (scripts/ship_tuned_cpg.sh)
+        tuned = load_json(model / "tuned_cpg_metrics.json")
+        tuned_st = load_json(model / "tuned_cpg_standing_metrics.json")
+        tuned_cfg = (yaml.safe_load((model / "tuned_cpg.yaml").read_text())
+                     if tuned and (model / "tuned_cpg.yaml").is_file() else None)
+        if tuned_cfg is None:
+            tuned = tuned_st = {}
         run, summary = None, {}
         for candidate in args.runs.glob(f"{model.name}-*"):
             if (candidate / "summary.json").is_file() and \
@@ -286,12 +313,13 @@ def main() -> None:
                 *shipping_lines(cfg), *selection_lines(cfg, pol),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
-                wall_from_evaluations(model), "",
-                "| metric | policy | open-loop CPG |"
+                wall_from_evaluations(model), *tuned_lines(model, tuned_cfg), "",
+                "| metric | policy | open-loop CPG |" + (" tuned CPG + hold |" if tuned else "")
                 + (" policy, fresh seeds | open-loop, fresh seeds |" if fresh else ""),
-                "|---|---|---|" + ("---|---|" if fresh else "")]
+                "|---|---|---|" + ("---|" if tuned else "") + ("---|---|" if fresh else "")]
         for key, label, pattern in ROWS:
             out.append(f"| {label} | {fmt(pol.get(key), pattern)} | {fmt(ol.get(key), pattern)} |"
+                       + (f" {fmt(tuned.get(key), pattern)} |" if tuned else "")
                        + (f" {fmt(fresh.get(key), pattern)} | {fmt(ol_fresh.get(key), pattern)} |"
                           if fresh else ""))
         key = "time_to_target_speed_s"
@@ -299,14 +327,17 @@ def main() -> None:
             out.append(f"| time to v_tar +-10 %, from standstill [s] (episodes that got there) | "
                        f"{fmt(pol_st.get(key), '{:.2f}')} ({pol_st.get(key + '_n', pol_st['episodes'])}"
                        f"/{pol_st['episodes']}) | {fmt(ol_st.get(key), '{:.2f}')} "
-                       f"({ol_st.get(key + '_n', ol_st.get('episodes'))}/{ol_st.get('episodes')}) |")
+                       f"({ol_st.get(key + '_n', ol_st.get('episodes'))}/{ol_st.get('episodes')}) |"
+                       + (f" {fmt(tuned_st.get(key), '{:.2f}')} ({tuned_st.get(key + '_n', tuned_st.get('episodes'))}"
+                          f"/{tuned_st.get('episodes')}) |" if tuned_st else ""))
             first = "time_to_reach_target_speed_s"
             if first in pol_st:
                 out.append("| time to first reach 90 % of v_tar, from standstill [s] (the paper's "
                            f"reading of Fig. 15) | {fmt(pol_st.get(first), '{:.2f}')} | "
-                           f"{fmt(ol_st.get(first), '{:.2f}')} |")
+                           f"{fmt(ol_st.get(first), '{:.2f}')} |"
+                           + (f" {fmt(tuned_st.get(first), '{:.2f}')} |" if tuned_st else ""))
         if st60:
-            out.append(standing60_row(st60))
+            out.append(standing60_row(st60) + (" - |" if tuned else ""))
         paper = (f"paper: lateral {PAPER_LATERAL_M.get(model.name)} m over 2 m, "
                  f"{PAPER_TIME_TO_TARGET_S.get(model.name)} s from standstill")
         checks = (acceptance.check_targets(model.name, pol, pol_st, ol).items()
@@ -314,6 +345,13 @@ def main() -> None:
         out += ["", f"Acceptance (issue 11's targets, hexpipe.analysis.acceptance; {paper}): "
                 + "; ".join(f"{name}: **{'yes' if ok else 'no'}**" for name, ok in checks)
                 + ".", ""]
+        if pol_st and tuned and tuned_st:  # what the learned layer adds
+            versus = acceptance.check_against_baseline(pol, pol_st, tuned, tuned_st,
+                                                       float(env.get("v_tar_mps", 0.1)))
+            out += ["Against the tuned CPG + hold (nothing learned; not one of issue 11's "
+                    "targets: what the learned layer adds), the policy's "
+                    + "; ".join(f"{name}: **{'yes' if ok else 'no'}**"
+                                for name, ok in versus.items()) + ".", ""]
         if fresh and ol_fresh:  # the walking-start targets on the fresh seeds
             seeds = [e["terrain_seed"] for e in fresh["per_episode"]]
             walk = acceptance.check_walking(model.name, fresh, ol_fresh)

@@ -13,6 +13,9 @@
 #   open_loop_fresh_metrics.json    900010-900019), none of which chose the checkpoint (low
 #                                   grass and tall grass were chosen on 900000-900002, 3 of
 #                                   metrics.json's seeds; the trainer now validates on 800000..)
+#   tuned_cpg*.json, tuned_cpg.yaml the open-loop CPG at a rate that walks v_tar behind the
+#                                   model's heading hold: nothing learned
+#                                   (scripts/ship_tuned_cpg.sh; a model with a hold only)
 # plus the learning curve PNG, eval plots and the ONNX export (parity checked).
 # Usage: [BIN=.venv/bin] bash scripts/ship_model.sh runs/rocky-sac-cpg-robot-s0 rocky
 #        [BIN=.venv/bin] bash scripts/ship_model.sh - rocky    (re-evaluate the shipped policy
@@ -49,6 +52,10 @@ cp "$tmp/standing/speed.png" "$OUT/eval_speed_standing.png"
 cp "$tmp/policy/path.png" "$OUT/eval_path.png"
 cp "$tmp/open_loop/metrics.json" "$OUT/open_loop_metrics.json"
 cp "$tmp/open_loop_standing/metrics.json" "$OUT/open_loop_standing_metrics.json"
+if [ "$($BIN/python -c 'import sys, yaml; e = yaml.safe_load(open(sys.argv[1]))["resolved_env"]
+print(1 if (e.get("action_mapping") or {}).get("heading_gain") else 0)' "$OUT/config.yaml")" = 1 ]; then
+  BIN=$BIN bash scripts/ship_tuned_cpg.sh "$TERRAIN"
+fi
 if [ "$RUN" != "-" ]; then
   $BIN/hexpipe plot-training "$RUN" --out "$OUT/learning_curve.png" --force
   $BIN/hexpipe export "$OUT" --out "$OUT/policy.onnx" --terrain "$TERRAIN"

@@ -155,6 +155,42 @@ def test_shipped_model_acceptance(terrain):
     assert missed_targets(terrain) == KNOWN_MISSES[terrain]
 
 
+@pytest.mark.parametrize("terrain", TERRAINS)
+def test_tuned_cpg_baseline_beside_each_model(terrain):
+    """The baseline "tuned CPG + hold, nothing learned" (scripts/ship_tuned_cpg.sh): the model's
+    own env but the gait rate, the rate found on seeds that are not the rows', evaluated like
+    the rows."""
+    folder = MODELS / terrain
+    model_env = yaml.safe_load((folder / "config.yaml").read_text())["resolved_env"]
+    tuned = yaml.safe_load((folder / "tuned_cpg.yaml").read_text())
+    search = tuned["tuned_cpg"]
+    rate = search["rate_cpm"]
+    env = tuned["resolved_env"]
+    assert env["cpg"]["rate_cpm"] == rate
+    assert {**env, "cpg": {**env["cpg"], "rate_cpm": model_env["cpg"]["rate_cpm"]}} == model_env
+    assert search["nominal_rate_cpm"] == model_env["cpg"]["rate_cpm"]
+    assert [rate, search["speed_mps"]] in search["tried"]
+    assert abs(search["speed_mps"] - search["v_tar_mps"]) == min(
+        abs(v - search["v_tar_mps"]) for _, v in search["tried"])
+    walk = json.loads((folder / "metrics.json").read_text())
+    rows = {e["terrain_seed"] for e in walk["per_episode"]}
+    first, last = search["terrain_seeds"]
+    assert not rows & set(range(first, last + 1))  # chosen on other ground
+    for name, start in (("tuned_cpg_metrics.json", "walking"),
+                        ("tuned_cpg_standing_metrics.json", "standing")):
+        m = json.loads((folder / name).read_text())
+        assert m["open_loop"] and m["hold"] and m["start"] == start, name
+        assert m["config"]["cpg"]["rate_cpm"] == rate, name
+        # the model's hold and filter (keys newer than the model's metrics at their defaults)
+        assert {k: m["config"]["action_mapping"][k] for k in walk["config"]["action_mapping"]} \
+            == walk["config"]["action_mapping"], name
+        assert m["config"]["action_mapping"].get("start_gate_radius", 0.0) == \
+            model_env["action_mapping"].get("start_gate_radius", 0.0), name
+        assert m["config"]["sensors"] == walk["config"]["sensors"], name
+        assert m["config"]["reward"] == walk["config"]["reward"], name
+        assert {e["terrain_seed"] for e in m["per_episode"]} == rows, name
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("terrain", TERRAINS)
 def test_shipped_metrics_reproduce_from_the_committed_policy(terrain, tmp_path):
@@ -186,3 +222,22 @@ def test_shipped_metrics_reproduce_from_the_committed_policy(terrain, tmp_path):
                 assert fresh[key] is None, (name, key, fresh[key])
                 continue
             assert fresh[key] == pytest.approx(committed[key], rel=1e-6, abs=1e-9), (name, key)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("terrain", TERRAINS)
+def test_tuned_cpg_metrics_reproduce_from_tuned_cpg_yaml(terrain, tmp_path):
+    """`hexpipe eval --open-loop --hold --config models/<terrain>/tuned_cpg.yaml` gives the
+    committed baseline column (nothing learned: numpy CPG and MuJoCo only)."""
+    from hexpipe.platform_info import same_platform
+    from hexpipe.stages import eval as stage
+
+    committed = json.loads((MODELS / terrain / "tuned_cpg_metrics.json").read_text())
+    if not same_platform(committed.get("platform")):
+        pytest.skip("committed baseline metrics come from another platform")
+    fresh = stage.run(terrain, None, True, episodes=committed["episodes"],
+                      seed=committed["seed"], out=tmp_path, progress=False, sensing="robot",
+                      config=MODELS / terrain / "tuned_cpg.yaml", hold=True)
+    for key in ("mean_episode_reward", "mean_forward_speed", "max_lateral_deviation_m",
+                *STABILITY):
+        assert fresh[key] == pytest.approx(committed[key], rel=1e-6, abs=1e-9), key

@@ -54,3 +54,24 @@ def check_walking(terrain: str, walk: dict, open_loop: dict, v_tar_mps: float = 
 def missed(terrain: str, walk: dict, standing: dict, open_loop: dict) -> set[str]:
     return {name for name, ok in check_targets(terrain, walk, standing, open_loop).items()
             if not ok}
+
+
+def check_against_baseline(walk: dict, standing: dict, base_walk: dict, base_standing: dict,
+                           v_tar_mps: float = 0.1) -> dict[str, bool]:
+    """{comparison: the policy is at least as good} against a baseline that learned nothing
+    (the tuned CPG + heading hold, scripts/ship_tuned_cpg.sh): what the learned layer adds. Not
+    one of issue 11's targets; models/README.md shows it beside them."""
+    def settled(m: dict) -> bool:
+        return m.get("time_to_target_speed_s_n", m["episodes"]) == m["episodes"] \
+            and m["time_to_target_speed_s"] is not None
+
+    base_t = base_standing["time_to_target_speed_s"] if settled(base_standing) else None
+    return {
+        "speed closer to v_tar": abs(walk["mean_forward_speed"] - v_tar_mps)
+        <= abs(base_walk["mean_forward_speed"] - v_tar_mps),
+        "stability no worse": all(walk[k] <= base_walk[k] for k in STABILITY),
+        "lateral below": walk["max_lateral_deviation_m"] < base_walk["max_lateral_deviation_m"],
+        "reward above": walk["mean_episode_reward"] > base_walk["mean_episode_reward"],
+        "from standstill no slower": settled(standing) and (
+            base_t is None or standing["time_to_target_speed_s"] <= base_t),
+    }

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The baseline "tuned CPG + heading hold, nothing learned" beside a shipped model
+# (docs/method.md "A tuned CPG with the heading hold"): the open-loop CPG's rate searched on
+# screening seeds 900040-900049 (scripts/tune_cpg_rate.py -> models/<terrain>/tuned_cpg.yaml),
+# then evaluated behind the model's heading hold on the same seeds and sensing as
+# scripts/ship_model.sh's rows:
+#   tuned_cpg_metrics.json           walking start, 900000-900009
+#   tuned_cpg_standing_metrics.json  standing start (time to v_tar from standstill)
+# Called by scripts/ship_model.sh; alone: [BIN=.venv/bin] bash scripts/ship_tuned_cpg.sh rocky
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TERRAIN=$1; OUT=models/$TERRAIN; BIN=${BIN:-.venv/bin}
+EVAL=(--terrain "$TERRAIN" --episodes 10 --sensing robot)
+PYTHONPATH=. $BIN/python scripts/tune_cpg_rate.py "$OUT"
+tmp=$(mktemp -d)
+$BIN/hexpipe eval --open-loop --hold --config "$OUT/tuned_cpg.yaml" "${EVAL[@]}" --out "$tmp/walk"
+$BIN/hexpipe eval --open-loop --hold --config "$OUT/tuned_cpg.yaml" "${EVAL[@]}" \
+  --start standing --out "$tmp/standing"
+cp "$tmp/walk/metrics.json" "$OUT/tuned_cpg_metrics.json"
+cp "$tmp/standing/metrics.json" "$OUT/tuned_cpg_standing_metrics.json"
+rm -rf "$tmp"
