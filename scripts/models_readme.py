@@ -219,6 +219,13 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=Path, default=Path("runs"))
     args = parser.parse_args()
+    Path("models/README.md").write_text(render(args.runs))
+    print("wrote models/README.md")
+
+
+def render(runs: Path) -> str:
+    """models/README.md's text from models/ (run summaries from `runs` where a run there
+    trained a shipped model with the same config)."""
     out = ["# Shipped policies", "",
            "One CPG+SAC policy per terrain, trained with `hexpipe train --config "
            "configs/shipped.yaml` on this project's 2-core, no-GPU machine under the robot's own "
@@ -272,7 +279,7 @@ def main() -> None:
         if tuned_cfg is None:
             tuned = tuned_st = {}
         run, summary = None, {}
-        for candidate in args.runs.glob(f"{model.name}-*"):
+        for candidate in runs.glob(f"{model.name}-*"):
             if (candidate / "summary.json").is_file() and \
                     yaml.safe_load((candidate / "config.yaml").read_text()) == cfg:
                 summary = json.loads((candidate / "summary.json").read_text())
@@ -360,8 +367,7 @@ def main() -> None:
                     "checkpoint): " + "; ".join(f"{name}: **{'yes' if ok else 'no'}**"
                                                 for name, ok in walk.items()) + ".", ""]
     out += classifier_section(Path("models/classifier"))
-    Path("models/README.md").write_text("\n".join(out) + "\n")
-    print("wrote models/README.md")
+    return "\n".join(out) + "\n"
 
 
 if __name__ == "__main__":

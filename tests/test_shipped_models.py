@@ -241,3 +241,18 @@ def test_tuned_cpg_metrics_reproduce_from_tuned_cpg_yaml(terrain, tmp_path):
     for key in ("mean_episode_reward", "mean_forward_speed", "max_lateral_deviation_m",
                 *STABILITY):
         assert fresh[key] == pytest.approx(committed[key], rel=1e-6, abs=1e-9), key
+
+
+def test_models_readme_is_generated_from_the_models_files(monkeypatch, tmp_path):
+    """models/README.md is scripts/models_readme.py's output from the committed files: a metric
+    file changed without regenerating the page (or the other way round) fails here."""
+    import importlib.util
+
+    root = MODELS.parent
+    spec = importlib.util.spec_from_file_location("models_readme",
+                                                  root / "scripts" / "models_readme.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.chdir(root)
+    # no run summaries: what a clean clone (CI) has
+    assert module.render(tmp_path / "no-runs") == (MODELS / "README.md").read_text()
