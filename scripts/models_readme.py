@@ -139,20 +139,26 @@ def load_json(path: Path) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
-def standing60_row(st60: dict) -> str:
+def standing60_cell(st60: dict) -> str:
     """The time from standstill over 60 terrain seeds, and the means of its six sets of 10 (the
-    first is standing_metrics.json's): how far one 10-seed mean is from the policy's."""
+    first is standing_metrics.json's): how far one 10-seed mean is from the whole."""
     times = [e.get("time_to_target_speed_s") for e in st60["per_episode"]]
-    seeds = [e["terrain_seed"] for e in st60["per_episode"]]
     sets = []
     for k in range(0, len(times), 10):
         got = [t for t in times[k:k + 10] if t is not None]
         sets.append(fmt(sum(got) / len(got), "{:.2f}") if got else "-")
     settled = sum(t is not None for t in times)
-    return (f"| time to v_tar +-10 %, from standstill, {len(times)} terrain seeds {min(seeds)}-"
+    return (f"{fmt(st60.get('time_to_target_speed_s'), '{:.2f}')} ({settled}/{len(times)}; "
+            f"{' / '.join(sets)})")
+
+
+def standing60_row(st60: dict, tuned60: dict | None = None) -> str:
+    """The 60-seed standing row: the policy, no open-loop cell, the tuned CPG's if given."""
+    seeds = [e["terrain_seed"] for e in st60["per_episode"]]
+    return (f"| time to v_tar +-10 %, from standstill, {len(seeds)} terrain seeds {min(seeds)}-"
             f"{max(seeds)} [s] (episodes that got there; each 10 seeds' mean) | "
-            f"{fmt(st60.get('time_to_target_speed_s'), '{:.2f}')} ({settled}/{len(times)}; "
-            f"{' / '.join(sets)}) | - |")
+            f"{standing60_cell(st60)} | - |"
+            + (f" {standing60_cell(tuned60)} |" if tuned60 else ""))
 
 
 def tuned_lines(model: Path, tuned_cfg: dict | None) -> list[str]:
@@ -246,7 +252,8 @@ def render(runs: Path) -> str:
            "the same seeds, sensing and reward weights: `--config <model>/config.yaml`), "
            "`fresh_metrics.json` / `open_loop_fresh_metrics.json` (the walking start on 10 more "
            "terrain seeds, `--seed 10`, none of which chose the checkpoint), "
-           "`tuned_cpg_metrics.json` / `tuned_cpg_standing_metrics.json` (the baseline \"tuned "
+           "`tuned_cpg_metrics.json` / `tuned_cpg_standing_metrics.json` / "
+           "`tuned_cpg_standing60_metrics.json` (the baseline \"tuned "
            "CPG + hold, nothing learned\": the open-loop CPG at the gait rate that walks v_tar, "
            "searched on other seeds and kept in `tuned_cpg.yaml`, behind the model's own heading "
            "hold: `bash scripts/ship_tuned_cpg.sh <terrain>`), "
@@ -344,7 +351,8 @@ def render(runs: Path) -> str:
                            f"{fmt(ol_st.get(first), '{:.2f}')} |"
                            + (f" {fmt(tuned_st.get(first), '{:.2f}')} |" if tuned_st else ""))
         if st60:
-            out.append(standing60_row(st60) + (" - |" if tuned else ""))
+            tuned60 = load_json(model / "tuned_cpg_standing60_metrics.json") if tuned else {}
+            out.append(standing60_row(st60, tuned60) + (" - |" if tuned and not tuned60 else ""))
         paper = (f"paper: lateral {PAPER_LATERAL_M.get(model.name)} m over 2 m, "
                  f"{PAPER_TIME_TO_TARGET_S.get(model.name)} s from standstill")
         checks = (acceptance.check_targets(model.name, pol, pol_st, ol).items()

@@ -6,6 +6,7 @@
 # scripts/ship_model.sh's rows:
 #   tuned_cpg_metrics.json           walking start, 900000-900009
 #   tuned_cpg_standing_metrics.json  standing start (time to v_tar from standstill)
+#   tuned_cpg_standing60_metrics.json the standing start on 60 terrain seeds, 900000-900059
 # Called by scripts/ship_model.sh; alone: [BIN=.venv/bin] bash scripts/ship_tuned_cpg.sh rocky
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,6 +17,9 @@ tmp=$(mktemp -d)
 $BIN/hexpipe eval --open-loop --hold --config "$OUT/tuned_cpg.yaml" "${EVAL[@]}" --out "$tmp/walk"
 $BIN/hexpipe eval --open-loop --hold --config "$OUT/tuned_cpg.yaml" "${EVAL[@]}" \
   --start standing --out "$tmp/standing"
+$BIN/hexpipe eval --open-loop --hold --config "$OUT/tuned_cpg.yaml" --terrain "$TERRAIN" \
+  --episodes 60 --sensing robot --start standing --out "$tmp/standing60"
 cp "$tmp/walk/metrics.json" "$OUT/tuned_cpg_metrics.json"
+cp "$tmp/standing60/metrics.json" "$OUT/tuned_cpg_standing60_metrics.json"
 cp "$tmp/standing/metrics.json" "$OUT/tuned_cpg_standing_metrics.json"
 rm -rf "$tmp"

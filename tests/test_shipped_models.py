@@ -189,6 +189,13 @@ def test_tuned_cpg_baseline_beside_each_model(terrain):
         assert m["config"]["sensors"] == walk["config"]["sensors"], name
         assert m["config"]["reward"] == walk["config"]["reward"], name
         assert {e["terrain_seed"] for e in m["per_episode"]} == rows, name
+    # its 60-seed standing start: the 10 above first, to the last digit
+    st60 = json.loads((folder / "tuned_cpg_standing60_metrics.json").read_text())
+    stand = json.loads((folder / "tuned_cpg_standing_metrics.json").read_text())
+    assert st60["open_loop"] and st60["hold"] and st60["start"] == "standing"
+    assert st60["config"] == stand["config"] and st60["sensing"] == "robot"
+    assert st60["per_episode"][:10] == stand["per_episode"]
+    assert [e["terrain_seed"] for e in st60["per_episode"]] == list(range(900000, 900060))
 
 
 @pytest.mark.slow
