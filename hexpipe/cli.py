@@ -432,8 +432,8 @@ def plot_training_cmd(
 @app.command("export")
 @user_errors
 def export_cmd(
-    model: Path = typer.Argument(..., help="model directory (policy.zip + config.yaml) or an "
-                                 "SB3 SAC/PPO .zip"),
+    model: Path | None = typer.Argument(None, help="model directory (policy.zip + config.yaml) "
+                                        "or an SB3 SAC/PPO .zip"),
     fmt: str = typer.Option("onnx", "--format", help="onnx, or tensorrt (engine where trtexec "
                             "exists, else a build-and-verify bundle for the robot)"),
     out: Path | None = typer.Option(None, "--out", help="output .onnx (default: "
@@ -445,16 +445,31 @@ def export_cmd(
     terrain: str | None = typer.Option(None, "--terrain", help="terrain of the env rollouts"),
     n_obs: int = typer.Option(1000, "--n-obs", help="observations per parity source (>= 1000)"),
     seed: int = typer.Option(0, "--seed", help="seed of the random parity observations"),
+    open_loop: bool = typer.Option(False, "--open-loop", help="no MODEL: the open-loop CPG "
+                                   "behind --config's heading hold as a policy file (action "
+                                   "0; e.g. a model's tuned_cpg.yaml)"),
+    config: Path | None = typer.Option(None, "--config", help="with --open-loop: the config "
+                                       "whose env (CPG rate, hold, filter, sensors) it carries"),
 ) -> None:
     """Export a trained policy to ONNX (opset 13, metadata inside) and check parity."""
     from hexpipe import options
-    from hexpipe.stages.export import run
+    from hexpipe.stages.export import run, run_open_loop
 
     options.check("export", {"--n-obs": n_obs, "--seed": seed})
     if out is not None:
         from hexpipe.atomic import check_output
 
         check_output(out, True, "--out")
+    if open_loop:
+        run_open_loop(model, config, fmt=fmt, out=out, fp16=fp16, rollout_obs=rollout_obs,
+                      n_obs=n_obs, seed=seed)
+        return
+    if model is None:
+        raise HexpipeError("give a MODEL to export (a model directory or an SB3 .zip), or "
+                           "--open-loop --config FILE for the open-loop CPG")
+    if config is not None:
+        raise HexpipeError("--config applies to --open-loop; a model exports with its own "
+                           "config.yaml")
     run(model, fmt=fmt, out=out, fp16=fp16, rollout_obs=rollout_obs, terrain=terrain,
         n_obs=n_obs, seed=seed)
 # ---- end section: export ---------------------------------------------------------------------

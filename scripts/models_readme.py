@@ -256,7 +256,8 @@ def render(runs: Path) -> str:
            "`tuned_cpg_standing60_metrics.json` (the baseline \"tuned "
            "CPG + hold, nothing learned\": the open-loop CPG at the gait rate that walks v_tar, "
            "searched on other seeds and kept in `tuned_cpg.yaml`, behind the model's own heading "
-           "hold: `bash scripts/ship_tuned_cpg.sh <terrain>`), "
+           "hold: `bash scripts/ship_tuned_cpg.sh <terrain>`; `tuned_cpg.onnx` is the same "
+           "controller as a policy file for `hexpipe run` / `hexpipe deploy --policy`), "
            "`learning_curve.png`, `evaluations.csv`, and `policy.onnx` (`hexpipe export`, parity "
            "checked) for the robot.", "",
            "Ship a run: `bash scripts/ship_model.sh runs/<run> <terrain>`; regenerate the clips "

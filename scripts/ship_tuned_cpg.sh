@@ -7,6 +7,8 @@
 #   tuned_cpg_metrics.json           walking start, 900000-900009
 #   tuned_cpg_standing_metrics.json  standing start (time to v_tar from standstill)
 #   tuned_cpg_standing60_metrics.json the standing start on 60 terrain seeds, 900000-900059
+#   tuned_cpg.onnx                   the same controller as a policy file for the robot
+#                                    (`hexpipe export --open-loop`; `hexpipe deploy --policy`)
 # Called by scripts/ship_model.sh; alone: [BIN=.venv/bin] bash scripts/ship_tuned_cpg.sh rocky
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,4 +24,5 @@ $BIN/hexpipe eval --open-loop --hold --config "$OUT/tuned_cpg.yaml" --terrain "$
 cp "$tmp/walk/metrics.json" "$OUT/tuned_cpg_metrics.json"
 cp "$tmp/standing60/metrics.json" "$OUT/tuned_cpg_standing60_metrics.json"
 cp "$tmp/standing/metrics.json" "$OUT/tuned_cpg_standing_metrics.json"
+$BIN/hexpipe export --open-loop --config "$OUT/tuned_cpg.yaml" --out "$OUT/tuned_cpg.onnx"
 rm -rf "$tmp"

@@ -196,6 +196,14 @@ def test_tuned_cpg_baseline_beside_each_model(terrain):
     assert st60["config"] == stand["config"] and st60["sensing"] == "robot"
     assert st60["per_episode"][:10] == stand["per_episode"]
     assert [e["terrain_seed"] for e in st60["per_episode"]] == list(range(900000, 900060))
+    # the same controller as a policy file for the robot (hexpipe export --open-loop)
+    from hexpipe.hashing import sha256_file
+    from hexpipe.runtime.policy import OnnxPolicy
+
+    onnx = OnnxPolicy(folder / "tuned_cpg.onnx")
+    assert onnx.metadata["hexpipe.source_sha256"] == sha256_file(folder / "tuned_cpg.yaml")
+    assert onnx.spec.nominal_rate_cpm == rate
+    assert onnx.spec.action_mapping.heading_gain == env["action_mapping"]["heading_gain"]
 
 
 @pytest.mark.slow

@@ -58,6 +58,44 @@ def run(model: str | Path, fmt: str = "onnx", out: str | Path | None = None, fp1
     return report
 
 
+def run_open_loop(model: str | Path | None, config: str | Path | None, fmt: str = "onnx",
+                  out: str | Path | None = None, fp16: bool = False,
+                  rollout_obs: str | Path | None = None, n_obs: int = 1000, seed: int = 0,
+                  console: Any | None = None) -> dict:
+    """`hexpipe export --open-loop --config CFG --out F.onnx`: the open-loop CPG behind CFG's
+    heading hold as a policy file (hexpipe.export.open_loop), its TensorRT bundle with
+    --format tensorrt."""
+    from rich.console import Console
+
+    from hexpipe.export.open_loop import export_open_loop
+
+    console = console or Console(soft_wrap=True)
+    if model is not None:
+        raise HexpipeError("--open-loop exports no MODEL; drop it (the open loop comes from "
+                           "--config)")
+    if config is None or out is None:
+        raise HexpipeError("--open-loop needs --config FILE (e.g. models/low-grass/"
+                           "tuned_cpg.yaml) and --out FILE.onnx")
+    if rollout_obs is not None:
+        raise HexpipeError("--rollout-obs does not apply to --open-loop (its action is 0 for "
+                           "every observation)")
+    if fmt not in FORMATS:
+        raise HexpipeError(f"--format {fmt!r} is unknown; use one of {', '.join(FORMATS)}")
+    if fp16 and fmt != "tensorrt":
+        raise HexpipeError("--fp16 applies to TensorRT engines; add --format tensorrt")
+    if n_obs < 1000:
+        raise HexpipeError(f"--n-obs {n_obs} is too few; parity needs >= 1000 per source")
+    out_path = Path(out)
+    report, inputs, outputs = export_open_loop(config, out_path, n_random=n_obs, seed=seed)
+    if fmt == "tensorrt":
+        report["tensorrt"] = _tensorrt(out_path, inputs, outputs, fp16, report)
+        Path(report["report_json"]).write_text(
+            jsonio.dumps({k: v for k, v in report.items() if k != "report_json"}, indent=2,
+                         sort_keys=True, default=str) + "\n")
+    print_report(report, console)
+    return report
+
+
 def _tensorrt(onnx_path: Path, inputs, outputs, fp16: bool, report: dict) -> dict:
     """Bundle always; engine + verification too where trtexec exists."""
     from hexpipe import __version__
@@ -107,7 +145,8 @@ def print_report(report: dict, console: Any) -> None:
                   f"source sha256 {report['source_sha256'][:16]}...)")
     parity = report.get("parity")
     if parity:
-        table = Table(title="parity: onnxruntime vs torch (SB3 predict, deterministic)")
+        table = Table(title="parity: onnxruntime vs "
+                      + parity.get("reference", "torch (SB3 predict, deterministic)"))
         for col in ("source", "n", "max |diff|", "mean |diff|", "action range"):
             table.add_column(col)
         for kind, src in parity["sources"].items():
