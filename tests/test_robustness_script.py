@@ -40,6 +40,18 @@ def test_render_writes_one_row_per_cell():
     assert "| nominal, robot sensing | 0.100 (0.120) | 0 (1) | 0.050 (-) |" in md
 
 
+def test_render_shows_the_tuned_cpg_after_the_open_loop():
+    row = {"cell": "friction low (0.5)", "sensing": "robot", "params": {"friction": 0.5},
+           "policy": {"mean_forward_speed": 0.1, "falls": 0, "max_lateral_deviation_m": 0.05},
+           "open_loop": {"mean_forward_speed": 0.12, "falls": 1, "max_lateral_deviation_m": 0.2},
+           "tuned_cpg": {"mean_forward_speed": 0.098, "falls": 0,
+                         "max_lateral_deviation_m": 0.04}}
+    md = _module().render({"episodes": 3, "episode_s": 20.0, "terrains": {"rocky": {
+        "rows": [row], "tuned_cpg": {"rate_cpm": 52.5, "sha256": "x"}}}})
+    assert "| friction low (0.5) | 0.100 (0.120; 0.098) | 0 (1; 0) | 0.050 (0.200; 0.040) |" in md
+    assert "Tuned CPG + hold (52.5 cycles/min): speed 0.098-0.098 m/s, 0 falls" in md
+
+
 def test_a_rerun_of_one_terrain_keeps_the_others_rows_under_the_same_protocol():
     mod = _module()
     proto = {"episodes": 2, "episode_s": 10.0, "open_loop": True}
@@ -67,4 +79,10 @@ def test_matrix_runs_on_a_model(tmp_path):
     data = mod.run(models, episodes=1, episode_s=1.0)
     rows = data["terrains"]["rocky"]["rows"]
     assert [r["cell"] for r in rows] == ["nominal, robot sensing", "action latency +3 ticks"]
+    # the copied folder has the tuned CPG: it runs every cell too
+    assert all(r["tuned_cpg"]["mean_forward_speed"] > 0 for r in rows)
+    import yaml
+
+    tuned = yaml.safe_load((models / "rocky" / "tuned_cpg.yaml").read_text())["tuned_cpg"]
+    assert data["terrains"]["rocky"]["tuned_cpg"]["rate_cpm"] == tuned["rate_cpm"]
     assert json.dumps(data)  # JSON-able
