@@ -129,10 +129,16 @@ def export_onnx_with_data(model_path: str | Path, out_path: str | Path, check_pa
     finally:
         if tmp_onnx.exists():
             tmp_onnx.unlink()
-    json_path = out_path.with_name(out_path.name + ".json")
+    return write_report(out_path, report), inputs, outputs
+
+
+def write_report(onnx_path: Path, report: dict) -> dict:
+    """`<onnx_path>.json` (the report people and `hexpipe deploy` read); the report with its
+    path under `report_json`."""
+    json_path = onnx_path.with_name(onnx_path.name + ".json")
     json_path.write_text(jsonio.dumps(report, indent=2, sort_keys=True, default=_jsonable) + "\n")
     report["report_json"] = str(json_path)
-    return report, inputs, outputs
+    return report
 
 
 def _torch_export(module: Any, path: Path) -> None:

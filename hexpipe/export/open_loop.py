@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexpipe import __version__, jsonio
+from hexpipe import __version__
 from hexpipe.control.action_mapping import ACTION_SIZE
 from hexpipe.control.observation import OBS_SIZE
 from hexpipe.control.policy_spec import PolicySpec
@@ -49,7 +49,7 @@ def _zero_graph(path: Path, opset: int) -> None:
 def export_open_loop(config_path: str | Path, out_path: str | Path, *, n_random: int = 1000,
                      seed: int = 0) -> tuple[dict, np.ndarray, np.ndarray]:
     """Write `out_path` (.onnx) and `<out_path>.json`; (report, parity inputs, outputs)."""
-    from hexpipe.export.onnx_export import OPSET, _finish_onnx
+    from hexpipe.export.onnx_export import OPSET, _finish_onnx, write_report
     from hexpipe.runtime.policy import OnnxPolicy
 
     config_path, out_path = Path(config_path), Path(out_path)
@@ -94,7 +94,4 @@ def export_open_loop(config_path: str | Path, out_path: str | Path, *, n_random:
     finally:
         if tmp.exists():
             tmp.unlink()
-    json_path = out_path.with_name(out_path.name + ".json")
-    json_path.write_text(jsonio.dumps(report, indent=2, sort_keys=True, default=str) + "\n")
-    report["report_json"] = str(json_path)
-    return report, batch.obs, outputs
+    return write_report(out_path, report), batch.obs, outputs

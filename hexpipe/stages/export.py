@@ -32,12 +32,7 @@ def run(model: str | Path, fmt: str = "onnx", out: str | Path | None = None, fp1
     from rich.console import Console
 
     console = console or Console(soft_wrap=True)  # long paths stay on one line
-    if fmt not in FORMATS:
-        raise HexpipeError(f"--format {fmt!r} is unknown; use one of {', '.join(FORMATS)}")
-    if fp16 and fmt != "tensorrt":
-        raise HexpipeError("--fp16 applies to TensorRT engines; add --format tensorrt")
-    if n_obs < 1000:
-        raise HexpipeError(f"--n-obs {n_obs} is too few; parity needs >= 1000 per source")
+    _check_options(fmt, fp16, n_obs)
     model = Path(model)
     out_path = Path(out) if out is not None else default_out_path(model)
     if out_path.suffix == ".engine":
@@ -50,12 +45,26 @@ def run(model: str | Path, fmt: str = "onnx", out: str | Path | None = None, fp1
             n_rollout=n_obs, seed=seed, progress=lambda msg: status.update(msg))
         if fmt == "tensorrt":
             status.update("TensorRT")
-            report["tensorrt"] = _tensorrt(out_path, inputs, outputs, fp16, report)
-            Path(report["report_json"]).write_text(
-                jsonio.dumps({k: v for k, v in report.items() if k != "report_json"}, indent=2,
-                           sort_keys=True, default=str) + "\n")
+            _add_tensorrt(report, out_path, inputs, outputs, fp16)
     print_report(report, console)
     return report
+
+
+def _check_options(fmt: str, fp16: bool, n_obs: int) -> None:
+    if fmt not in FORMATS:
+        raise HexpipeError(f"--format {fmt!r} is unknown; use one of {', '.join(FORMATS)}")
+    if fp16 and fmt != "tensorrt":
+        raise HexpipeError("--fp16 applies to TensorRT engines; add --format tensorrt")
+    if n_obs < 1000:
+        raise HexpipeError(f"--n-obs {n_obs} is too few; parity needs >= 1000 per source")
+
+
+def _add_tensorrt(report: dict, onnx_path: Path, inputs, outputs, fp16: bool) -> None:
+    """The TensorRT bundle (and engine where trtexec exists) into `report` and its JSON."""
+    report["tensorrt"] = _tensorrt(onnx_path, inputs, outputs, fp16, report)
+    Path(report["report_json"]).write_text(
+        jsonio.dumps({k: v for k, v in report.items() if k != "report_json"}, indent=2,
+                     sort_keys=True, default=str) + "\n")
 
 
 def run_open_loop(model: str | Path | None, config: str | Path | None, fmt: str = "onnx",
@@ -79,19 +88,11 @@ def run_open_loop(model: str | Path | None, config: str | Path | None, fmt: str 
     if rollout_obs is not None:
         raise HexpipeError("--rollout-obs does not apply to --open-loop (its action is 0 for "
                            "every observation)")
-    if fmt not in FORMATS:
-        raise HexpipeError(f"--format {fmt!r} is unknown; use one of {', '.join(FORMATS)}")
-    if fp16 and fmt != "tensorrt":
-        raise HexpipeError("--fp16 applies to TensorRT engines; add --format tensorrt")
-    if n_obs < 1000:
-        raise HexpipeError(f"--n-obs {n_obs} is too few; parity needs >= 1000 per source")
+    _check_options(fmt, fp16, n_obs)
     out_path = Path(out)
     report, inputs, outputs = export_open_loop(config, out_path, n_random=n_obs, seed=seed)
     if fmt == "tensorrt":
-        report["tensorrt"] = _tensorrt(out_path, inputs, outputs, fp16, report)
-        Path(report["report_json"]).write_text(
-            jsonio.dumps({k: v for k, v in report.items() if k != "report_json"}, indent=2,
-                         sort_keys=True, default=str) + "\n")
+        _add_tensorrt(report, out_path, inputs, outputs, fp16)
     print_report(report, console)
     return report
 
