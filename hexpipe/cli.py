@@ -462,7 +462,7 @@ def export_cmd(
         check_output(out, True, "--out")
     if open_loop:
         run_open_loop(model, config, fmt=fmt, out=out, fp16=fp16, rollout_obs=rollout_obs,
-                      n_obs=n_obs, seed=seed)
+                      terrain=terrain, n_obs=n_obs, seed=seed)
         return
     if model is None:
         raise HexpipeError("give a MODEL to export (a model directory or an SB3 .zip), or "

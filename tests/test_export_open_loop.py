@@ -62,6 +62,8 @@ def test_evaluating_the_file_is_the_open_loop_behind_the_hold(exported, tmp_path
      "exports no MODEL"),
     (["export", "--open-loop", "--config", str(TUNED), "--out", "x.pt"], "must end in .onnx"),
     (["export"], "give a MODEL"),
+    (["export", "--open-loop", "--config", str(TUNED), "--out", "x.onnx", "--terrain", "rocky"],
+     "drop them for --open-loop"),
     (["export", "models/rocky", "--config", str(TUNED)], "--config applies to --open-loop"),
 ])
 def test_bad_input_is_one_line(args, message, tmp_path, monkeypatch):

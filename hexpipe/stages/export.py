@@ -69,8 +69,8 @@ def _add_tensorrt(report: dict, onnx_path: Path, inputs, outputs, fp16: bool) ->
 
 def run_open_loop(model: str | Path | None, config: str | Path | None, fmt: str = "onnx",
                   out: str | Path | None = None, fp16: bool = False,
-                  rollout_obs: str | Path | None = None, n_obs: int = 1000, seed: int = 0,
-                  console: Any | None = None) -> dict:
+                  rollout_obs: str | Path | None = None, terrain: str | None = None,
+                  n_obs: int = 1000, seed: int = 0, console: Any | None = None) -> dict:
     """`hexpipe export --open-loop --config CFG --out F.onnx`: the open-loop CPG behind CFG's
     heading hold as a policy file (hexpipe.export.open_loop), its TensorRT bundle with
     --format tensorrt."""
@@ -85,9 +85,9 @@ def run_open_loop(model: str | Path | None, config: str | Path | None, fmt: str 
     if config is None or out is None:
         raise HexpipeError("--open-loop needs --config FILE (e.g. models/low-grass/"
                            "tuned_cpg.yaml) and --out FILE.onnx")
-    if rollout_obs is not None:
-        raise HexpipeError("--rollout-obs does not apply to --open-loop (its action is 0 for "
-                           "every observation)")
+    if rollout_obs is not None or terrain is not None:
+        raise HexpipeError("--rollout-obs and --terrain choose a policy's parity observations; "
+                           "drop them for --open-loop (its action is 0 for every observation)")
     _check_options(fmt, fp16, n_obs)
     out_path = Path(out)
     report, inputs, outputs = export_open_loop(config, out_path, n_random=n_obs, seed=seed)
