@@ -16,6 +16,9 @@ from collections.abc import Callable
 from hexpipe.errors import HexpipeError
 
 RATE_QUANTUM_CPM = 0.5  # rates are tried on a 0.5 cycles/min grid: about 1 mm/s of speed
+# The search's sanity range [cycles/min]: wider than what a policy can command around the
+# nominal 60 (30-90 at the shipped rate_span 0.5), so only a broken measurement reaches it.
+RATE_BOUNDS_CPM = (20.0, 120.0)
 
 
 def _on_grid(rate_cpm: float, lo: float, hi: float) -> float:
@@ -24,7 +27,7 @@ def _on_grid(rate_cpm: float, lo: float, hi: float) -> float:
 
 def tune_rate(measure: Callable[[float], float], nominal_cpm: float, v_tar_mps: float,
               tol_mps: float = 0.002, max_evals: int = 5,
-              bounds_cpm: tuple[float, float] = (20.0, 120.0)) -> dict:
+              bounds_cpm: tuple[float, float] = RATE_BOUNDS_CPM) -> dict:
     """Search the rate whose measured speed is within `tol_mps` of `v_tar_mps`.
 
     Returns {"rate_cpm", "speed_mps", "tried": [[rate, speed], ...]} with the tried rate closest
