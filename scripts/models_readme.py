@@ -139,6 +139,13 @@ def load_json(path: Path) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
+def standing_cell(m: dict) -> str:
+    """"1.36 (10/10)": the time from standstill and the episodes that got there."""
+    key = "time_to_target_speed_s"
+    return (f"{fmt(m.get(key), '{:.2f}')} ({m.get(key + '_n', m.get('episodes'))}"
+            f"/{m.get('episodes')})")
+
+
 def standing60_cell(st60: dict) -> str:
     """The time from standstill over 60 terrain seeds, and the means of its six sets of 10 (the
     first is standing_metrics.json's): how far one 10-seed mean is from the whole."""
@@ -339,12 +346,9 @@ def render(runs: Path) -> str:
                           if fresh else ""))
         key = "time_to_target_speed_s"
         if pol_st:
-            out.append(f"| time to v_tar +-10 %, from standstill [s] (episodes that got there) | "
-                       f"{fmt(pol_st.get(key), '{:.2f}')} ({pol_st.get(key + '_n', pol_st['episodes'])}"
-                       f"/{pol_st['episodes']}) | {fmt(ol_st.get(key), '{:.2f}')} "
-                       f"({ol_st.get(key + '_n', ol_st.get('episodes'))}/{ol_st.get('episodes')}) |"
-                       + (f" {fmt(tuned_st.get(key), '{:.2f}')} ({tuned_st.get(key + '_n', tuned_st.get('episodes'))}"
-                          f"/{tuned_st.get('episodes')}) |" if tuned_st else ""))
+            out.append("| time to v_tar +-10 %, from standstill [s] (episodes that got there) | "
+                       + " | ".join(standing_cell(m) for m in
+                                    [pol_st, ol_st] + ([tuned_st] if tuned_st else [])) + " |")
             first = "time_to_reach_target_speed_s"
             if first in pol_st:
                 out.append("| time to first reach 90 % of v_tar, from standstill [s] (the paper's "
