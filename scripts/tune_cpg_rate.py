@@ -55,9 +55,9 @@ def tune(model: Path, seed: int = SCREEN_SEED, episodes: int = 10, progress: boo
 
         search = tune_rate(measure, nominal, float(env.get("v_tar_mps", 0.1)))
     out = tuned_config(config, search["rate_cpm"])
+    first = EVAL_TERRAIN_SEED_BASE + seed
     out["tuned_cpg"] = {**search, "nominal_rate_cpm": nominal, "seed": seed,
-                        "episodes": episodes, "terrain_seeds": [EVAL_TERRAIN_SEED_BASE + seed,
-                                          EVAL_TERRAIN_SEED_BASE + seed + episodes - 1],
+                        "episodes": episodes, "terrain_seeds": [first, first + episodes - 1],
                         "start": "walking", "sensing": "robot", "heading_hold": True,
                         "by": "scripts/tune_cpg_rate.py"}
     dump_yaml(out, Path(model) / "tuned_cpg.yaml")
