@@ -17,7 +17,7 @@ from hexpipe.cpg.controller import CPGController
 from hexpipe.cpg.gaits import get_gait
 from hexpipe.cpg.mapping import JointMapper, JointMapping, blend_mappings
 from hexpipe.errors import HexpipeError
-from hexpipe.runtime.policy_set import joint_mappings
+from hexpipe.runtime.policy_set import joint_mappings, nominal_rates
 from hexpipe.runtime.terrain import (
     N_FEATURES,
     PolicySwitcher,
@@ -132,10 +132,66 @@ def test_policy_set_may_differ_in_mapping_but_not_in_the_network(tmp_path):
     maps = joint_mappings(pols)
     assert maps["rocky"] == replace(maps["low-grass"], hip_amp_rad=0.30)
 
+    # another nominal rate is the policy's own too (PolicySwitcher(rates=...))
     def faster(spec):
         spec["cpg"]["rate_cpm"] = 72.0
 
     _with_spec(MODELS / "low-grass" / "policy.onnx", d / "rocky" / "policy.onnx", faster)
+    rates = nominal_rates(load_policy_set(d, LABELS))
+    assert rates == {"low-grass": 60.0, "rocky": 72.0, "tall-grass": 60.0}
+    assert nominal_rates({lab: p for lab, p in load_policy_set(d, LABELS).items()
+                          if lab != "rocky"}) == {}
+
+    # but the oscillator network is one for all
+    def stiffer(spec):
+        spec["cpg"]["params"] = {**spec["cpg"].get("params", {}), "sigma": 20.0}
+
+    _with_spec(MODELS / "low-grass" / "policy.onnx", d / "rocky" / "policy.onnx", stiffer)
     with pytest.raises(HexpipeError, match="must share one CPG") as err:
         load_policy_set(d, LABELS)
     assert "\n" not in str(err.value)
+
+
+def test_switcher_runs_the_active_policys_nominal_rate_and_cross_fades_it(tmp_path):
+    """A policy trained at another N0 (e.g. the tuned CPG, models/<terrain>/tuned_cpg.onnx)
+    keeps meaning what its a0 meant in training: the CPG's N0 is the active policy's."""
+    from hexpipe.control.action_mapping import ActionMapping
+
+    w = np.zeros((N_FEATURES, 3), np.float32)
+    w[46, 0] = 50.0  # phase_sin > 0 -> low-grass
+    w[47, 1] = 50.0  # phase_cos > 0 -> rocky
+    clf = TerrainClassifier(tiny_classifier(tmp_path / "c.onnx", window=4, weights=w))
+    pols = {lab: (lambda o: np.array([0.5, 0.0])) for lab in LABELS}
+    rates = {"low-grass": 51.0, "rocky": 60.0, "tall-grass": 60.0}
+    cpg = CPGController(get_gait("tripod"))
+    cpg.reset()
+    assert cpg.nominal_rate_cpm == 60.0
+    sw = PolicySwitcher(pols, clf, lambda: 0.0, hysteresis=3, blend_ticks=3, rates=rates)
+    sw.bind(cpg, _Pipeline())
+    assert cpg.nominal_rate_cpm == 51.0  # the initial policy's
+    phase = {"v": np.pi / 2}
+    sw.phase = lambda: phase["v"]
+    obs = np.zeros(46, np.float32)
+    obs[0] = 1.0
+    mapping = ActionMapping()
+    commanded = []
+    for _ in range(6):
+        commanded.append(mapping.apply(sw(obs), cpg.nominal_rate_cpm).rate_cpm)
+        cpg.step(0.02)
+    assert commanded[-1] == pytest.approx(51.0 * (1 + mapping.rate_span * 0.5))
+    phase["v"] = 0.0  # the rows now say rocky
+    for _ in range(40):
+        sw(obs)
+        if sw.switches:
+            break
+    seen = [cpg.nominal_rate_cpm]
+    for _ in range(3):
+        sw(obs)
+        seen.append(cpg.nominal_rate_cpm)
+    assert seen == pytest.approx([53.25, 55.5, 57.75, 60.0])  # weights 1/4 .. 4/4
+    sw.reset()  # a new episode starts on the initial policy's rate
+    assert cpg.nominal_rate_cpm == 51.0
+    cpg.reset()  # and the CPG alone on its gait's
+    assert cpg.nominal_rate_cpm == 60.0
+    with pytest.raises(HexpipeError, match="no nominal rate for terrain tall-grass"):
+        PolicySwitcher(pols, clf, lambda: 0.0, rates={"low-grass": 51.0, "rocky": 60.0})

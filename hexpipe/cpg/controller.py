@@ -42,6 +42,9 @@ class CPGController:
         self._substeps_for: dict[float, int] = {}
         self._rate_cpm = gait.rate_cpm
         self._hip_scale = np.ones(6)
+        # N0, the rate a policy's a0 scales (ActionMapping.apply): the gait's own; a switched set
+        # of policies trained at different rates sets the active one's (`set_nominal_rate`)
+        self.nominal_rate_cpm = float(gait.rate_cpm)
 
     @classmethod
     def from_config(cls, config: dict) -> CPGController:
@@ -70,6 +73,7 @@ class CPGController:
         """
         self._rate_cpm = self.network.gait.rate_cpm
         self._hip_scale = np.ones(6)
+        self.nominal_rate_cpm = float(self.network.gait.rate_cpm)
         if self.active_mapping is not self.mapping:
             self.set_mapping(self.mapping)
         if random_state:
@@ -133,6 +137,13 @@ class CPGController:
         if mapping != self.active_mapping:
             self._mapper = JointMapper(mapping, self.params.amplitude_R)
         self.active_mapping = mapping
+
+    def set_nominal_rate(self, rate_cpm: float) -> None:
+        """The rate the next commands scale (N0 in N = N0 (1 + rate_span a0)): a switched set
+        (`runtime.terrain.PolicySwitcher`) sets the active policy's own, so each policy's a0
+        means what it meant in training. The oscillators are untouched; `reset` returns to the
+        gait's rate."""
+        self.nominal_rate_cpm = float(rate_cpm)
 
     def set_target_gait(self, gait: Gait, immediate: bool = False) -> None:
         """Start a smooth transition to ``gait`` (eqs. 6-7), or switch at once."""

@@ -252,8 +252,11 @@ class ControlLoop:
                 self.timing.policy_s.append(self.clock() - t_pol)
                 radius = (self.cpg.hip_radius_frac() if self.action_filter.needs_radius
                           else 1.0)
+                # the CPG's N0 (a switched set sets the active policy's); an excitation
+                # driver has none
                 command = self.mapping.apply(self.action_filter(action, radius),
-                                             self.nominal_rate_cpm)
+                                             getattr(self.cpg, "nominal_rate_cpm",
+                                                     self.nominal_rate_cpm))
                 # The CPG integrates one loop period at its own cpg_dt (as the sim env does).
                 targets = self.cpg.step(self.period_s, command)
                 safe = self.safety.filter(targets, now, self.period_s)

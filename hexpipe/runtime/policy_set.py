@@ -77,3 +77,11 @@ def joint_mappings(policies: dict) -> dict:
     differ, to the last bit)."""
     maps = {lab: p.spec.make_cpg().mapping for lab, p in policies.items()}
     return maps if len(set(maps.values())) > 1 else {}
+
+
+def nominal_rates(policies: dict) -> dict:
+    """{label: the nominal gait rate [cycles/min] the policy trained at}, or {} when they all
+    share one (the CPG's own N0 then never changes: the switched run is what it was before
+    rates could differ, to the last bit)."""
+    rates = {lab: p.spec.nominal_rate_cpm for lab, p in policies.items()}
+    return rates if len(set(rates.values())) > 1 else {}

@@ -252,13 +252,17 @@ class PolicySwitcher:
             the policies trained with different ones (`runtime.policy_set.joint_mappings`); the
             bound CPG runs the active policy's, cross-faded over the handover as the action is.
             None / {}: one mapping for all (the CPG's own is never touched).
+        rates: each label's nominal gait rate N0 [cycles/min], when the policies trained at
+            different ones (`runtime.policy_set.nominal_rates`, e.g. a tuned CPG beside
+            policies): the bound CPG's N0 (`CPGController.set_nominal_rate`) is the active
+            policy's, cross-faded linearly with the action. None / {}: the CPG's own.
     """
 
     def __init__(self, policies: Mapping[str, Callable[[np.ndarray], np.ndarray]], classifier,
                  phase: Callable[[], float], *, hysteresis: int = 5, blend_ticks: int = 10,
                  initial: str | None = None,
                  accel: Callable[[], np.ndarray] | None = None,
-                 mappings: Mapping | None = None) -> None:
+                 mappings: Mapping | None = None, rates: Mapping | None = None) -> None:
         labels = tuple(classifier.labels)
         missing = [lab for lab in labels if lab not in policies]
         if missing:
@@ -271,10 +275,12 @@ class PolicySwitcher:
         self.phase, self.accel, self.blend_ticks = phase, accel, int(blend_ticks)
         self.logic = SwitchLogic(labels, hysteresis, initial)
         self.mappings = dict(mappings or {})
-        absent = [lab for lab in labels if self.mappings and lab not in self.mappings]
-        if absent:
-            raise HexpipeError(f"no CPG joint mapping for terrain {', '.join(absent)}; give "
-                               "one per classifier label or none")
+        self.rates = {lab: float(r) for lab, r in (rates or {}).items()}
+        for what, given in (("CPG joint mapping", self.mappings), ("nominal rate", self.rates)):
+            absent = [lab for lab in labels if given and lab not in given]
+            if absent:
+                raise HexpipeError(f"no {what} for terrain {', '.join(absent)}; give one per "
+                                   "classifier label or none")
         self._cpg = None
         self.ring = FeatureRing(classifier.window, classifier.n_features)
         self._row = np.zeros(classifier.n_features, dtype=np.float32)
@@ -293,14 +299,22 @@ class PolicySwitcher:
         self._set_mapping(1.0)
 
     def _set_mapping(self, weight: float) -> None:
-        """The bound CPG runs the active policy's mapping (`weight` of the way from the
-        previous policy's during a handover)."""
-        if not self.mappings or self._cpg is None:
+        """The bound CPG runs the active policy's mapping and nominal rate (`weight` of the way
+        from the previous policy's during a handover)."""
+        if self._cpg is None:
+            return
+        fading = weight < 1.0 and self.logic.previous is not None
+        if self.rates:
+            rate = self.rates[self.logic.active]
+            if fading:
+                rate = weight * rate + (1.0 - weight) * self.rates[self.logic.previous]
+            self._cpg.set_nominal_rate(rate)
+        if not self.mappings:
             return
         from hexpipe.cpg.mapping import blend_mappings
 
         new = self.mappings[self.logic.active]
-        if weight < 1.0 and self.logic.previous is not None:
+        if fading:
             new = blend_mappings(self.mappings[self.logic.previous], new, weight)
         self._cpg.set_mapping(new)
 
@@ -339,7 +353,7 @@ class PolicySwitcher:
             old = np.asarray(self.policies[self.logic.previous](obs), np.float32).reshape(-1)
             action = (weight * action + (1.0 - weight) * old).astype(np.float32)
             self.blend_left -= 1
-        if self.mappings:  # a no-op but on switches and handovers (set_mapping compares)
+        if self.mappings or self.rates:  # a no-op but on switches and handovers
             self._set_mapping(weight)
         self.prev_action = action
         self.decision = {
@@ -377,9 +391,10 @@ def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
                            f"{', '.join(labels)}; expected {policies_dir}/<terrain>/policy.onnx)")
     policies = {lab: loader(p) for lab, p in paths.items()}
     first_label = next(iter(policies))
-    ref = spec_contract(policies[first_label].spec)
+    # each policy runs at its own nominal rate (PolicySwitcher(rates=...))
+    ref = spec_contract(policies[first_label].spec, free_rate=True)
     for lab, pol in policies.items():
-        got = spec_contract(pol.spec)
+        got = spec_contract(pol.spec, free_rate=True)
         for key in ref:
             if got[key] != ref[key]:
                 raise HexpipeError(f"policy {paths[lab]} has {key} {got[key]} but "
@@ -388,15 +403,18 @@ def load_policy_set(policies_dir: str | Path, labels, loader=None) -> dict:
     return policies
 
 
-def spec_contract(policy_spec, also_free: tuple[str, ...] = ()) -> dict:
+def spec_contract(policy_spec, also_free: tuple[str, ...] = (), free_rate: bool = False) -> dict:
     """What one CPG and loop need the policies to agree on: the controller, the periods, the
     oscillator network (gait, rate, Hopf parameters, CPG step) and the action mapping but its
     start gate (and the `also_free` action-mapping keys a caller lets differ, e.g. the
     handover's heading_gain). Their joint mappings (gait shape: hip stroke, knee lift) may
-    differ: the switcher runs the active policy's (`PolicySwitcher(mappings=...)`)."""
+    differ: the switcher runs the active policy's (`PolicySwitcher(mappings=...)`); so may the
+    gait's rate with `free_rate` (`PolicySwitcher(rates=...)`)."""
     spec = policy_spec.to_dict()
     cpg = policy_spec.make_cpg().to_config()
     cpg.pop("mapping")
+    if free_rate:
+        cpg["gait"] = {k: v for k, v in cpg["gait"].items() if k not in ("rate_cpm", "period_s")}
     # The start gate acts only while a standing start's gait grows (~0.7 s), before the
     # classifier's first window is full: the run's loop takes the first policy's (one trained
     # with the filter in its loop, e.g. the shipped rocky one, has none).

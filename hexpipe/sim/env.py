@@ -300,7 +300,7 @@ class HexapodCPGEnv(HexapodEnv):
 
     def _joint_targets(self, action: np.ndarray) -> np.ndarray:
         radius = self.cpg.hip_radius_frac() if self.action_filter.needs_radius else 1.0
-        command = self.mapping.apply(self.action_filter(action, radius), self.cfg.cpg.rate_cpm)
+        command = self.mapping.apply(self.action_filter(action, radius), self.cpg.nominal_rate_cpm)
         return self.cpg.step(self.dt, command)
 
     def _stance_mask(self) -> np.ndarray | None:

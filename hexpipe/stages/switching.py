@@ -47,7 +47,7 @@ def open_switching(policies_dir: str | Path, classifier_path: str | Path,
                    hysteresis: int | None = None, blend_ticks: int = 10, phase=None,
                    initial: str | None = None, oracle: bool = False):
     """`oracle`: the classifier's labels, but ground truth decides (`OracleClassifier`)."""
-    from hexpipe.runtime.policy_set import joint_mappings, shared_observation
+    from hexpipe.runtime.policy_set import joint_mappings, nominal_rates, shared_observation
     from hexpipe.runtime.terrain import PolicySwitcher, TerrainClassifier, load_policy_set
 
     clf = TerrainClassifier(classifier_path)
@@ -65,7 +65,7 @@ def open_switching(policies_dir: str | Path, classifier_path: str | Path,
     hyst = int(hysteresis if hysteresis is not None else clf.metadata.get("hysteresis", 5))
     switcher = PolicySwitcher(policies, clf, phase or (lambda: 0.0), hysteresis=hyst,
                               blend_ticks=blend_ticks, initial=initial,
-                              mappings=joint_mappings(policies))
+                              mappings=joint_mappings(policies), rates=nominal_rates(policies))
     meta = {"hexpipe.classifier": clf.metadata,
             "hexpipe.policies": {lab: {"path": str(p.path), "metadata": p.metadata}
                                  for lab, p in policies.items()},
