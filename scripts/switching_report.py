@@ -352,12 +352,13 @@ HOW = """## How it works
   (10 = 0.2 s). The CPG is never reset: only the action source changes, and with it the gait
   shape where the policies trained with different joint mappings (a per-terrain hip stroke or
   knee lift; the shipped three share one): the CPG runs the active policy's mapping,
-  cross-faded over the same ticks. Every decision is on `/hexpipe/terrain` (label, probabilities, active
-  policy, switched, blend weight).
+  cross-faded over the same ticks, and its nominal gait rate (the N0 that a0 scales) where they
+  trained at different ones (e.g. a model's `tuned_cpg.onnx` beside policies). Every decision
+  is on `/hexpipe/terrain` (label, probabilities, active policy, switched, blend weight).
 - **Policy set**: `--policies DIR` needs `DIR/<label>/policy.onnx` (or `DIR/<label>.onnx`, the
   bundle layout) for every label the classifier can output, all with one oscillator network
-  (gait, rate, Hopf parameters), loop rate and action mapping; anything else is refused in one
-  line. `hexpipe deploy --policies DIR
+  (gait, Hopf parameters; the rate may differ), loop rate and action mapping; anything else is
+  refused in one line. `hexpipe deploy --policies DIR
   --classifier FILE` ships `policies/<label>.onnx` + `classifier.onnx` in one bundle (manifest,
   `runtime.yaml` `switching:` section, runner command with `--policies/--classifier`).
 """
