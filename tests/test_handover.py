@@ -14,31 +14,35 @@ LEAD, AGENT = ROOT / "models" / "low-grass", ROOT / "models" / "rocky"
 LEAD_S = 1.0
 
 
-def _train_cfg(**handover):
+# the tuned CPG as a policy file (hexpipe export --open-loop): a lead at another nominal rate
+TUNED_LEAD = LEAD / "tuned_cpg.onnx"
+
+
+def _train_cfg(lead=LEAD, **handover):
     from hexpipe.learn.trainer import resolve_train_config
 
     env = load_yaml(AGENT / "config.yaml")["env"]  # the shipped rocky policy's training env, flat ground
     env = {**env, "episode_s": 1.6,  # with its shipped hold, in the loop
            "action_mapping": {**env["action_mapping"], "heading_gain": 0.5}}
     return resolve_train_config({"terrain": "flat"}, {"env": env, "handover": {
-        "policies": [str(LEAD)], "prob": 1.0, "min_s": LEAD_S, "max_s": LEAD_S, **handover}})
+        "policies": [str(lead)], "prob": 1.0, "min_s": LEAD_S, "max_s": LEAD_S, **handover}})
 
 
-def _switched_qpos(env, seed: int, lead_steps: int) -> np.ndarray:
+def _switched_qpos(env, seed: int, lead_steps: int, lead=LEAD / "policy.onnx") -> np.ndarray:
     """The same env driven by the switcher (low-grass, then rocky from tick `lead_steps`:
     an oracle classifier told the terrain changed there)."""
     from hexpipe.control.action_mapping import HeadingHold
     from hexpipe.runtime.policy import OnnxPolicy
-    from hexpipe.runtime.policy_set import joint_mappings
+    from hexpipe.runtime.policy_set import joint_mappings, nominal_rates
     from hexpipe.runtime.terrain import N_FEATURES, PolicySwitcher
     from hexpipe.stages.switching import OracleClassifier
 
-    pols = {lab: OnnxPolicy(d / "policy.onnx") for lab, d in
-            (("low-grass", LEAD), ("rocky", AGENT))}
+    pols = {lab: OnnxPolicy(path) for lab, path in
+            (("low-grass", lead), ("rocky", AGENT / "policy.onnx"))}
     pols = {lab: HeadingHold.wrap(p, p.spec.action_mapping) for lab, p in pols.items()}
     clf = OracleClassifier(list(pols), 50.0, N_FEATURES)
     sw = PolicySwitcher(pols, clf, lambda: 0.0, hysteresis=1, blend_ticks=10,
-                        mappings=joint_mappings(pols))
+                        mappings=joint_mappings(pols), rates=nominal_rates(pols))
     sw.bind(env.unwrapped.cpg, env.unwrapped.pipeline)
     obs, _ = env.reset(seed=seed, options={"terrain_seed": 0})
     sw.reset()
@@ -51,10 +55,12 @@ def _switched_qpos(env, seed: int, lead_steps: int) -> np.ndarray:
     return env.unwrapped.data.qpos.copy()
 
 
-def test_a_handover_start_is_the_switchers_handover_to_the_last_bit():
+@pytest.mark.parametrize("lead", [LEAD, TUNED_LEAD], ids=["policy", "tuned-cpg-51"])
+def test_a_handover_start_is_the_switchers_handover_to_the_last_bit(lead):
     """The training env (handover prob 1, the heading hold in the loop) driven by the shipped
-    rocky policy after the low-grass policy led: the same qpos as the switcher handing the same
-    env from one to the other at that tick (action cross-fade, heading holds, CPG mappings)."""
+    rocky policy after the low-grass policy (or the tuned CPG at its own nominal rate) led: the
+    same qpos as the switcher handing the same env from one to the other at that tick (action
+    cross-fade, heading holds, CPG mappings, nominal rates)."""
     from dataclasses import replace
 
     from hexpipe.learn.config import HandoverConfig
@@ -62,7 +68,7 @@ def test_a_handover_start_is_the_switchers_handover_to_the_last_bit():
     from hexpipe.learn.trainer import make_env
     from hexpipe.runtime.policy import OnnxPolicy
 
-    cfg = _train_cfg()
+    cfg = _train_cfg(lead)
     env = make_env(cfg)
     ho = env
     while not isinstance(ho, HandoverStart):
@@ -70,20 +76,25 @@ def test_a_handover_start_is_the_switchers_handover_to_the_last_bit():
     agent = OnnxPolicy(AGENT / "policy.onnx")
     obs, _ = env.reset(seed=5, options={"terrain_seed": 0})
     u = env.unwrapped
-    assert ho.lead_steps == round(LEAD_S / u.dt) and ho.lead_name == "low-grass"
+    assert ho.lead_steps == round(LEAD_S / u.dt)
+    assert ho.lead_name == ("low-grass" if lead.is_dir() else "tuned_cpg")  # folder or file name
     assert u.data.time == pytest.approx(LEAD_S, abs=u.dt)
     assert u.cpg.active_mapping != u.cpg.mapping  # the lead's gait shape until the fade
+    lead_file = lead / "policy.onnx" if lead.is_dir() else lead
+    lead_rate = OnnxPolicy(lead_file).spec.nominal_rate_cpm
+    assert u.cpg.nominal_rate_cpm == lead_rate  # and its nominal rate
     done, steps = False, 0
     while not done:
         obs, _, term, trunc, _ = env.step(agent(obs))
         done, steps = term or trunc, steps + 1
     assert u.cpg.active_mapping == u.cpg.mapping
+    assert u.cpg.nominal_rate_cpm == agent.spec.nominal_rate_cpm
     got = u.data.qpos.copy()
     assert steps == round(1.6 / u.dt) - ho.lead_steps  # the agent's part of the episode
     plain = make_env(cfg, evaluation=True)  # the trainer's evaluation: no handover, same env
     assert not any(isinstance(w, HandoverStart) for w in _chain(plain))
     same_env = make_env(replace(cfg, handover=HandoverConfig()), heading_hold=False)
-    np.testing.assert_array_equal(got, _switched_qpos(same_env, 5, ho.lead_steps))
+    np.testing.assert_array_equal(got, _switched_qpos(same_env, 5, ho.lead_steps, lead_file))
 
 
 def _chain(env):

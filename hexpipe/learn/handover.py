@@ -85,8 +85,9 @@ class _Lead:
         from hexpipe.runtime.policy import OnnxPolicy
 
         policy = OnnxPolicy(path)
-        # the heading gain may differ: each policy runs its own hold (set after training too)
-        want, got = (spec_contract(spec, also_free=("heading_gain",))
+        # the heading gain may differ: each policy runs its own hold (set after training too);
+        # so may the nominal gait rate: the CPG runs the lead's while it leads, as the switcher
+        want, got = (spec_contract(spec, also_free=("heading_gain",), free_rate=True)
                      for spec in (own_spec, policy.spec))
         for key in want:
             if got[key] != want[key]:
@@ -103,6 +104,7 @@ class _Lead:
         self.name = path.parent.name if path.name == "policy.onnx" else path.stem
         self.act = HeadingHold.wrap(policy, policy.spec.action_mapping)
         self.mapping = policy.spec.make_cpg().mapping
+        self.rate_cpm = policy.spec.nominal_rate_cpm
 
 
 class HandoverStart(gym.Wrapper):
@@ -115,6 +117,7 @@ class HandoverStart(gym.Wrapper):
         self.cfg = cfg
         self.leads = [_Lead(Path(p), own_spec) for p in cfg.policies]
         self.own_mapping = self.env.unwrapped.cpg.mapping
+        self.own_rate_cpm = self.env.unwrapped.cpg.nominal_rate_cpm  # (reset reads it again)
         self._rng = np.random.default_rng(RNG_STREAM)
         self._lead: _Lead | None = None
         self._blend_left = 0
@@ -131,10 +134,12 @@ class HandoverStart(gym.Wrapper):
             return obs, info
         dt_s = self.env.unwrapped.dt
         cpg = self.env.unwrapped.cpg
+        self.own_rate_cpm = cpg.nominal_rate_cpm  # the env's own after its reset
         for _ in range(LEAD_TRIES):
             lead = self.leads[int(self._rng.integers(len(self.leads)))]
             steps = int(round(self._rng.uniform(self.cfg.min_s, self.cfg.max_s) / dt_s))
             cpg.set_mapping(lead.mapping)
+            cpg.set_nominal_rate(lead.rate_cpm)
             for _ in range(steps):
                 obs, _, term, trunc, info = self.env.step(lead.act(obs))
                 if term or trunc:
@@ -152,11 +157,15 @@ class HandoverStart(gym.Wrapper):
             old = np.asarray(self._lead.act(self._obs), np.float32).reshape(-1)
             action = (weight * np.asarray(action, np.float32).reshape(-1)
                       + (1.0 - weight) * old).astype(np.float32)
-            self.env.unwrapped.cpg.set_mapping(
-                blend_mappings(self._lead.mapping, self.own_mapping, weight))
+            cpg = self.env.unwrapped.cpg
+            cpg.set_mapping(blend_mappings(self._lead.mapping, self.own_mapping, weight))
+            if self._lead.rate_cpm != self.own_rate_cpm:  # PolicySwitcher's rate cross-fade
+                cpg.set_nominal_rate(weight * self.own_rate_cpm
+                                     + (1.0 - weight) * self._lead.rate_cpm)
             self._blend_left -= 1
         elif self._lead is not None:
             self.env.unwrapped.cpg.set_mapping(self.own_mapping)
+            self.env.unwrapped.cpg.set_nominal_rate(self.own_rate_cpm)
             self._lead = None
         obs, reward, term, trunc, info = self.env.step(action)
         self._obs = obs
