@@ -79,6 +79,15 @@ def blend_mappings(old: JointMapping, new: JointMapping, weight: float) -> Joint
         + w * (new.ankle_compensation - old.ankle_compensation))
 
 
+def blend_rates(old_cpm: float, new_cpm: float, weight: float) -> float:
+    """The nominal gait rate `weight` of the way from `old_cpm` to `new_cpm`: a switch between
+    policies trained at different rates moves N0 over the handover, as `blend_mappings` moves
+    the gait shape (`runtime.terrain.PolicySwitcher`, `learn.handover`)."""
+    if weight >= 1.0 or old_cpm == new_cpm:
+        return new_cpm
+    return weight * new_cpm + (1.0 - weight) * old_cpm
+
+
 def joint_targets_uv(u: np.ndarray, v: np.ndarray, mapping: JointMapping, amplitude_R: float,
                      hip_scale: np.ndarray | None = None) -> np.ndarray:
     """Joint references (18,) [rad] from paper-frame oscillator outputs u, v (each (18,))."""

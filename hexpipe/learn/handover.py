@@ -23,7 +23,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from hexpipe.cpg.mapping import blend_mappings
+from hexpipe.cpg.mapping import blend_mappings, blend_rates
 from hexpipe.errors import HexpipeError
 from hexpipe.learn.config import HandoverConfig
 from hexpipe.runtime.terrain import fade_weight, spec_contract
@@ -117,7 +117,7 @@ class HandoverStart(gym.Wrapper):
         self.cfg = cfg
         self.leads = [_Lead(Path(p), own_spec) for p in cfg.policies]
         self.own_mapping = self.env.unwrapped.cpg.mapping
-        self.own_rate_cpm = self.env.unwrapped.cpg.nominal_rate_cpm  # (reset reads it again)
+        self.own_rate_cpm = self.env.unwrapped.cpg.nominal_rate_cpm  # the gait's, every reset
         self._rng = np.random.default_rng(RNG_STREAM)
         self._lead: _Lead | None = None
         self._blend_left = 0
@@ -134,7 +134,6 @@ class HandoverStart(gym.Wrapper):
             return obs, info
         dt_s = self.env.unwrapped.dt
         cpg = self.env.unwrapped.cpg
-        self.own_rate_cpm = cpg.nominal_rate_cpm  # the env's own after its reset
         for _ in range(LEAD_TRIES):
             lead = self.leads[int(self._rng.integers(len(self.leads)))]
             steps = int(round(self._rng.uniform(self.cfg.min_s, self.cfg.max_s) / dt_s))
@@ -159,9 +158,7 @@ class HandoverStart(gym.Wrapper):
                       + (1.0 - weight) * old).astype(np.float32)
             cpg = self.env.unwrapped.cpg
             cpg.set_mapping(blend_mappings(self._lead.mapping, self.own_mapping, weight))
-            if self._lead.rate_cpm != self.own_rate_cpm:  # PolicySwitcher's rate cross-fade
-                cpg.set_nominal_rate(weight * self.own_rate_cpm
-                                     + (1.0 - weight) * self._lead.rate_cpm)
+            cpg.set_nominal_rate(blend_rates(self._lead.rate_cpm, self.own_rate_cpm, weight))
             self._blend_left -= 1
         elif self._lead is not None:
             self.env.unwrapped.cpg.set_mapping(self.own_mapping)

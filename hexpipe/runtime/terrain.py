@@ -303,20 +303,20 @@ class PolicySwitcher:
         from the previous policy's during a handover)."""
         if self._cpg is None:
             return
-        fading = weight < 1.0 and self.logic.previous is not None
-        if self.rates:
-            rate = self.rates[self.logic.active]
-            if fading:
-                rate = weight * rate + (1.0 - weight) * self.rates[self.logic.previous]
-            self._cpg.set_nominal_rate(rate)
-        if not self.mappings:
-            return
-        from hexpipe.cpg.mapping import blend_mappings
+        from hexpipe.cpg.mapping import blend_mappings, blend_rates
 
-        new = self.mappings[self.logic.active]
-        if fading:
-            new = blend_mappings(self.mappings[self.logic.previous], new, weight)
-        self._cpg.set_mapping(new)
+        fading = weight < 1.0 and self.logic.previous is not None
+        active, previous = self.logic.active, self.logic.previous
+        if self.rates:
+            rate = self.rates[active]
+            if fading:
+                rate = blend_rates(self.rates[previous], rate, weight)
+            self._cpg.set_nominal_rate(rate)
+        if self.mappings:
+            new = self.mappings[active]
+            if fading:
+                new = blend_mappings(self.mappings[previous], new, weight)
+            self._cpg.set_mapping(new)
 
     def reset(self) -> None:
         self.ring.reset()
