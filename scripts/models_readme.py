@@ -38,7 +38,12 @@ def shipping_lines(cfg: dict) -> list[str]:
         lines.append(f"- shipped with action filter alpha {ship['filter_alpha']} (trained with "
                      f"{ship['trained_filter_alpha']}; `scripts/set_action_filter.py`, "
                      "docs/method.md \"Action filter\")")
-    if ship.get("heading_gain"):
+    in_loop = ((cfg.get("env") or {}).get("action_mapping") or {}).get("heading_gain")
+    if ship.get("heading_gain") and in_loop:  # the trainer ran it (learn.wrappers)
+        lines.append(f"- shipped with a heading hold on a1, gain {ship['heading_gain']} / rad "
+                     "(in the training loop, `learn.wrappers.HeadingHoldInLoop`; docs/method.md "
+                     "\"Heading hold\")")
+    elif ship.get("heading_gain"):
         lines.append(f"- shipped with a heading hold on a1, gain {ship['heading_gain']} / rad "
                      "(set after training; `scripts/set_heading_gain.py`, docs/method.md "
                      "\"Heading hold\")")
@@ -184,6 +189,29 @@ def tuned_lines(model: Path, tuned_cfg: dict | None) -> list[str]:
             "robot`"]
 
 
+def own_rate_lines(model: Path, pol: dict) -> list[str]:
+    """For a model trained on another gait rate than the nominal one: its own CPG open loop
+    (open_loop_own_rate_metrics.json) beside the policy; not issue 11's baseline."""
+    own = load_json(model / "open_loop_own_rate_metrics.json")
+    ol_cfg = model / "open_loop.yaml"
+    if not own or not ol_cfg.is_file():
+        return []
+    rates = yaml.safe_load(ol_cfg.read_text())["open_loop"]
+    walk = acceptance.check_walking(model.name, pol, own)
+    keep = ("stability no worse than open-loop", "lateral below open-loop", "reward above open-loop")
+    stab = " / ".join(f"{own[k]:.3f}" if k == "vertical_accel_std" else f"{own[k]:.2f}"
+                      for k in acceptance.STABILITY)
+    return [f"- the policy's CPG runs at {rates['model_rate_cpm']:g} cycles/min (`cpg.rate_cpm`, "
+            f"trained there); the open-loop column is the gait at its nominal "
+            f"{rates['nominal_rate_cpm']:g} (`open_loop.yaml`). Its own CPG open loop "
+            f"(`hexpipe eval --open-loop --config models/{model.name}/config.yaml --terrain "
+            f"{model.name} --episodes 10 --sensing robot`, open_loop_own_rate_metrics.json): "
+            f"reward {own['mean_episode_reward']:.1f}, {own['mean_forward_speed']:.3f} m/s, "
+            f"lateral (2 m) {own['max_lateral_deviation_m']:.3f} m, vertical / roll / pitch "
+            f"{stab}; against it (not issue 11's baseline) the policy's "
+            + "; ".join(f"{name}: **{'yes' if walk[name] else 'no'}**" for name in keep)]
+
+
 def fmt(value, pattern):
     if value is None:
         return "-"
@@ -256,7 +284,11 @@ def render(runs: Path) -> str:
            "`standing60_metrics.json` (the standing start on 60 terrain seeds, 900000-900059: a "
            "10-seed mean of the time from standstill moves by about +-0.1 s with the seeds), "
            "`open_loop_metrics.json` / `open_loop_standing_metrics.json` (the open-loop CPG on "
-           "the same seeds, sensing and reward weights: `--config <model>/config.yaml`), "
+           "the same seeds, sensing and reward weights, the gait at its nominal rate, the "
+           "tripod's 60 cycles/min: the paper's baseline and issue 11's; `--config "
+           "<model>/config.yaml`, or `--config <model>/open_loop.yaml` for a model trained on "
+           "another `cpg.rate_cpm`, whose own CPG's open loop is "
+           "`open_loop_own_rate_metrics.json`: `scripts/open_loop_config.py`), "
            "`fresh_metrics.json` / `open_loop_fresh_metrics.json` (the walking start on 10 more "
            "terrain seeds, `--seed 10`, none of which chose the checkpoint), "
            "`tuned_cpg_metrics.json` / `tuned_cpg_standing_metrics.json` / "
@@ -335,7 +367,8 @@ def render(runs: Path) -> str:
                 *shipping_lines(cfg), *selection_lines(cfg, pol),
                 f"- wall time on 2 cores: {summary.get('wall_s', float('nan')) / 60:.0f} min"
                 f" (run `{run}`; the 2 cores were shared with other training runs)" if summary else
-                wall_from_evaluations(model), *tuned_lines(model, tuned_cfg), "",
+                wall_from_evaluations(model), *tuned_lines(model, tuned_cfg),
+                *own_rate_lines(model, pol), "",
                 "| metric | policy | open-loop CPG |" + (" tuned CPG + hold |" if tuned else "")
                 + (" policy, fresh seeds | open-loop, fresh seeds |" if fresh else ""),
                 "|---|---|---|" + ("---|" if tuned else "") + ("---|---|" if fresh else "")]

@@ -4,8 +4,11 @@
 # sensing: LX bus round-robin, estimated velocity, the robot sensor preset):
 #   metrics.json                    walking start (CPG on its cycle)
 #   standing_metrics.json           standing start (time to v_tar from standstill)
-#   open_loop_metrics.json          the open-loop CPG, same seeds, sensing and reward weights
-#   open_loop_standing_metrics.json its standing start
+#   open_loop_metrics.json          the open-loop CPG, same seeds, sensing and reward weights,
+#   open_loop_standing_metrics.json its standing start; the gait at its nominal rate (the
+#                                   paper's baseline: scripts/open_loop_config.py writes
+#                                   open_loop.yaml for a model trained at another rate, whose
+#                                   own CPG's open loop is open_loop_own_rate_metrics.json)
 #   standing60_metrics.json         the standing start on 60 terrain seeds (900000-900059, the
 #                                   10 above among them): a 10-seed mean of the time from
 #                                   standstill moves by +-0.1 s with the seeds
@@ -34,13 +37,19 @@ fi
 tmp=$(mktemp -d)
 $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --out "$tmp/policy"
 $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --start standing --out "$tmp/standing"
-$BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --out "$tmp/open_loop"
-$BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --start standing \
+OLCFG=$(PYTHONPATH=. $BIN/python scripts/open_loop_config.py "$OUT")
+$BIN/hexpipe eval --open-loop --config "$OLCFG" "${EVAL[@]}" --out "$tmp/open_loop"
+$BIN/hexpipe eval --open-loop --config "$OLCFG" "${EVAL[@]}" --start standing \
   --out "$tmp/open_loop_standing"
+rm -f "$OUT/open_loop_own_rate_metrics.json"
+if [ "$OLCFG" != "$OUT/config.yaml" ]; then
+  $BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --out "$tmp/own_rate"
+  cp "$tmp/own_rate/metrics.json" "$OUT/open_loop_own_rate_metrics.json"
+fi
 $BIN/hexpipe eval --policy "$OUT" --terrain "$TERRAIN" --episodes 60 --sensing robot \
   --start standing --out "$tmp/standing60"
 $BIN/hexpipe eval --policy "$OUT" "${EVAL[@]}" --seed 10 --out "$tmp/fresh"
-$BIN/hexpipe eval --open-loop --config "$OUT/config.yaml" "${EVAL[@]}" --seed 10 \
+$BIN/hexpipe eval --open-loop --config "$OLCFG" "${EVAL[@]}" --seed 10 \
   --out "$tmp/open_loop_fresh"
 cp "$tmp/policy/metrics.json" "$OUT/metrics.json"
 cp "$tmp/fresh/metrics.json" "$OUT/fresh_metrics.json"

@@ -15,24 +15,16 @@ eval --open-loop --hold --config <model>/tuned_cpg.yaml` reads) and the search u
 from __future__ import annotations
 
 import argparse
-import copy
 import tempfile
 from pathlib import Path
 
-from hexpipe.analysis.rate_search import tune_rate
+from hexpipe.analysis.rate_search import config_at_rate, tune_rate
 from hexpipe.config import dump_yaml
 from hexpipe.errors import HexpipeError
 from hexpipe.shipping import load_model_config
 from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
 
 SCREEN_SEED = 40  # `hexpipe eval --seed 40`: terrain seeds 900040.. (the rows use 900000-900019)
-
-
-def tuned_config(config: dict, rate_cpm: float) -> dict:
-    """The model's terrain and resolved env with the CPG at `rate_cpm` (nothing else changed)."""
-    env = copy.deepcopy(config["resolved_env"])
-    env.setdefault("cpg", {})["rate_cpm"] = float(rate_cpm)
-    return {"terrain": config["terrain"], "resolved_env": env}
 
 
 def tune(model: Path, seed: int = SCREEN_SEED, episodes: int = 10, progress: bool = True) -> dict:
@@ -45,7 +37,7 @@ def tune(model: Path, seed: int = SCREEN_SEED, episodes: int = 10, progress: boo
     nominal = float((env.get("cpg") or {}).get("rate_cpm", 60.0))
     with tempfile.TemporaryDirectory() as tmp:
         def measure(rate_cpm: float) -> float:
-            path = dump_yaml(tuned_config(config, rate_cpm), Path(tmp) / f"{rate_cpm:g}.yaml")
+            path = dump_yaml(config_at_rate(config, rate_cpm), Path(tmp) / f"{rate_cpm:g}.yaml")
             metrics = eval_stage.run(config["terrain"], None, True, episodes=episodes, seed=seed,
                                      out=Path(tmp) / f"eval-{rate_cpm:g}", progress=progress,
                                      sensing="robot", config=path, hold=True)
@@ -54,7 +46,7 @@ def tune(model: Path, seed: int = SCREEN_SEED, episodes: int = 10, progress: boo
             return metrics["mean_forward_speed"]
 
         search = tune_rate(measure, nominal, float(env.get("v_tar_mps", 0.1)))
-    out = tuned_config(config, search["rate_cpm"])
+    out = config_at_rate(config, search["rate_cpm"])
     first = EVAL_TERRAIN_SEED_BASE + seed
     out["tuned_cpg"] = {**search, "nominal_rate_cpm": nominal, "seed": seed,
                         "episodes": episodes, "terrain_seeds": [first, first + episodes - 1],

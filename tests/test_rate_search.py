@@ -43,3 +43,36 @@ def test_the_closest_rate_is_kept_when_the_tolerance_cannot_be_met():
 def test_a_gait_that_walks_nowhere_is_one_line():
     with pytest.raises(HexpipeError, match="walks 0.000 m/s"):
         tune_rate(lambda rate: 0.0, 60.0, 0.1)
+
+
+def test_the_open_loop_baseline_is_the_gait_at_its_nominal_rate(tmp_path):
+    """scripts/open_loop_config.py: a model on the gait's own rate is its own open-loop config
+    (nothing written, a stale open_loop.yaml removed); one trained on another rate gets
+    open_loop.yaml, its env with only the rate set back (issue 11's baseline)."""
+    import yaml
+    from script_module import load_script
+
+    from hexpipe.analysis.rate_search import config_at_rate, gait_nominal_rate_cpm
+
+    script = load_script("open_loop_config")
+    env = {"cpg": {"gait": "tripod", "rate_cpm": 60.0}, "reward": {"lambda_v": 7.0},
+           "action_mapping": {"filter_alpha": 0.1, "heading_gain": 0.5}}
+    model = tmp_path / "m"
+    model.mkdir()
+    (model / "config.yaml").write_text(yaml.safe_dump({"terrain": "low-grass",
+                                                       "resolved_env": env}))
+    (model / "open_loop.yaml").write_text("stale")
+    assert gait_nominal_rate_cpm(env) == 60.0
+    assert script.open_loop_config(model) == model / "config.yaml"
+    assert not (model / "open_loop.yaml").exists()
+
+    trained = config_at_rate({"terrain": "low-grass", "resolved_env": env}, 52.0)
+    assert trained["resolved_env"] == {**env, "cpg": {"gait": "tripod", "rate_cpm": 52.0}}
+    assert env["cpg"]["rate_cpm"] == 60.0  # the input is not changed
+    (model / "config.yaml").write_text(yaml.safe_dump({**trained, "seed": 2}))
+    out = script.open_loop_config(model)
+    assert out == model / "open_loop.yaml"
+    got = yaml.safe_load(out.read_text())
+    assert got["resolved_env"] == env and got["terrain"] == "low-grass"
+    assert got["open_loop"] == {"nominal_rate_cpm": 60.0, "model_rate_cpm": 52.0,
+                                "by": "scripts/open_loop_config.py"}

@@ -22,13 +22,18 @@ SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loo
 SHIPPED_HEADING_GAIN = 0.5  # the heading hold, set after training (docs/method.md "Heading hold")
 # The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
 # fine-tuned with `--init-from`, which then pins its parent).
-TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml"}
-# The action filter a policy trained with, where not 1.0 (rocky's fine-tune ran the shipping
-# filter inside the training loop; the others had it set afterwards, scripts/set_action_filter.py).
-TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1}
+TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml",
+                                   "low-grass": "low-grass-finetune-52.yaml"}
+# The action filter a policy trained with, where not 1.0 (the rocky and low-grass fine-tunes ran
+# the shipping filter inside the training loop; tall grass had it set afterwards,
+# scripts/set_action_filter.py).
+TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1, "low-grass": 0.1}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
-    "low-grass": {"time from standstill within the paper's"},
+    # fine-tuned on the 52-cycle gait (session 15, docs/method.md "Low grass on the 52-cycle
+    # gait"): every target met against the nominal gait's open loop; against its own CPG's
+    # open loop (open_loop_own_rate_metrics.json) it earns less and shakes 1 % more vertically
+    "low-grass": set(),
     # the standstill fine-tune of 2026-12-22 with the heading hold (0.5 / rad, session 9): every
     # target met; 0.098 m/s on these seeds (0.093 without the hold), 0.090 on the fresh ones
     "rocky": set(),
@@ -75,6 +80,9 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert env["cpg"]["mapping"] == {**env["cpg"]["mapping"],
                                          **(shipped["env"].get("cpg") or {}).get("mapping", {})}
         assert cfg["steps"] == shipped["steps"]
+        # the gait rate it trained on (the nominal 60 cycles/min where the config sets none)
+        assert env["cpg"].get("rate_cpm", 60.0) == \
+            (shipped["env"].get("cpg") or {}).get("rate_cpm", 60.0)
         # a fine-tuned policy pins the policy it started from
         assert bool(cfg.get("init_from_sha256")) == (name != "shipped.yaml")
     # Trained without the action filter and shipped with it (scripts/set_action_filter.py),
@@ -88,8 +96,9 @@ def test_shipped_model_files_and_training_setup(terrain):
     else:
         assert "trained_filter_alpha" not in ship
     assert env["action_mapping"]["filter_alpha"] == SHIPPED_FILTER_ALPHA
-    # The heading hold, set after training on every model (one action mapping for a switched
-    # set): the model's env, the metric files and the ONNX contract carry it.
+    # The heading hold on every model, set after training or run in the training loop (one
+    # action mapping for a switched set): the model's env, the metric files and the ONNX
+    # contract carry it.
     assert ship["heading_gain"] == env["action_mapping"]["heading_gain"] == SHIPPED_HEADING_GAIN
     from hexpipe.runtime.policy import OnnxPolicy
 
@@ -142,6 +151,40 @@ def test_shipped_model_files_and_training_setup(terrain):
         assert m["config"]["sensors"] == walk["config"]["sensors"]
         assert m["selection_overlap_terrain_seeds"] == []
     assert fresh["policy_sha256"] == walk["policy_sha256"]
+
+
+@pytest.mark.parametrize("terrain", TERRAINS)
+def test_open_loop_rows_run_the_nominal_gait(terrain):
+    """Issue 11's baseline is the paper's open-loop CPG: the gait at its nominal rate, whatever
+    rate the policy trained on (scripts/open_loop_config.py). A model on another rate also
+    carries its own CPG's open loop, open_loop_own_rate_metrics.json, and open_loop.yaml."""
+    from hexpipe.analysis.rate_search import gait_nominal_rate_cpm
+
+    folder = MODELS / terrain
+    env = yaml.safe_load((folder / "config.yaml").read_text())["resolved_env"]
+    nominal = gait_nominal_rate_cpm(env)
+    assert nominal == 60.0
+    own = env["cpg"].get("rate_cpm", nominal)
+    for prefix in ("", "standing_", "fresh_"):
+        m = json.loads((folder / f"open_loop_{prefix}metrics.json").read_text())
+        assert m["open_loop"] and m["config"]["cpg"].get("rate_cpm", nominal) == nominal, prefix
+        # the model's sensing and reward weights
+        pol = json.loads((folder / f"{prefix}metrics.json").read_text())
+        assert m["config"]["sensors"] == pol["config"]["sensors"], prefix
+        assert m["config"]["reward"] == pol["config"]["reward"], prefix
+    own_file = folder / "open_loop_own_rate_metrics.json"
+    assert own_file.is_file() == (folder / "open_loop.yaml").is_file() == (own != nominal)
+    if own != nominal:
+        m = json.loads(own_file.read_text())
+        walk = json.loads((folder / "metrics.json").read_text())
+        assert m["open_loop"] and m["config"]["cpg"]["rate_cpm"] == own
+        assert [e["terrain_seed"] for e in m["per_episode"]] == \
+            [e["terrain_seed"] for e in walk["per_episode"]]
+        ol_cfg = yaml.safe_load((folder / "open_loop.yaml").read_text())
+        assert ol_cfg["open_loop"] == {"nominal_rate_cpm": nominal, "model_rate_cpm": own,
+                                       "by": "scripts/open_loop_config.py"}
+        assert {**ol_cfg["resolved_env"], "cpg": {**ol_cfg["resolved_env"]["cpg"],
+                                                  "rate_cpm": own}} == env
 
 
 @pytest.mark.parametrize("terrain", TERRAINS)

@@ -11,6 +11,7 @@ step or two through the measured points finishes; each measurement is 10 simulat
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 
 from hexpipe.errors import HexpipeError
@@ -61,3 +62,19 @@ def tune_rate(measure: Callable[[float], float], nominal_cpm: float, v_tar_mps: 
     best = min(tried, key=lambda rs: abs(rs[1] - v_tar_mps))
     return {"rate_cpm": best[0], "speed_mps": best[1], "tried": tried,
             "v_tar_mps": v_tar_mps, "tol_mps": tol_mps}
+
+
+def config_at_rate(config: dict, rate_cpm: float) -> dict:
+    """A model config's terrain and resolved env with the CPG at `rate_cpm` (nothing else
+    changed): what `hexpipe eval --open-loop --config` reads."""
+    env = copy.deepcopy(config["resolved_env"])
+    env.setdefault("cpg", {})["rate_cpm"] = float(rate_cpm)
+    return {"terrain": config["terrain"], "resolved_env": env}
+
+
+def gait_nominal_rate_cpm(env: dict) -> float:
+    """The rate of the env's gait preset (the tripod's 60 cycles/min): the paper's open-loop
+    CPG, whatever `cpg.rate_cpm` a policy was trained on."""
+    from hexpipe.cpg.gaits import get_gait
+
+    return float(get_gait((env.get("cpg") or {}).get("gait", "tripod")).rate_cpm)
