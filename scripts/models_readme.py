@@ -249,7 +249,8 @@ def classifier_section(folder: Path) -> list[str]:
             f"held-out course episodes, hysteresis {m['hysteresis']}): mean {d['mean_s']:.2f} s, "
             f"p95 {d['p95_s']:.2f} s, max {d['max_s']:.2f} s, {d['within_1s']} of {d['n']} within "
             f"1 s, {d['missed']} missed. Retrain: `hexpipe train-classifier --out "
-            f"models/classifier --window {cfg['window']} --width {cfg['width']} --stem-stride "
+            f"models/classifier --window {cfg['window']} --width {cfg['width']} --epochs "
+            f"{cfg['epochs']} --stem-stride "
             f"{cfg['stem_stride']} --splice-min-new-frac "
             f"{cfg['splice_min_new_frac']:g}"
             + (f" --hysteresis {cfg['hysteresis']}" if cfg["hysteresis"] else "")

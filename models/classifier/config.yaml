@@ -16,10 +16,10 @@ classifier:
   stride: 5
   splice_ratio: 0.5
   splice_min_new_frac: 0.2
-  epochs: 80
+  epochs: 40
   batch_size: 256
   lr: 0.002
-  width: 64
+  width: 48
   stem_stride: 4
   demean: true
   dropout: 0.3
