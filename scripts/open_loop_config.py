@@ -3,11 +3,11 @@ rows): the paper's open-loop CPG, i.e. the gait preset at its own nominal rate (
 cycles/min), with the model's terrain, sensing, reward weights and filter.
 
 For a model trained on the gait's nominal rate that is the model's config.yaml itself (printed
-as is: nothing written). A model trained on another `cpg.rate_cpm` (e.g. models/low-grass, fine-
-tuned on the 52-cycle gait, docs/method.md "Low grass on the 52-cycle gait") gets
+as is: nothing written). A model trained on another `cpg.rate_cpm` (e.g. session 15's low-grass
+fine-tune on the 52-cycle gait, docs/method.md "Low grass on the 52-cycle gait") gets
 <model>/open_loop.yaml: its resolved env with only the rate set back to the nominal one, so every
-model's acceptance compares with the same open-loop gait (issue 11's baseline: 0.122 m/s on low
-grass). Its own CPG run open loop is scored too (open_loop_own_rate_*metrics.json) and shown in
+model's acceptance compares with the same open-loop gait (issue 11's baseline: 0.121 m/s on low
+grass). Its own CPG run open loop is scored too (open_loop_own_rate_metrics.json) and shown in
 models/README.md. Prints the config path to evaluate.
   PYTHONPATH=. .venv/bin/python scripts/open_loop_config.py models/low-grass
 """
