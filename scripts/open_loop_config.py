@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hexpipe.analysis.rate_search import config_at_rate, gait_nominal_rate_cpm
+from hexpipe.analysis.rate_search import config_at_rate, env_rate_cpm, gait_nominal_rate_cpm
 from hexpipe.config import dump_yaml
 from hexpipe.shipping import load_model_config
 
@@ -28,7 +28,7 @@ def open_loop_config(model: Path) -> Path:
     """The config path for the model's open-loop rows (writes open_loop.yaml where needed)."""
     path, config, env = load_model_config(model)
     nominal = gait_nominal_rate_cpm(env)
-    own = float((env.get("cpg") or {}).get("rate_cpm", nominal))
+    own = env_rate_cpm(env)
     out = Path(model) / OPEN_LOOP_FILE
     if own == nominal:
         out.unlink(missing_ok=True)  # a reshipped model at the nominal rate needs none

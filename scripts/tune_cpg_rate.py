@@ -18,7 +18,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from hexpipe.analysis.rate_search import config_at_rate, tune_rate
+from hexpipe.analysis.rate_search import config_at_rate, env_rate_cpm, tune_rate
 from hexpipe.config import dump_yaml
 from hexpipe.errors import HexpipeError
 from hexpipe.shipping import load_model_config
@@ -34,7 +34,7 @@ def tune(model: Path, seed: int = SCREEN_SEED, episodes: int = 10, progress: boo
     if not (env.get("action_mapping") or {}).get("heading_gain"):
         raise HexpipeError(f"{model} ships no heading hold (action_mapping.heading_gain); the "
                            "tuned baseline is the CPG behind the model's own hold")
-    nominal = float((env.get("cpg") or {}).get("rate_cpm", 60.0))
+    nominal = env_rate_cpm(env)
     with tempfile.TemporaryDirectory() as tmp:
         def measure(rate_cpm: float) -> float:
             path = dump_yaml(config_at_rate(config, rate_cpm), Path(tmp) / f"{rate_cpm:g}.yaml")

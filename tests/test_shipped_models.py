@@ -155,13 +155,13 @@ def test_open_loop_rows_run_the_nominal_gait(terrain):
     """Issue 11's baseline is the paper's open-loop CPG: the gait at its nominal rate, whatever
     rate the policy trained on (scripts/open_loop_config.py). A model on another rate also
     carries its own CPG's open loop, open_loop_own_rate_metrics.json, and open_loop.yaml."""
-    from hexpipe.analysis.rate_search import gait_nominal_rate_cpm
+    from hexpipe.analysis.rate_search import env_rate_cpm, gait_nominal_rate_cpm
 
     folder = MODELS / terrain
     env = yaml.safe_load((folder / "config.yaml").read_text())["resolved_env"]
     nominal = gait_nominal_rate_cpm(env)
     assert nominal == 60.0
-    own = env["cpg"].get("rate_cpm", nominal)
+    own = env_rate_cpm(env)
     for prefix in ("", "standing_", "fresh_"):
         m = json.loads((folder / f"open_loop_{prefix}metrics.json").read_text())
         assert m["open_loop"] and m["config"]["cpg"].get("rate_cpm", nominal) == nominal, prefix

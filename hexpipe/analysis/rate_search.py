@@ -78,3 +78,9 @@ def gait_nominal_rate_cpm(env: dict) -> float:
     from hexpipe.cpg.gaits import get_gait
 
     return float(get_gait((env.get("cpg") or {}).get("gait", "tripod")).rate_cpm)
+
+
+def env_rate_cpm(env: dict) -> float:
+    """The nominal rate N0 an env's CPG runs (`cpg.rate_cpm`; the gait preset's where unset)."""
+    rate = (env.get("cpg") or {}).get("rate_cpm")
+    return gait_nominal_rate_cpm(env) if rate is None else float(rate)
