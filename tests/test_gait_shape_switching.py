@@ -196,3 +196,52 @@ def test_switcher_runs_the_active_policys_nominal_rate_and_cross_fades_it(tmp_pa
     assert cpg.nominal_rate_cpm == 60.0
     with pytest.raises(HexpipeError, match="no nominal rate for terrain tall-grass"):
         PolicySwitcher(pols, clf, lambda: 0.0, rates={"low-grass": 51.0, "rocky": 60.0})
+
+
+def test_classifier_rollouts_drive_each_policy_at_its_own_rate(tmp_path):
+    """`train-classifier` drives a policy trained at another N0 at that N0, as the switcher
+    runs it (before 2026-12-24 every driver ran at the first policy's rate: a low-grass policy
+    on a 52-cycle gait made the rocky policy walk at 52 in the rollouts and at 60 on the
+    course), and such a set's cache key names the rates."""
+    from hexpipe.classify.dataset import env_config, rollout
+    from hexpipe.classify.train import (
+        ClassifierConfig,
+        _drivers,
+        collect,
+        driver_rates,
+        drivers_key,
+    )
+    from hexpipe.sim.env import HexapodCPGEnv
+
+    d = tmp_path / "pols"
+    (d / "low-grass").mkdir(parents=True)
+    shutil.copy(MODELS / "low-grass" / "policy.onnx", d / "low-grass" / "policy.onnx")
+
+    def faster(spec):
+        spec["cpg"]["rate_cpm"] = 72.0
+
+    _with_spec(MODELS / "low-grass" / "policy.onnx", d / "rocky" / "policy.onnx", faster)
+    cfg = ClassifierConfig(terrains=("low-grass", "rocky"), policies_dir=str(d), episodes=3,
+                           nominal_episodes=0, heldout_episodes=1, episode_s=2.0)
+    drivers, base = _drivers(cfg, say=lambda _: None)
+    own = load_policy_set(d, ["low-grass"])["low-grass"].spec.nominal_rate_cpm
+    assert driver_rates(drivers) == {"policy:low-grass": own, "policy:rocky": 72.0}
+    assert drivers_key(cfg)["driver_rates_cpm"] == {"low-grass": own, "rocky": 72.0}
+    same = ClassifierConfig(terrains=("low-grass",), policies_dir=str(d))
+    assert "driver_rates_cpm" not in drivers_key(same)  # one rate: the key of old caches
+
+    got = collect(cfg, progress=False, say=lambda _: None, parts=("terrains",))
+    ep = next(e for e in got["train"] if e.terrain == "low-grass" and e.driver == "policy:rocky")
+    env = HexapodCPGEnv(config=env_config("low-grass", cfg.episode_s, cfg.sensors, True, base))
+    try:
+        runs = {}
+        for rate in (72.0, None):
+            tg: list = []
+            rollout(env, drivers["policy:rocky"], ep.seed, 0, targets=tg, nominal_rate_cpm=rate)
+            runs[rate] = np.asarray(tg, np.float32)
+            if rate is not None:
+                assert env.unwrapped.cpg.nominal_rate_cpm == 72.0
+    finally:
+        env.close()
+    np.testing.assert_array_equal(ep.extra["targets"], runs[72.0])
+    assert np.abs(runs[72.0] - runs[None]).max() > 0.01  # the rate shows in the references

@@ -49,20 +49,26 @@ def env_config(terrain: str, episode_s: float, sensors: str = "robot",
 def rollout(env, driver: Driver, seed: int, label: int, terrain_seed: int | None = None,
             label_fn: Callable[[dict], int] | None = None,
             positions: list | None = None, targets: list | None = None,
-            joint_mapping=None) -> tuple[np.ndarray, np.ndarray, bool]:
+            joint_mapping=None, nominal_rate_cpm: float | None = None
+            ) -> tuple[np.ndarray, np.ndarray, bool]:
     """One episode of `env` (a HexapodCPGEnv) with `driver`; (features, labels, fell).
 
     `label_fn(info)` gives a per-step label (a course); otherwise every row is `label`.
     `positions` (a list) gets the torso's x [m] at each row; `targets` (a list) the CPG's
     joint references (18,) [rad] in force at each row (the last command sent).
     `joint_mapping` (a CPG JointMapping): the driver's own gait shape for this episode, where
-    it differs from the env's (`classify.train.driver_mappings`).
+    it differs from the env's (`classify.train.driver_mappings`); `nominal_rate_cpm` the
+    gait rate N0 it trained at, likewise (`classify.train.driver_rates`): the switcher runs
+    each policy at its own N0, so the classifier must learn from that walk, not from the
+    policy at the set's first policy's rate.
     """
     u = getattr(env, "unwrapped", env)
     options = {"terrain_seed": terrain_seed} if terrain_seed is not None else None
     obs, info = env.reset(seed=seed, options=options)
     if joint_mapping is not None:  # the robot starts from its keyframe: no reference sent yet
         u.cpg.set_mapping(joint_mapping)
+    if nominal_rate_cpm is not None:  # `reset` put the env's gait rate back
+        u.cpg.set_nominal_rate(nominal_rate_cpm)
     rows, labels = [], []
     prev = np.zeros(2, dtype=np.float32)
     zero = np.zeros(2, dtype=np.float32)

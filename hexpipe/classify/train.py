@@ -111,13 +111,36 @@ def driver_mappings(drivers: dict) -> dict:
     return joint_mappings({n: d for n, d in drivers.items() if d is not None})
 
 
+def driver_rates(drivers: dict) -> dict:
+    """{driver name: its nominal gait rate [cycles/min]} when the policies trained at different
+    ones (a low-grass policy on a slower gait), else {}: each policy drives at its own N0, as
+    the switcher runs it (`runtime.policy_set.nominal_rates`); the open-loop CPG keeps the
+    env's own."""
+    from hexpipe.runtime.policy_set import nominal_rates
+
+    return nominal_rates({n: d for n, d in drivers.items() if d is not None})
+
+
 def drivers_key(cfg: ClassifierConfig) -> dict:
     """What the rollouts depend on besides the config: each driver's file hash (its ONNX
     metadata carries the env it runs in), so a cache of other drivers is collected again."""
     from hexpipe.hashing import sha256_file
 
-    return {"policies_sha256": {t: sha256_file(p) for t, p in _driver_files(cfg).items()
-                                if p is not None}}
+    key = {"policies_sha256": {t: sha256_file(p) for t, p in _driver_files(cfg).items()
+                               if p is not None}}
+    rates = _file_rates(cfg)
+    if rates:  # since 2026-12-24 such a set drives at its own rates: older caches did not
+        key["driver_rates_cpm"] = rates
+    return key
+
+
+def _file_rates(cfg: ClassifierConfig) -> dict:
+    """{terrain: nominal rate [cycles/min]} of the driver files when they differ, else {}."""
+    from hexpipe.runtime.policy import OnnxPolicy
+    from hexpipe.runtime.policy_set import nominal_rates
+
+    return nominal_rates({t: OnnxPolicy(p) for t, p in _driver_files(cfg).items()
+                          if p is not None})
 
 
 def _driver_files(cfg: ClassifierConfig) -> dict:
@@ -155,6 +178,7 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
 
     drivers, base = _drivers(cfg, say)
     maps = driver_mappings(drivers)
+    rates = driver_rates(drivers)
     names = list(drivers)
     plan = [("train", cfg.episodes, True, 0),
             ("train-nominal", cfg.nominal_episodes, False, 2 * HELDOUT_SEED_OFFSET),
@@ -186,7 +210,8 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                         tg: list = []
                         feats, labels, fell = rollout(env, drivers[driver], seed, li,
                                                       terrain_seed=tseed, targets=tg,
-                                                      joint_mapping=maps.get(driver))
+                                                      joint_mapping=maps.get(driver),
+                                                      nominal_rate_cpm=rates.get(driver))
                         out[split].append(Episode(terrain, driver, seed, feats, labels, fell,
                                                   {"targets": np.asarray(tg, np.float32)}))
                         _advance(bar, task, progress, say)
@@ -194,16 +219,17 @@ def collect(cfg: ClassifierConfig, progress: bool = True, say=print,
                     env.close()
         if n_course:
             _collect_course(cfg, drivers, names, out["heldout-course"], bar, task, base=base,
-                            progress=progress, say=say, maps=maps)
+                            progress=progress, say=say, maps=maps, rates=rates)
         if n_course_train:
             _collect_course(cfg, drivers, names, out["train-course"], bar, task, train=True,
-                            base=base, progress=progress, say=say, maps=maps)
+                            base=base, progress=progress, say=say, maps=maps, rates=rates)
     return out
 
 
 def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list, bar,
                     task, train: bool = False, base: dict | None = None,
-                    progress: bool = True, say=print, maps: dict | None = None) -> None:
+                    progress: bool = True, say=print, maps: dict | None = None,
+                    rates: dict | None = None) -> None:
     """Held-out course episodes (nominal physics, the eval's terrain seeds), labelled per step
     by the terrain under the torso (`info["terrain_label"]`)."""
     from hexpipe.analysis.course import FINISH_MARGIN_M
@@ -240,7 +266,8 @@ def _collect_course(cfg: ClassifierConfig, drivers: dict, names: list, out: list
                                        terrain_seed=None if train
                                        else EVAL_TERRAIN_SEED_BASE + cfg.seed + k,
                                        label_fn=label_fn, positions=xs, targets=tg,
-                                       joint_mapping=(maps or {}).get(driver))
+                                       joint_mapping=(maps or {}).get(driver),
+                                       nominal_rate_cpm=(rates or {}).get(driver))
             lay = env.unwrapped.robot.course
             # scored windows: clear of the transitions and short of the finish line (beyond it
             # the course eval stops; a robot walking on would fall off the heightfield's edge)
