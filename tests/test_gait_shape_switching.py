@@ -202,14 +202,14 @@ def test_classifier_rollouts_drive_each_policy_at_its_own_rate(tmp_path):
     """`train-classifier` drives a policy trained at another N0 at that N0, as the switcher
     runs it (before 2026-12-24 every driver ran at the first policy's rate: a low-grass policy
     on a 52-cycle gait made the rocky policy walk at 52 in the rollouts and at 60 on the
-    course), and such a set's cache key names the rates."""
+    course); such a set's cache key names the rates, and not the folder the files are in."""
     from hexpipe.classify.dataset import env_config, rollout
     from hexpipe.classify.train import (
         ClassifierConfig,
         _drivers,
-        collect,
         driver_rates,
         drivers_key,
+        load_or_collect,
     )
     from hexpipe.sim.env import HexapodCPGEnv
 
@@ -230,8 +230,17 @@ def test_classifier_rollouts_drive_each_policy_at_its_own_rate(tmp_path):
     same = ClassifierConfig(terrains=("low-grass",), policies_dir=str(d))
     assert "driver_rates_cpm" not in drivers_key(same)  # one rate: the key of old caches
 
-    got = collect(cfg, progress=False, say=lambda _: None, parts=("terrains",))
+    cfg = replace(cfg, course_episodes=0, course_train_episodes=0)
+    cache = tmp_path / "rollouts.npz"
+    got = load_or_collect(cfg, cache, progress=False, say=lambda _: None)
     ep = next(e for e in got["train"] if e.terrain == "low-grass" and e.driver == "policy:rocky")
+    # the same files in another folder reuse the cache (their hashes are the key, not the path)
+    shutil.copytree(d, tmp_path / "copy")
+    said: list = []
+    again = load_or_collect(replace(cfg, policies_dir=str(tmp_path / "copy")), cache,
+                            progress=False, say=said.append)
+    assert said == [f"using the rollouts in {cache}"]
+    np.testing.assert_array_equal(again["train"][0].features, got["train"][0].features)
     env = HexapodCPGEnv(config=env_config("low-grass", cfg.episode_s, cfg.sensors, True, base))
     try:
         runs = {}

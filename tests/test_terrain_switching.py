@@ -542,7 +542,10 @@ def test_classifier_rollouts_drive_the_policies_in_their_own_env(tmp_path):
     _, spec, _ = open_switching(MODELS, SHIPPED) if SHIPPED.is_file() else (None, None, None)
     own = OnnxPolicy(MODELS / "rocky" / "policy.onnx").spec
     assert got.action_mapping.filter_alpha == own.action_mapping.filter_alpha
-    assert got.cpg.rate_cpm == own.cpg["rate_cpm"]
+    # the gait's rate is the first policy's; a policy trained at another drives at its own
+    # (`driver_rates`, tests/test_gait_shape_switching.py)
+    first = OnnxPolicy(MODELS / LABELS[0] / "policy.onnx").spec
+    assert got.cpg.rate_cpm == first.cpg["rate_cpm"]
     if spec is not None:
         assert got.sensors.attitude_obs == spec.sensors.attitude_obs
     # the collection's own settings still win: the robot's sensing, randomized physics

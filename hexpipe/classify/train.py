@@ -378,7 +378,8 @@ def _save_part(path: Path, key: dict, got: dict[str, list]) -> None:
     np.savez_compressed(path, meta=jsonio.dumps({"key": key, "episodes": eps}), **arrays)
 
 
-_COMMON_KEYS = ("terrains", "seed", "sensors", "policies_dir")
+# (not policies_dir: `drivers_key` pins the driver files by hash, wherever they lie)
+_COMMON_KEYS = ("terrains", "seed", "sensors")
 PART_KEYS = {"terrains": (*_COMMON_KEYS, "episodes", "heldout_episodes", "nominal_episodes",
                           "episode_s"),
              "course": (*_COMMON_KEYS, "course_episodes", "course", "course_episode_s"),
