@@ -369,7 +369,8 @@ def eval_cmd(
 @user_errors
 def train_cmd(
     terrain: str | None = typer.Option(None, "--terrain", help="flat, low-grass, rocky, "
-                                          "tall-grass (or terrain1..3)."),
+                                          "tall-grass (or terrain1..3), or a course: "
+                                          "course[:SEQUENCE[:SEGMENT_M]]."),
     steps: int | None = typer.Option(None, "--steps", help="Total env steps."),
     seed: int | None = typer.Option(None, "--seed"),
     algo: str | None = typer.Option(None, "--algo", help="sac (default), ppo or crossq (sb3-contrib)."),

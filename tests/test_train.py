@@ -124,6 +124,7 @@ def test_ctrl_c_saves_checkpoint_and_resume_finishes_exactly(tmp_path, tiny_conf
 
 @pytest.mark.parametrize("args, needle", [
     (["--terrain", "moon"], "unknown terrain"),
+    (["--terrain", "course:low-grass,rocky:x"], "course segment length 'x' is not a number"),
     (["--terrain", "flat", "--algo", "dqn"], "unknown algo"),
     (["--terrain", "flat", "--controller", "wheels"], "unknown controller"),
     (["--terrain", "flat", "--steps", "0"], "--steps = 0 is out of range"),
@@ -277,3 +278,15 @@ def test_init_from_with_a_fixed_entropy_coefficient(tmp_path):
     with pytest.raises(HexpipeError, match="sac.ent_coef 'atuo' is not valid") as err:
         stage.run("flat", 60, None, None, None, bad, tmp_path / "z", None, False)
     assert "\n" not in str(err.value)
+
+
+def test_training_on_a_course(tmp_path, tiny_config):
+    """A policy can train on a course (segments of several terrains along x, the robot walking
+    from one onto the next): the run keeps the course spec, and its episodes run on it."""
+    out = tmp_path / "run"
+    r = hexpipe("train", "--terrain", "course:low-grass,rocky:0.5", "--steps", "120", "--config",
+                str(tiny_config), "--out", str(out), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["terrain"] == "course:low-grass,rocky:0.5"
+    assert cfg["resolved_env"]["terrain"] == "course:low-grass,rocky:0.5"

@@ -242,8 +242,12 @@ def resolve_train_config(overrides: dict, config_file: dict | None = None) -> Tr
     from hexpipe.learn.handover import resolve_handover
 
     cfg = replace(cfg, handover=resolve_handover(cfg.handover))
+    from hexpipe.terrain.course import is_course, parse_course_spec
     from hexpipe.terrain.names import resolve_name
 
+    if is_course(cfg.terrain):  # segments of several terrains (a policy that walks what a
+        parse_course_spec(cfg.terrain)  # late switch hands it); a bad spec: one line now
+        return cfg
     return replace(cfg, terrain=resolve_name(cfg.terrain))
 
 
