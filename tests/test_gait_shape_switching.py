@@ -138,7 +138,7 @@ def test_policy_set_may_differ_in_mapping_but_not_in_the_network(tmp_path):
 
     _with_spec(MODELS / "low-grass" / "policy.onnx", d / "rocky" / "policy.onnx", faster)
     rates = nominal_rates(load_policy_set(d, LABELS))
-    base = load_policy_set(d, ["low-grass"])["low-grass"].spec.nominal_rate_cpm  # 52 shipped
+    base = load_policy_set(d, ["low-grass"])["low-grass"].spec.nominal_rate_cpm  # its own (60 shipped)
     assert rates == {"low-grass": base, "rocky": 72.0, "tall-grass": base}
     assert nominal_rates({lab: p for lab, p in load_policy_set(d, LABELS).items()
                           if lab != "rocky"}) == {}
