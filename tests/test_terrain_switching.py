@@ -484,13 +484,15 @@ def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path
             "mean_forward_speed": None, "falls": 0}]
     clf = {"accuracy": 0.9, "accuracy_pure": 0.95, "switches": 2,
            "delay": {"n": 1, "missed": 0, "mean": 0.5, "max": 0.5, "within_1s": 1}}
+    seeds = {"terrain_seeds": [900000, 900001]}
     rows = {"course": [
         {"name": "switched (classifier)", "mean_reward": 90.0, "speed": 0.1, "falls": 0,
-         "episodes": 2, "per_segment": seg, **clf},
+         "episodes": 2, "per_segment": seg, **clf},  # no episode rewards (an older row)
         {"name": "switched (oracle: true terrain)", "mean_reward": 120.0, "speed": 0.1,
-         "falls": 0, "episodes": 2, "per_segment": seg, **clf},
+         "falls": 0, "episodes": 2, "per_segment": seg, **clf,
+         "episode_rewards": [132.0, 108.0], **seeds},  # 1.2 x the single's, episode by episode
         {"name": "single: low-grass policy", "mean_reward": 100.0, "speed": 0.1, "falls": 0,
-         "episodes": 2, "per_segment": seg},
+         "episodes": 2, "per_segment": seg, "episode_rewards": [110.0, 90.0], **seeds},
         {"name": "open-loop CPG", "mean_reward": 80.0, "speed": 0.1, "falls": 0,
          "episodes": 2, "per_segment": None}]}
     args = argparse.Namespace(episodes=2, episode_s=None, policies=MODELS,
@@ -498,8 +500,10 @@ def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path
                               config=ROOT / "configs" / "shipped.yaml", out=tmp_path)
     rep._write_md(args, rows, ["course"])
     md = (tmp_path / "switching.md").read_text()
-    assert "| switched (oracle: true terrain) | 120.0 | +20.0% |" in md
-    assert "| switched (classifier) | 90.0 | -10.0% |" in md
+    # the interval pairs the episodes: a constant 1.2 x on every seed is +20 % exactly
+    assert "| switched (oracle: true terrain) | 120.0 | +20.0% | +20.0 .. +20.0 % |" in md
+    assert "| switched (classifier) | 90.0 | -10.0% | - |" in md
+    assert "| single: low-grass policy | 100.0 | +0.0% | - |" in md
     assert "| single: low-grass policy | 900 / 30.0 / 0.100 (0) | not reached |" in md
     assert md.count("/ 30.0 /") == 3  # the open loop has no per-segment row
     # "How it works" states the shipped classifier's own labelling share and hysteresis
@@ -572,3 +576,20 @@ def test_hysteresis_choice_bounds_the_flapping_before_the_delay():
     assert choose_hysteresis(rows + [row(6, 7, 3)], 10) == 6  # a tie on delay: the shorter
     assert choose_hysteresis([row(3, 12, 102), row(5, 9, 27)], 10) == 5  # none calm: fewest
     assert choose_hysteresis([row(3, 5, 0, missed=1), row(5, 4, 0)], 10) == 5  # misses none
+
+
+def test_paired_gain_ci_pairs_the_episodes():
+    """The gain's interval resamples the episodes jointly: a hard seed hard for both rows
+    leaves the interval narrow; the same rewards unpaired (shuffled) widen it."""
+    from hexpipe.analysis.course import paired_gain_ci
+
+    rng = np.random.default_rng(1)
+    ref = rng.normal(10000.0, 800.0, 10)
+    row = 1.12 * ref + rng.normal(0.0, 300.0, 10)
+    lo, hi = paired_gain_ci(row, ref)
+    assert lo < 100 * (row.mean() / ref.mean() - 1) < hi and hi - lo < 3.0
+    lo_u, hi_u = paired_gain_ci(rng.permutation(row), ref)
+    assert hi_u - lo_u > 2 * (hi - lo)
+    assert paired_gain_ci(1.1 * ref, ref) == pytest.approx((10.0, 10.0))
+    with pytest.raises(ValueError, match="equally long"):
+        paired_gain_ci(row[:5], ref)

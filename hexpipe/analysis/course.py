@@ -181,6 +181,28 @@ def aggregate_crossings(per_episode: list[list[dict]]) -> list[dict]:
 
 
 # ---- plots ------------------------------------------------------------------------------------
+def paired_gain_ci(rewards: Sequence[float], reference: Sequence[float], level: float = 0.95,
+                   n_resamples: int = 10_000, seed: int = 0) -> tuple[float, float]:
+    """(low, high) [%]: a confidence interval of mean(rewards) / mean(reference) - 1, from a
+    paired percentile bootstrap over the episodes (scipy.stats.bootstrap). Paired because the rows of
+    a course report run the same terrain seeds: a hard seed is hard for every controller, so
+    resampling the seeds jointly keeps that out of the interval. Why: one 10-episode row
+    against a 10 % threshold needs its noise beside it."""
+    from scipy.stats import bootstrap
+
+    a = np.asarray(rewards, dtype=float)
+    b = np.asarray(reference, dtype=float)
+    if a.shape != b.shape or a.ndim != 1 or len(a) < 2:
+        raise ValueError("paired_gain_ci needs two equally long 1-D reward series, >= 2 each "
+                         f"(got {a.shape} and {b.shape})")
+    # percentile, not BCa: BCa is undefined when every resample gives one value (a row that
+    # is its reference times a constant), and at 10 episodes neither is more than a guide
+    res = bootstrap((a, b), lambda x, y: (np.mean(x) / np.mean(y) - 1.0) * 100.0, paired=True,
+                    vectorized=False, confidence_level=level, n_resamples=n_resamples,
+                    method="percentile", rng=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
 def hfield_pieces(model) -> list[tuple[np.ndarray, tuple[float, float, float, float]]]:
     """Every heightfield geom of the scene: heights [m] (rows from ymin) and extent."""
     import mujoco
