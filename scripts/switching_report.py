@@ -351,6 +351,11 @@ HOW = """## How it works
 - **Oracle row** (`--oracle`): the same switcher and cross-fade, but the sim's ground-truth
   terrain under the torso decides (window 1, hysteresis 1): what switching these policies can
   reach with a perfect classifier. The per-segment table shows which expert wins where.
+- **95 % CI** (`analysis.course.paired_gain_ci`): the gain over the best single row, from a
+  percentile bootstrap that resamples the episodes (terrain seeds) jointly for both rows. A
+  few episodes carry most of it (a single policy that stalls on one seed loses half that
+  episode's reward), so ten episodes leave an interval tens of percent wide: read one row's
+  gain against a 10 % threshold with it.
 - **Switching** (`PolicySwitcher`): classify every tick; the active policy changes after
   `hysteresis` consecutive decisions for another terrain (default from the classifier's
   metadata); the action cross-fades linearly from the old policy to the new over `blend_ticks`
