@@ -180,14 +180,13 @@ def aggregate_crossings(per_episode: list[list[dict]]) -> list[dict]:
     return out
 
 
-# ---- plots ------------------------------------------------------------------------------------
 def paired_gain_ci(rewards: Sequence[float], reference: Sequence[float], level: float = 0.95,
                    n_resamples: int = 10_000, seed: int = 0) -> tuple[float, float]:
     """(low, high) [%]: a confidence interval of mean(rewards) / mean(reference) - 1, from a
-    paired percentile bootstrap over the episodes (scipy.stats.bootstrap). Paired because the rows of
-    a course report run the same terrain seeds: a hard seed is hard for every controller, so
-    resampling the seeds jointly keeps that out of the interval. Why: one 10-episode row
-    against a 10 % threshold needs its noise beside it."""
+    paired percentile bootstrap over the episodes (scipy.stats.bootstrap). Paired because the
+    rows of a course report run the same terrain seeds: a hard seed is hard for every
+    controller, so resampling the seeds jointly keeps that out of the interval. Why: one
+    10-episode row against a 10 % threshold needs its noise beside it."""
     from scipy.stats import bootstrap
 
     a = np.asarray(rewards, dtype=float)
@@ -203,6 +202,7 @@ def paired_gain_ci(rewards: Sequence[float], reference: Sequence[float], level: 
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
+# ---- plots ------------------------------------------------------------------------------------
 def hfield_pieces(model) -> list[tuple[np.ndarray, tuple[float, float, float, float]]]:
     """Every heightfield geom of the scene: heights [m] (rows from ymin) and extent."""
     import mujoco

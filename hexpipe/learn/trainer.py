@@ -245,8 +245,10 @@ def resolve_train_config(overrides: dict, config_file: dict | None = None) -> Tr
     from hexpipe.terrain.course import is_course, parse_course_spec
     from hexpipe.terrain.names import resolve_name
 
-    if is_course(cfg.terrain):  # segments of several terrains (a policy that walks what a
-        parse_course_spec(cfg.terrain)  # late switch hands it); a bad spec: one line now
+    # A course (segments of several terrains along x) trains a policy that walks what a late
+    # switch hands it; its spec is checked now, so a bad one is one line before any work.
+    if is_course(cfg.terrain):
+        parse_course_spec(cfg.terrain)
         return cfg
     return replace(cfg, terrain=resolve_name(cfg.terrain))
 
