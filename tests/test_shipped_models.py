@@ -22,15 +22,18 @@ SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loo
 SHIPPED_HEADING_GAIN = 0.5  # the heading hold, set after training (docs/method.md "Heading hold")
 # The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
 # fine-tuned with `--init-from`, which then pins its parent).
-TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml"}
-# The action filter a policy trained with, where not 1.0 (rocky's fine-tune ran the shipping
-# filter inside the training loop; the others had it set afterwards, scripts/set_action_filter.py).
-TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1}
+TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml",
+                                   "low-grass": "low-grass-finetune-52.yaml"}
+# The action filter a policy trained with, where not 1.0 (the rocky and low-grass fine-tunes ran
+# the shipping filter inside the training loop; tall grass had it set afterwards,
+# scripts/set_action_filter.py).
+TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1, "low-grass": 0.1}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
-    # (session 15's fine-tune on the 52-cycle gait meets it, but costs the switched set:
-    # docs/method.md "Low grass on the 52-cycle gait"; not shipped)
-    "low-grass": {"time from standstill within the paper's"},
+    # fine-tuned on the 52-cycle gait (session 15, docs/method.md "Low grass on the 52-cycle
+    # gait"): every target met against the nominal gait's open loop; against its own CPG's
+    # open loop (open_loop_own_rate_metrics.json) it earns less and shakes 1 % more vertically
+    "low-grass": set(),
     # the standstill fine-tune of 2026-12-22 with the heading hold (0.5 / rad, session 9): every
     # target met; 0.098 m/s on these seeds (0.093 without the hold), 0.090 on the fresh ones
     "rocky": set(),

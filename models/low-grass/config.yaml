@@ -1,20 +1,23 @@
 terrain: low-grass
 algo: sac
 controller: cpg
-steps: 80000
-seed: 0
+steps: 30000
+seed: 2
 n_envs: 1
 torch_threads: 1
-checkpoint_every: 10000
+checkpoint_every: 5000
+keep_snapshots: true
+init_from: models/low-grass/policy.zip
+init_from_sha256: 7af860381f96670a45eb91ded843894921e67d008a12f94ec8a99c3f8bb39e4c
 eval_every: 5000
-eval_episodes: 3
+eval_episodes: 5
 eval_episode_s: 10.0
-eval_seed_base: 900000
+eval_seed_base: 800000
 success_speed_tolerance: 0.2
 env:
   randomization:
     enabled: true
-  standing_start_prob: 0.2
+  standing_start_prob: 0.5
   sensors:
     preset: train
     bus: lx115200
@@ -27,6 +30,18 @@ env:
     fall_penalty: 50.0
     speed_window_s: 1.0
     lambda_action_rate: 1.0
+  cpg:
+    rate_cpm: 52.0
+  action_mapping:
+    filter_alpha: 0.1
+    heading_gain: 0.5
+handover:
+  policies: []
+  policies_sha256: []
+  prob: 0.0
+  min_s: 1.0
+  max_s: 4.0
+  blend_ticks: 10
 sac:
   learning_rate: 0.0003
   batch_size: 256
@@ -37,7 +52,7 @@ sac:
   net_arch:
   - 256
   - 256
-  learning_starts: 1000
+  learning_starts: 500
   train_freq: 1
   gradient_steps: 1
 ppo:
@@ -75,7 +90,7 @@ resolved_env:
   episode_s: 20.0
   v_tar_mps: 0.1
   vary_terrain_seed: true
-  standing_start_prob: 0.2
+  standing_start_prob: 0.5
   joint_action_scale_rad: 0.5
   control:
     sim_dt_s: 0.002
@@ -83,7 +98,7 @@ resolved_env:
     policy_dt_s: 0.02
   cpg:
     gait: tripod
-    rate_cpm: 60.0
+    rate_cpm: 52.0
     params: {}
     mapping: {}
   action_mapping:
@@ -91,6 +106,7 @@ resolved_env:
     turn_span: 0.4
     filter_alpha: 0.1
     heading_gain: 0.5
+    start_gate_radius: 0.0
   reward:
     lambda_v: 7.0
     lambda_theta: 3.0
@@ -98,6 +114,7 @@ resolved_env:
     speed_window_s: 1.0
     lambda_action_rate: 1.0
     speed_scale_mps: 0.05
+    lambda_body_rate: 0.0
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
@@ -160,9 +177,13 @@ resolved_env:
     center_source: null
 hexpipe_version: 0.1.0
 shipping:
-  trained_filter_alpha: 1.0
-  filter_alpha: 0.1
-  why: 'set after training: docs/method.md "Action filter"'
+  checkpoint_env_steps: 10000
+  checkpoint_chosen_on_terrain_seeds:
+  - 900040
+  - 900049
+  checkpoint_chosen_by: 'hexpipe eval --seed 40 --episodes 10 --sensing robot, walking
+    and standing starts, among the 5k..30k snapshots of seeds 2 and 3 (docs/method.md "Fine-tuned
+    on the 52-cycle gait" and "Low grass on the 52-cycle gait")'
   heading_gain: 0.5
-  heading_gain_why: 'set after training (session 9), chosen on terrain seeds 900020-900049:
-    docs/method.md "Heading hold"'
+  heading_gain_why: 'in the training loop (configs/low-grass-finetune-52.yaml: the hold of
+    session 9, gain 0.5 / rad, docs/method.md "Heading hold")'

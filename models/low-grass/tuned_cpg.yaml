@@ -6,7 +6,7 @@ resolved_env:
   episode_s: 20.0
   v_tar_mps: 0.1
   vary_terrain_seed: true
-  standing_start_prob: 0.2
+  standing_start_prob: 0.5
   joint_action_scale_rad: 0.5
   control:
     sim_dt_s: 0.002
@@ -14,7 +14,7 @@ resolved_env:
     policy_dt_s: 0.02
   cpg:
     gait: tripod
-    rate_cpm: 51.0
+    rate_cpm: 50.5
     params: {}
     mapping: {}
   action_mapping:
@@ -22,6 +22,7 @@ resolved_env:
     turn_span: 0.4
     filter_alpha: 0.1
     heading_gain: 0.5
+    start_gate_radius: 0.0
   reward:
     lambda_v: 7.0
     lambda_theta: 3.0
@@ -29,6 +30,7 @@ resolved_env:
     speed_window_s: 1.0
     lambda_action_rate: 1.0
     speed_scale_mps: 0.05
+    lambda_body_rate: 0.0
   termination:
     max_tilt_rad: 0.8
     torso_contact_is_fall: true
@@ -90,18 +92,16 @@ resolved_env:
     center: null
     center_source: null
 tuned_cpg:
-  rate_cpm: 51.0
-  speed_mps: 0.1008283586296346
+  rate_cpm: 50.5
+  speed_mps: 0.09993166611701616
   tried:
-  - - 60.0
-    - 0.12116381258489498
-  - - 49.5
-    - 0.09707845328853933
-  - - 51.0
-    - 0.1008283586296346
+  - - 52.0
+    - 0.10317045941389864
+  - - 50.5
+    - 0.09993166611701616
   v_tar_mps: 0.1
   tol_mps: 0.002
-  nominal_rate_cpm: 60.0
+  nominal_rate_cpm: 52.0
   seed: 40
   episodes: 10
   terrain_seeds:
