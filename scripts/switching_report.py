@@ -363,8 +363,8 @@ HOW = """## How it works
   shape where the policies trained with different joint mappings (a per-terrain hip stroke or
   knee lift: the shipped rocky policy lifts its knees 0.55 rad): the CPG runs the active
   policy's mapping, cross-faded over the same ticks, and its nominal gait rate (the N0 that a0
-  scales) where they trained at different ones (e.g. a model's `tuned_cpg.onnx` beside
-  policies). Every decision
+  scales) where they trained at different ones (the shipped low-grass policy walks a 52-cycle
+  gait, the others 60; the classifier's rollouts drive each at its own). Every decision
   is on `/hexpipe/terrain` (label, probabilities, active policy, switched, blend weight).
 - **Policy set**: `--policies DIR` needs `DIR/<label>/policy.onnx` (or `DIR/<label>.onnx`, the
   bundle layout) for every label the classifier can output, all with one oscillator network
