@@ -30,9 +30,10 @@ TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml",
 TRAINED_FILTER_ALPHA: dict[str, float] = {"rocky": 0.1, "low-grass": 0.1}
 # Issue 11's targets these policies do not meet yet (docs/method.md, models/README.md).
 KNOWN_MISSES = {
-    # fine-tuned on the 52-cycle gait (session 15, docs/method.md "Low grass on the 52-cycle
-    # gait"): every target met against the nominal gait's open loop; against its own CPG's
-    # open loop (open_loop_own_rate_metrics.json) it earns less and shakes 1 % more vertically
+    # fine-tuned on the 52-cycle gait (session 14's run, shipped in session 16; docs/method.md
+    # "Low grass on the 52-cycle gait"): every target met against the nominal gait's open
+    # loop; against its own CPG's open loop (open_loop_own_rate_metrics.json) it earns less
+    # and shakes 1 % more vertically
     "low-grass": set(),
     # the standstill fine-tune of 2026-12-22 with the heading hold (0.5 / rad, session 9): every
     # target met; 0.098 m/s on these seeds (0.093 without the hold), 0.090 on the fresh ones
