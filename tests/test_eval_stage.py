@@ -204,23 +204,23 @@ def test_trainer_validates_on_seeds_eval_does_not_score():
 
 
 def test_eval_reports_terrain_seeds_that_chose_the_checkpoint(tmp_path):
-    """The shipped low-grass policy was chosen on 900000-900002 (the trainer's default then): an eval
-    on those seeds says so in metrics.json and in one CLI note; --seed 3 is fully held out."""
+    """The shipped tall-grass policy was chosen on 900000-900002 (the trainer's default then): an
+    eval on those seeds says so in metrics.json and in one CLI note; --seed 3 is fully held out."""
     from hexpipe.analysis.rollout import validation_seeds
     from hexpipe.stages import eval as stage
 
     assert validation_seeds({"eval_seed_base": 800000, "eval_episodes": 2}) == (800000, 800001)
     assert validation_seeds({"terrain": "rocky"}) == ()
     kw = dict(episodes=2, episode_s=0.3, progress=False)
-    m = stage.run("rocky", Path("models/low-grass/policy.onnx"), False, seed=2, out=tmp_path / "a",
+    m = stage.run("rocky", Path("models/tall-grass/policy.onnx"), False, seed=2, out=tmp_path / "a",
                   **kw)
     assert m["selection_overlap_terrain_seeds"] == [900002]
-    m = stage.run("rocky", Path("models/low-grass/policy.onnx"), False, seed=3, out=tmp_path / "b",
+    m = stage.run("rocky", Path("models/tall-grass/policy.onnx"), False, seed=3, out=tmp_path / "b",
                   **kw)
     assert m["selection_overlap_terrain_seeds"] == []
     assert stage.run("rocky", None, True, seed=0, out=tmp_path / "c", **kw)[
         "selection_overlap_terrain_seeds"] == []
-    r = hexpipe_cli("eval", "--terrain", "flat", "--policy", "models/low-grass/policy.onnx",
+    r = hexpipe_cli("eval", "--terrain", "flat", "--policy", "models/tall-grass/policy.onnx",
                     "--episodes", "1", "--episode-s", "0.3", "--out", str(tmp_path / "d"))
     assert r.returncode == 0, r.stderr
     assert "note: terrain seeds 900000 (1 of 1 episodes) also chose this checkpoint" in \

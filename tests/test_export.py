@@ -495,5 +495,10 @@ def test_shipped_models_carry_the_policy_contract(terrain):
     assert spec.control.policy_dt_s == 0.02 and spec.control.cpg_dt_s == 0.005
     assert spec.sensors.bus == "lx115200" and spec.sensors.lin_vel_source == "estimated"
     assert spec.sensors.preset == "train"
-    assert spec.nominal_rate_cpm == 60.0
+    # the gait rate it trained at (low grass: the 52-cycle gait; the others the nominal 60)
+    import yaml
+
+    trained = yaml.safe_load((REPO / "models" / terrain / "config.yaml").read_text())
+    assert spec.nominal_rate_cpm == trained["resolved_env"]["cpg"]["rate_cpm"]
+    assert spec.nominal_rate_cpm == {"low-grass": 52.0}.get(terrain, 60.0)
     assert policy(np.zeros(46, np.float32)).shape == (2,)
