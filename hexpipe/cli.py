@@ -277,7 +277,7 @@ def eval_cmd(
         None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
                                  "classifier label (e.g. models/); needs --classifier."),
     classifier: Path | None = typer.Option(
-        None, "--classifier", help="Terrain classifier (classifier.onnx) that picks the policy."),
+        None, "--classifier", help="Terrain classifier (classifier.onnx or its folder) that picks the policy."),
     hysteresis: int | None = typer.Option(
         None, "--hysteresis", min=1, max=500,
         help="Consistent decisions before a switch (default: the classifier's)."),
@@ -518,7 +518,7 @@ def run_cmd(
         None, "--policies", help="Policy switching: folder with <terrain>/policy.onnx per "
                                  "classifier label (e.g. models/); needs --classifier."),
     classifier: Path | None = typer.Option(
-        None, "--classifier", help="Terrain classifier (classifier.onnx) that picks the policy."),
+        None, "--classifier", help="Terrain classifier (classifier.onnx or its folder) that picks the policy."),
     hysteresis: int | None = typer.Option(
         None, "--hysteresis", min=1, max=500,
         help="Consistent decisions before a switch (default: the classifier's)."),
@@ -695,7 +695,7 @@ def deploy_cmd(
         None, "--policies", help="policy switching: folder with <terrain>/policy.onnx for each "
         "classifier label (e.g. models/); ships all of them, needs --classifier"),
     classifier: Path | None = typer.Option(
-        None, "--classifier", help="terrain classifier (classifier.onnx) to ship with --policies"),
+        None, "--classifier", help="terrain classifier (classifier.onnx, or its folder) to ship with --policies"),
 ) -> None:
     """Ship a policy to the robot: bundle, copy, verify (sha256), switch atomically."""
     from hexpipe import options

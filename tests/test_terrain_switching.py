@@ -167,6 +167,15 @@ def test_classifier_window_other_than_its_metadata_is_one_line(tmp_path):
     assert TerrainClassifier(other_labels).labels == tuple(LABELS[:2])
     with pytest.raises(HexpipeError, match="does not exist"):
         TerrainClassifier(tmp_path / "nope.onnx")
+    # the folder `train-classifier --out` wrote stands for its classifier.onnx
+    folder = tmp_path / "clf"
+    folder.mkdir()
+    with pytest.raises(HexpipeError, match="has no classifier.onnx") as err:
+        TerrainClassifier(folder)
+    assert "\n" not in str(err.value)
+    shutil.copy(other_labels, folder / "classifier.onnx")
+    assert TerrainClassifier(folder).path == folder / "classifier.onnx"
+    assert TerrainClassifier(folder).labels == tuple(LABELS[:2])
     (tmp_path / "junk.onnx").write_bytes(b"not onnx")
     with pytest.raises(HexpipeError, match="not a loadable ONNX"):
         TerrainClassifier(tmp_path / "junk.onnx")

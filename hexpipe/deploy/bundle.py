@@ -356,7 +356,7 @@ def _stage_switching(stage: Path, policies: Path, classifier: Path) -> dict:
         shutil.copyfile(pol.path, stage / "policies" / f"{label}.onnx")
         files[label] = {"file": f"policies/{label}.onnx", "source": str(pol.path.parent.name),
                         "sha256": sha256_file(pol.path)}
-    shutil.copyfile(classifier, stage / "classifier.onnx")
+    shutil.copyfile(clf.path, stage / "classifier.onnx")
     return {"classifier": {"file": "classifier.onnx", "labels": list(clf.labels),
                            "window": clf.window, "rate_hz": clf.rate_hz,
                            "sha256": sha256_file(Path(classifier))},

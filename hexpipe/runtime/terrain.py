@@ -125,6 +125,11 @@ class TerrainClassifier:
 
     def __init__(self, path: str | Path, intra_op_threads: int = 1) -> None:
         self.path = Path(path)
+        if self.path.is_dir():  # a classifier folder (train-classifier --out) names its file
+            if not (self.path / "classifier.onnx").is_file():
+                raise HexpipeError(f"classifier folder {self.path} has no classifier.onnx; "
+                                   "pass the .onnx file or the folder train-classifier wrote")
+            self.path = self.path / "classifier.onnx"
         if not self.path.is_file():
             raise HexpipeError(f"classifier {self.path} does not exist; train one with "
                                "`hexpipe train-classifier --out models/classifier`")
