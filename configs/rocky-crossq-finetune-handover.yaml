@@ -7,6 +7,7 @@
 # policy at the boundary (oracle), so the set loses issue 14's gain (docs/method.md "Fifth
 # round", session 17). A third rather than session 12's half: that run lost the standstill
 # start with only a quarter of its episodes starting standing in the agent's hands.
+# Result: worse, it falls and slows; not shipped (docs/method.md "Fifth round", session 17).
 # Reproduce: hexpipe train --terrain rocky --algo crossq --seed S --config
 #   configs/rocky-crossq-finetune-handover.yaml --init-from <the fifth round's seed-1 10k model>
 steps: 10000
