@@ -2,10 +2,10 @@
 open-loop CPG, on held-out terrain seeds, with the path plot coloured by the active policy.
 
     PYTHONPATH=. python scripts/switching_report.py [--terrain course] [--episodes 10]
-        [--episode-s 20] [--out docs] [--runs runs/switching-report]
+        [--episode-s 20] [--seed 0] [--out docs] [--runs runs/switching-report]
 
 Every row is `hexpipe eval` (stages.eval / stages.switching_eval) on the same seeds (episode
-seeds 0..N-1, terrain seeds EVAL_TERRAIN_SEED_BASE + k), nominal physics, the robot's sensor
+seeds S..S+N-1 for `--seed S`, terrain seeds EVAL_TERRAIN_SEED_BASE + S + k), nominal physics, the robot's sensor
 preset for every row (the classifier was trained on it), and ONE reward for every row: `--config`
 (default configs/shipped.yaml, the shipped policies' training reward), whose env reward and
 v_tar_mps score each controller (each keeps its own observation). `--terrain` may be given
@@ -40,6 +40,9 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
     ap.add_argument("--table-episodes", type=int, default=None, help="the table over each row's "
                     "first N episodes (seeds 0..N-1) only")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="first episode seed (terrain seed 900000 + seed): rows on seeds the "
+                         "report's 0..N-1 have not seen, e.g. --seed 60 --out DIR --runs DIR")
     ap.add_argument("--chunks", type=int, default=1, help="split the switched row's seeds over "
                     "this many processes (merged into one row)")
     ap.add_argument("--rows", default=None, help="evaluate only these rows (comma-separated: "
@@ -74,10 +77,10 @@ def main() -> None:
             continue
         if r == "switched" and args.chunks > 1:  # seeds split over processes, merged below
             size = -(-args.episodes // args.chunks)
-            todo += [(t, r, s0, min(size, args.episodes - s0))
-                     for s0 in range(0, args.episodes, size)]
+            end = args.seed + args.episodes
+            todo += [(t, r, s0, min(size, end - s0)) for s0 in range(args.seed, end, size)]
         else:
-            todo.append((t, r, 0, args.episodes))
+            todo.append((t, r, args.seed, args.episodes))
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
@@ -95,6 +98,9 @@ def main() -> None:
         if res.get("reward_config") != str(args.config):
             raise SystemExit(f"row {r} on {t} was scored with reward config "
                              f"{res.get('reward_config')}, not {args.config}; run with --rows {r}")
+        if res.get("seed", 0) != args.seed:  # rows written before --seed ran seeds 0..
+            raise SystemExit(f"row {r} on {t} ran from seed {res.get('seed', 0)}, not "
+                             f"{args.seed}; run with --rows {r} (or another --runs)")
         results.append(res)
     if args.table_episodes:  # every row on the same first N seeds
         results = [_first_episodes(args, t, r, res, args.table_episodes)
@@ -146,15 +152,20 @@ def _run_row(job) -> dict:
     res = _eval_row(args, terrain, row, seed, episodes)
     if row == "switched" and args.chunks > 1:
         return res  # merged by _merge_switched_chunks
+    res["seed"] = args.seed  # the row's first episode seed: a later report checks it
     out = args.runs / terrain.replace(":", "_") / _dir(row) / "row.json"
     out.write_text(json.dumps(res, indent=1) + "\n")
     return res
 
 
 def _merge_switched_chunks(args, terrain: str) -> None:
-    """One switched row from the chunks' metrics.json (episodes of seeds 0.. in order)."""
+    """One switched row from the chunks' metrics.json (episodes of seeds --seed.. in order;
+    chunks of other seeds or episode counts left in the folder are not this row's)."""
     base = args.runs / terrain.replace(":", "_") / "switched"
-    chunks = sorted(base.glob("chunk-*/metrics.json"), key=lambda p: int(p.parent.name[6:]))
+    size = -(-args.episodes // args.chunks)
+    starts = set(range(args.seed, args.seed + args.episodes, size))
+    chunks = sorted((p for p in base.glob("chunk-*/metrics.json")
+                     if int(p.parent.name[6:]) in starts), key=lambda p: int(p.parent.name[6:]))
     ms = [json.loads(p.read_text()) for p in chunks]
     per = [e for m in ms for e in m["per_episode"]]
     conf = sum(np.array(m["classifier"]["confusion"]) for m in ms)
@@ -192,7 +203,7 @@ def _merge_switched_chunks(args, terrain: str) -> None:
                      "max": float(np.max(found)) if found else None,
                      "within_1s": int(sum(d <= 1.0 for d in found))},
            "reward_config": ms[0].get("reward_config"),
-           "reward": (ms[0].get("config") or {}).get("reward"),
+           "reward": (ms[0].get("config") or {}).get("reward"), "seed": args.seed,
            "chunks": [str(p.parent.relative_to(ROOT)) if p.parent.is_relative_to(ROOT)
                       else p.parent.name for p in chunks]}
     (base / "row.json").write_text(json.dumps(row, indent=1) + "\n")
@@ -209,8 +220,8 @@ def _eval_row(args, terrain: str, row: str, seed: int = 0, episodes: int | None 
     from hexpipe.stages import switching_eval
 
     runs = args.runs / terrain.replace(":", "_")
-    common = dict(episodes=args.episodes, seed=0, episode_s=args.episode_s, progress=False,
-                  sensors=args.sensors, config=args.config)
+    common = dict(episodes=args.episodes, seed=args.seed, episode_s=args.episode_s,
+                  progress=False, sensors=args.sensors, config=args.config)
     if row == "switched":
         out = runs / "switched"
         if args.chunks > 1:
@@ -418,11 +429,20 @@ def _gain_ci_text(row: dict, best: dict | None) -> str:
     return f"{lo:+.1f} .. {hi:+.1f} %"
 
 
+def _seed_range(args) -> str:
+    """The terrain seeds every row ran: EVAL_TERRAIN_SEED_BASE + --seed + k."""
+    from hexpipe.sim.randomization import EVAL_TERRAIN_SEED_BASE
+
+    first = EVAL_TERRAIN_SEED_BASE + getattr(args, "seed", 0)
+    return f"{first}-{first + (args.table_episodes or args.episodes) - 1}"
+
+
 def _write_md(args, rows: dict, terrains: list[str]) -> None:
     lines = ["# Policy switching: a blind terrain classifier picks the per-terrain policy", "",
              "Generated by `PYTHONPATH=. python scripts/switching_report.py "
              + " ".join(f"--terrain {t}" for t in terrains)
              + f" --episodes {args.episodes}"
+             + (f" --seed {args.seed}" if getattr(args, "seed", 0) else "")
              + (f" --episode-s {args.episode_s:g}" if args.episode_s else "")
              + (f" --hysteresis-rows {args.hysteresis_rows}"
                 if getattr(args, "hysteresis_rows", "") else "")
@@ -433,7 +453,7 @@ def _write_md(args, rows: dict, terrains: list[str]) -> None:
              f"classifier: `models/classifier/classifier.onnx` at commit "
              f"{_commit(args.classifier)}. Every row: the same "
              f"{args.table_episodes or args.episodes} held-out "
-             "terrain seeds, nominal physics, the robot's sensor preset "
+             f"terrain seeds ({_seed_range(args)}), nominal physics, the robot's sensor preset "
              f"(`--sensors {args.sensors}`), one reward for every row: "
              f"`{_rel(args.config)}`'s env reward (each controller keeps its own observation), "
              + (f"{args.episode_s:g} s episodes." if args.episode_s else

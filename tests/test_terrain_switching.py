@@ -522,6 +522,39 @@ def test_switching_report_tables_the_oracle_row_and_per_segment_rewards(tmp_path
     assert f"once it fills {100 * own['splice_min_new_frac']:g} % of the window" in md
 
 
+@pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped classifier")
+def test_switching_report_runs_every_row_from_its_seed(tmp_path):
+    """`--seed S`: every row (the switched one split in chunks too) runs terrain seeds 900000 +
+    S.., the table says which, chunks of another seed in the folder are not merged, and a row
+    saved from other seeds is refused rather than tabled beside the new ones."""
+    import os
+    import subprocess
+    import sys
+
+    def report(*extra):
+        cmd = [sys.executable, str(ROOT / "scripts" / "switching_report.py"), "--terrain",
+               "low-grass", "--episodes", "2", "--episode-s", "1", "--chunks", "2", "--jobs",
+               "2", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out"), *extra]
+        return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300,
+                              env={**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "egl"})
+
+    assert report("--seed", "7").returncode == 0
+    rows = {p.parent.name: json.loads(p.read_text())
+            for p in (tmp_path / "runs" / "low-grass").glob("*/row.json")}
+    assert sorted(rows) == ["open-loop", "single-low-grass", "single-rocky",
+                            "single-tall-grass", "switched"]
+    assert all(r["terrain_seeds"] == [900007, 900008] and r["seed"] == 7 for r in rows.values())
+    md = (tmp_path / "out" / "switching.md").read_text()
+    assert "--episodes 2 --seed 7" in md and "terrain seeds (900007-900008)" in md
+    # the switched row again from seed 9: chunk-7 and chunk-8 stay in the folder, unmerged
+    got = report("--seed", "9", "--rows", "switched")
+    assert got.returncode == 1 and "row low-grass on low-grass ran from seed 7, not 9" in got.stderr
+    switched = json.loads((tmp_path / "runs" / "low-grass" / "switched" / "row.json").read_text())
+    assert switched["terrain_seeds"] == [900009, 900010]
+    assert switched["chunks"] == ["chunk-9", "chunk-10"]
+    assert (tmp_path / "runs" / "low-grass" / "switched" / "chunk-7").is_dir()
+
+
 def test_switching_report_says_how_the_hysteresis_was_chosen(tmp_path):
     """The report's recipe text follows the classifier's config.yaml: a hysteresis set at
     training is named with its closed-loop choice, 0 means the offline sweep chose it."""
