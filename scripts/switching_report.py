@@ -39,7 +39,7 @@ def main() -> None:
                          "the target speed (every controller up to it walks the whole episode)")
     ap.add_argument("--jobs", type=int, default=1, help="rows evaluated in parallel")
     ap.add_argument("--table-episodes", type=int, default=None, help="the table over each row's "
-                    "first N episodes (seeds 0..N-1) only")
+                    "first N episodes (seeds S..S+N-1 for --seed S) only")
     ap.add_argument("--seed", type=int, default=0,
                     help="first episode seed (terrain seed 900000 + seed): rows on seeds the "
                          "report's 0..N-1 have not seen, e.g. --seed 60 --out DIR --runs DIR")
@@ -76,9 +76,7 @@ def main() -> None:
         if r not in wanted:
             continue
         if r == "switched" and args.chunks > 1:  # seeds split over processes, merged below
-            size = -(-args.episodes // args.chunks)
-            end = args.seed + args.episodes
-            todo += [(t, r, s0, min(size, end - s0)) for s0 in range(args.seed, end, size)]
+            todo += [(t, r, s0, n) for s0, n in _chunks(args)]
         else:
             todo.append((t, r, args.seed, args.episodes))
     from concurrent.futures import ProcessPoolExecutor
@@ -158,12 +156,18 @@ def _run_row(job) -> dict:
     return res
 
 
+def _chunks(args) -> list[tuple[int, int]]:
+    """(first seed, episodes) of each process the switched row's seeds are split over."""
+    size = -(-args.episodes // args.chunks)
+    end = args.seed + args.episodes
+    return [(s0, min(size, end - s0)) for s0 in range(args.seed, end, size)]
+
+
 def _merge_switched_chunks(args, terrain: str) -> None:
     """One switched row from the chunks' metrics.json (episodes of seeds --seed.. in order;
     chunks of other seeds or episode counts left in the folder are not this row's)."""
     base = args.runs / terrain.replace(":", "_") / "switched"
-    size = -(-args.episodes // args.chunks)
-    starts = set(range(args.seed, args.seed + args.episodes, size))
+    starts = {s0 for s0, _ in _chunks(args)}
     chunks = sorted((p for p in base.glob("chunk-*/metrics.json")
                      if int(p.parent.name[6:]) in starts), key=lambda p: int(p.parent.name[6:]))
     ms = [json.loads(p.read_text()) for p in chunks]

@@ -46,6 +46,12 @@ def test_switching_bundle_ships_every_policy_and_the_classifier(wheel, tmp_path)
     assert sw["classifier"]["labels"] == LABELS and sw["initial"] == "low-grass"
     assert set(sw["policies"]) == set(LABELS)
     assert json.loads((b.path / "bundle.json").read_text())["switching"] == sw
+    # the classifier's folder (what `train-classifier --out` writes) ships the same file
+    by_folder = build_bundle(MODELS / "rocky" / "policy.onnx", tmp_path / "out2", tmp_path / "w",
+                             wheel=wheel, policies=MODELS, classifier=clf.parent)
+    assert (by_folder.path / "classifier.onnx").read_bytes() == clf.read_bytes()
+    assert yaml.safe_load((by_folder.path / "runtime.yaml").read_text())["switching"][
+        "classifier"] == sw["classifier"]
     # policy.onnx is the first label's (not the --policy given)
     assert (b.path / "policy.onnx").read_bytes() == \
         (MODELS / "low-grass" / "policy.onnx").read_bytes()

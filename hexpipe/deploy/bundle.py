@@ -359,7 +359,7 @@ def _stage_switching(stage: Path, policies: Path, classifier: Path) -> dict:
     shutil.copyfile(clf.path, stage / "classifier.onnx")
     return {"classifier": {"file": "classifier.onnx", "labels": list(clf.labels),
                            "window": clf.window, "rate_hz": clf.rate_hz,
-                           "sha256": sha256_file(Path(classifier))},
+                           "sha256": sha256_file(clf.path)},
             "policies": files, "initial": clf.labels[0]}
 
 
