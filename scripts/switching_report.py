@@ -65,6 +65,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "switching-report")
     args = ap.parse_args()
+    if args.classifier.is_dir():  # the folder train-classifier wrote: hash its file for reuse
+        args.classifier = args.classifier / "classifier.onnx"
     terrains = args.terrain or ["course"]
     extra = [f"switched-h{int(h)}" for h in args.hysteresis_rows.split(",") if h.strip()]
     all_rows = ["switched", *extra, *(["oracle"] if args.oracle else []), *LABELS,
