@@ -22,7 +22,7 @@ SHIPPED_FILTER_ALPHA = 0.1  # one for all three: switched policies share the loo
 SHIPPED_HEADING_GAIN = 0.5  # the heading hold, set after training (docs/method.md "Heading hold")
 # The committed config a model trained with, where not configs/shipped.yaml (e.g. a policy
 # fine-tuned with `--init-from`, which then pins its parent).
-TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-standstill.yaml",
+TRAINING_CONFIG: dict[str, str] = {"rocky": "rocky-finetune-continue-lv8.yaml",
                                    "low-grass": "low-grass-finetune-52.yaml"}
 # The action filter a policy trained with, where not 1.0 (the rocky and low-grass fine-tunes ran
 # the shipping filter inside the training loop; tall grass had it set afterwards,
@@ -35,8 +35,9 @@ KNOWN_MISSES = {
     # loop; against its own CPG's open loop (open_loop_own_rate_metrics.json) it earns less
     # and shakes 1 % more vertically
     "low-grass": set(),
-    # the standstill fine-tune of 2026-12-22 with the heading hold (0.5 / rad, session 9): every
-    # target met; 0.098 m/s on these seeds (0.093 without the hold), 0.090 on the fresh ones
+    # the lambda_v 8 continuation of session 17 (its 7.5k snapshot, the hold in the training
+    # loop; docs/method.md "Fifth round", sessions 17-18): every target met, make demo's too;
+    # 0.099 m/s on these seeds, 0.101 on the fresh ones
     "rocky": set(),
     # every issue-11 target met; its reward is 2.6 % below the open loop's at filter 0.1 with the
     # heading hold (4.3 % without it, 0.3 % at filter 0.2; hexpipe's own check)

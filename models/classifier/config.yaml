@@ -24,8 +24,10 @@ classifier:
   demean: true
   dropout: 0.3
   torch_threads: 1
-  hysteresis: 5
+  hysteresis: 8
   sensors: robot
+  # trained on a set whose ONNX files are, network for network, the ones in models/ (the rocky
+  # one differs in its config metadata only: the shipping record was added after export)
   policies_dir: models
 metadata:
   labels:
@@ -90,7 +92,7 @@ metadata:
   - imu.accel.z
   rate_hz: 50.0
   window_s: 2.0
-  hysteresis: 5
+  hysteresis: 8
   input: window [1, W, F] float32, oldest row first (raw features; the graph standardises
     them)
   output: probs [1, L] (softmax), labels order

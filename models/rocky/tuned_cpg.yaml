@@ -6,7 +6,7 @@ resolved_env:
   episode_s: 20.0
   v_tar_mps: 0.1
   vary_terrain_seed: true
-  standing_start_prob: 0.5
+  standing_start_prob: 0.7
   joint_action_scale_rad: 0.5
   control:
     sim_dt_s: 0.002
@@ -23,8 +23,9 @@ resolved_env:
     turn_span: 0.4
     filter_alpha: 0.1
     heading_gain: 0.5
+    start_gate_radius: 0.0
   reward:
-    lambda_v: 7.0
+    lambda_v: 8.0
     lambda_theta: 6.0
     fall_penalty: 50.0
     speed_window_s: 1.0
