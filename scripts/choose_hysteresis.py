@@ -1,5 +1,5 @@
 """Choose a classifier's switching hysteresis in closed loop, by the rule of docs/method.md
-(session 10, applied again in sessions 15 and 18): on validation course seeds that no switching
+(session 10, applied again at later retrains): on validation course seeds that no switching
 report uses (terrain seeds 900100.., `--seed 100`), the calmest hysteresis whose mean boundary
 delay is at most MAX_DELAY_S on every course, with no boundary missed.
 
