@@ -2,12 +2,10 @@
 on real switched evals of the shipped set, and its one-line errors."""
 
 import json
-from pathlib import Path
 
 import pytest
 from script_module import load_script
 
-REPO = Path(__file__).resolve().parents[1]
 script = load_script("choose_hysteresis")
 
 
