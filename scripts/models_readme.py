@@ -52,6 +52,8 @@ def shipping_lines(cfg: dict) -> list[str]:
                      "standstill the CPG runs open loop until every hip reaches it, then the "
                      "filter starts at the policy's action (set after training; "
                      "`scripts/set_start_gate.py`, docs/method.md \"Low grass from standstill\")")
+    if ship.get("algo_why"):  # issue 11 item 3: which algorithm ships, and why
+        lines.append(f"- algorithm: {ship['algo_why']}")
     return lines
 
 

@@ -187,3 +187,4 @@ shipping:
   heading_gain: 0.5
   heading_gain_why: 'in the training loop (configs/low-grass-finetune-52.yaml: the hold of
     session 9, gain 0.5 / rad, docs/method.md "Heading hold")'
+  algo_why: 'SAC: CrossQ was trained on low grass too, with the filter and hold in the loop (configs/low-grass-crossq-hold.yaml, seeds 0 and 1, 30k env steps, 16 min each; session 12), and no 5k..30k snapshot met the acceptance: every one missed the lateral targets and the 1.2 s start (docs/method.md "Low grass from standstill")'

@@ -166,3 +166,4 @@ shipping:
   heading_gain: 0.5
   heading_gain_why: 'set after training (session 9), chosen on terrain seeds 900020-900049:
     docs/method.md "Heading hold"'
+  algo_why: 'SAC: issue 11''s SAC-against-CrossQ comparison ran on rocky (benchmarks/bench_train.py, docs/benchmarks.md) and on low grass (session 12); on neither did a CrossQ policy ship (rocky: its set loses the switched course, -5.2 % over 160 seeds; low grass: no snapshot met the acceptance). Tall grass was not trained with CrossQ'
