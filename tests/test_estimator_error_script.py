@@ -34,3 +34,37 @@ def test_stance_feet_standing_still_do_not_move_and_walking_feet_are_found():
     assert err["n_feet"] > err["n"]  # about three stance feet on the ground per step
     assert np.isfinite(err["stance_foot_vx_mps"]) and abs(err["stance_foot_vx_mps"]) < 0.1
     assert err["true_mps"] > 0.05  # the open-loop CPG walks
+
+
+def test_foot_height_stance_study_feeds_the_estimator_the_feet_that_are_down():
+    """scripts/estimator_stance_study.py: "height" counts every foot on flat ground standing
+    still and fewer while walking; "both" never counts a leg the CPG calls swing."""
+    import pytest
+
+    study = load_script("estimator_stance_study")
+    zero = np.zeros(2, dtype=np.float32)
+    env = _env()
+    study.use_foot_height_stance(env, "height", 0.012)
+    env.reset(seed=0, options={"start": "standing"})
+    for _ in range(5):  # the CPG at rest: all six feet on the flat floor
+        env.step(zero)
+    assert env.pipeline.estimator.legs_used == 6
+    env.reset(seed=0, options={"start": "walking"})
+    used = []
+    for _ in range(50):
+        env.step(zero)
+        used.append(env.pipeline.estimator.legs_used)
+    assert min(used) < 6  # while walking, some feet are lifted
+    env.close()
+
+    env = _env()
+    study.use_foot_height_stance(env, "both", 0.012)
+    env.reset(seed=0, options={"start": "walking"})
+    for _ in range(50):
+        env.step(zero)
+        assert env.pipeline.estimator.legs_used <= int(env._stance_mask().sum())
+    env.close()
+    with pytest.raises(ValueError, match="stance mode"):
+        study.use_foot_height_stance(env, "feet", 0.012)
+    with pytest.raises(SystemExit, match="--margins"):
+        study._margins("0.01,x")
