@@ -40,7 +40,8 @@ KNOWN_MISSES = {
     # 0.099 m/s on these seeds, 0.101 on the fresh ones
     "rocky": set(),
     # every issue-11 target met; its reward is 2.6 % below the open loop's at filter 0.1 with the
-    # heading hold (4.3 % without it, 0.3 % at filter 0.2; hexpipe's own check)
+    # heading hold (4.3 % without it, 0.3 % at filter 0.2; hexpipe's own check); the gap is the
+    # action-rate term the open loop never pays (scripts/reward_terms.py, docs/method.md)
     "tall-grass": {"reward above open-loop"},
 }
 
