@@ -46,6 +46,11 @@ def test_the_committed_decision_rows_give_the_numbers_method_md_records(monkeypa
     assert verdict["holds"] and not verdict["better"]
     assert len(verdict["inputs"]["candidate"]) == 2 and all(
         len(i["sha256"]) == 64 for i in verdict["inputs"]["reference"])
+    # the confirmatory test fixed before it ran (confirm_rule.md): +4.8 % (+0.2 .. +10.3)
+    monkeypatch.setattr("sys.argv", _run(["candidate_h8_900300-900419.json"],
+                                         ["shipped_h5_900300-900419.json"]))
+    script.main()
+    assert "gain +4.8 % (+0.2 .. +10.3): better" in capsys.readouterr().out
     # the same rows, a stricter rule: no interval low end below -3 % is allowed
     monkeypatch.setattr("sys.argv", _run(
         ["candidate_h8_900060-900179.json", "candidate_h8_900180-900299.json"],
