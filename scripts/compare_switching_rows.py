@@ -40,8 +40,19 @@ def load_row(path: Path) -> dict:
     except FileNotFoundError:
         raise SystemExit(f"{path}: no such file; give a switching report's row.json or an "
                          "eval's metrics.json") from None
-    except json.JSONDecodeError as err:
-        raise SystemExit(f"{path}: not JSON ({err.msg}, line {err.lineno})") from None
+    except OSError as err:
+        raise SystemExit(f"{path}: cannot read it ({err.strerror})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise SystemExit(f"{path}: not JSON ({err})") from None
+    try:
+        return _row_fields(path, data)
+    except (KeyError, TypeError, ValueError) as err:
+        raise SystemExit(f"{path}: an episode entry is incomplete ({type(err).__name__}: "
+                         f"{err}); give a switching report's row.json or an eval's "
+                         "metrics.json") from None
+
+
+def _row_fields(path: Path, data) -> dict:
     if isinstance(data, dict) and "episode_rewards" in data and "terrain_seeds" in data:
         seeds, rewards, falls = data["terrain_seeds"], data["episode_rewards"], data["falls"]
         reward = data.get("reward")
@@ -94,6 +105,8 @@ def compare(candidate: dict, reference: dict, margin_pct: float, max_extra_falls
                          f"({candidate['reward']} and {reference['reward']}); score both with "
                          "the same --config")
     a, b = candidate["rewards"], reference["rewards"]
+    if len(a) < 2:
+        raise SystemExit(f"{len(a)} paired episode: a paired interval needs at least 2")
     gain = float((a.mean() / b.mean() - 1.0) * 100.0)
     low, high = paired_gain_ci(a, b)
     falls_ok = candidate["falls"] <= reference["falls"] + max_extra_falls

@@ -98,6 +98,9 @@ def test_falls_beyond_the_reference_fail_the_rule(tmp_path):
     ("missing", "no such file"),
     ("notjson", "not JSON"),
     ("margin", "--margin-pct 100"),
+    ("folder", "cannot read it"),
+    ("incomplete", "an episode entry is incomplete"),
+    ("one", "needs at least 2"),
 ])
 def test_bad_input_is_one_line(case, needle, tmp_path, monkeypatch):
     a = _row(tmp_path, "a.json", [1, 2], [1.0, 2.0])
@@ -110,7 +113,12 @@ def test_bad_input_is_one_line(case, needle, tmp_path, monkeypatch):
         "missing": ["--candidate", str(tmp_path / "none.json"), "--reference", str(a)],
         "notjson": ["--candidate", str(tmp_path / "bad.json"), "--reference", str(a)],
         "margin": ["--candidate", str(a), "--reference", str(a), "--margin-pct", "100"],
+        "folder": ["--candidate", str(tmp_path), "--reference", str(a)],
+        "incomplete": ["--candidate", str(tmp_path / "inc.json"), "--reference", str(a)],
+        "one": ["--candidate", str(_row(tmp_path, "o.json", [1], [1.0])), "--reference",
+                str(_row(tmp_path, "p.json", [1], [1.0]))],
     }[case]
+    (tmp_path / "inc.json").write_text('{"per_episode": [{"terrain_seed": 1}]}')
     (tmp_path / "bad.json").write_text("{not json")
     monkeypatch.setattr("sys.argv", ["x", *argv])
     with pytest.raises(SystemExit, match=needle) as exc:
