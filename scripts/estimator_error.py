@@ -90,24 +90,38 @@ def episode_error(env, policy, seed: int, terrain_seed: int) -> dict:
             "n_feet": len(feet)}
 
 
-def row(terrain: str, who: str, seeds: list[int], episode_s: float, slip_tol: float) -> dict:
+def driver(terrain: str, who: str):
+    """The model's env (its resolved env, terrain left out) and its ONNX policy, or None for the
+    open-loop CPG."""
     from hexpipe.runtime.policy import OnnxPolicy
 
     folder = MODELS / terrain
     config = yaml.safe_load((folder / "config.yaml").read_text())
     base = {k: v for k, v in config["resolved_env"].items() if k != "terrain"}
-    policy = OnnxPolicy(folder / "policy.onnx") if who == "policy" else None
+    return base, (OnnxPolicy(folder / "policy.onnx") if who == "policy" else None)
+
+
+def pooled_error(terrain: str, base: dict, policy, seeds: list[int], episode_s: float,
+                 slip_tol: float, prepare=None) -> tuple[dict, list[dict]]:
+    """`episode_error` over `seeds`, pooled by step count; `prepare(env)` may change the env
+    first (scripts/estimator_stance_study.py). Returns the pooled error and the episodes."""
+    env = _env(terrain, base, episode_s, slip_tol)
+    if prepare is not None:
+        prepare(env)
+    eps = [episode_error(env, policy, k, s) for k, s in enumerate(seeds)]
+    env.close()
+    n = sum(e["n"] for e in eps)
+    return {"true_mps": sum(e["true_mps"] * e["n"] for e in eps) / n,
+            "bias_mps": sum(e["bias_mps"] * e["n"] for e in eps) / n,
+            "rmse_mps": float(np.sqrt(sum(e["rmse_mps"] ** 2 * e["n"] for e in eps) / n))}, eps
+
+
+def row(terrain: str, who: str, seeds: list[int], episode_s: float, slip_tol: float) -> dict:
+    base, policy = driver(terrain, who)
     out = {"terrain": terrain, "driver": who, "terrain_seeds": seeds}
     for name, tol in (("shipped", 0.0), ("slip_rejection", slip_tol)):
-        env = _env(terrain, base, episode_s, tol)
-        eps = [episode_error(env, policy, k, s) for k, s in enumerate(seeds)]
-        env.close()
-        n = sum(e["n"] for e in eps)
-        out[name] = {
-            "slip_tol_mps": tol,
-            "true_mps": sum(e["true_mps"] * e["n"] for e in eps) / n,
-            "bias_mps": sum(e["bias_mps"] * e["n"] for e in eps) / n,
-            "rmse_mps": float(np.sqrt(sum(e["rmse_mps"] ** 2 * e["n"] for e in eps) / n))}
+        pooled, eps = pooled_error(terrain, base, policy, seeds, episode_s, tol)
+        out[name] = {"slip_tol_mps": tol, **pooled}
         if tol == 0.0:
             nf = sum(e["n_feet"] for e in eps)
             out[name]["stance_foot_vx_mps"] = (

@@ -22,7 +22,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from hexpipe.control.estimator import stance_from_foot_height
 from hexpipe.robot.spec import JETHEXA
@@ -54,21 +53,12 @@ def use_foot_height_stance(env, mode: str, margin_m: float) -> None:
 
 def variant_row(terrain: str, seeds: list[int], episode_s: float, mode: str,
                 margin_m: float) -> dict:
-    from hexpipe.runtime.policy import OnnxPolicy
-
-    folder = estimator_error.MODELS / terrain
-    config = yaml.safe_load((folder / "config.yaml").read_text())
-    base = {k: v for k, v in config["resolved_env"].items() if k != "terrain"}
-    policy = OnnxPolicy(folder / "policy.onnx")
-    env = estimator_error._env(terrain, base, episode_s, 0.0)
-    use_foot_height_stance(env, mode, margin_m)
-    eps = [estimator_error.episode_error(env, policy, k, s) for k, s in enumerate(seeds)]
-    env.close()
-    n = sum(e["n"] for e in eps)
+    base, policy = estimator_error.driver(terrain, "policy")
+    pooled, _ = estimator_error.pooled_error(
+        terrain, base, policy, seeds, episode_s, 0.0,
+        prepare=lambda env: use_foot_height_stance(env, mode, margin_m))
     return {"terrain": terrain, "terrain_seeds": seeds, "stance": mode, "margin_m": margin_m,
-            "true_mps": sum(e["true_mps"] * e["n"] for e in eps) / n,
-            "bias_mps": sum(e["bias_mps"] * e["n"] for e in eps) / n,
-            "rmse_mps": float(np.sqrt(sum(e["rmse_mps"] ** 2 * e["n"] for e in eps) / n))}
+            **pooled}
 
 
 def _margins(text: str) -> list[float]:

@@ -19,29 +19,31 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 MODELS = Path("models")
 
 
+class SumTerms(gym.Wrapper):
+    """Sums each step's reward terms (`info["reward_terms"]`) and reward over an episode."""
+
+    def __init__(self, inner):
+        super().__init__(inner)
+        self.sums: dict[str, float] = defaultdict(float)
+
+    def step(self, action):
+        obs, reward, term, trunc, info = self.env.step(action)
+        for name, value in info["reward_terms"].items():
+            self.sums[name] += float(value)
+        self.sums["total"] += float(reward)
+        return obs, reward, term, trunc, info
+
+
 def episode_terms(env, loaded, seed: int, terrain_seed: int) -> dict[str, float]:
     """One episode of `analysis.rollout.run_episode` (eval's, walking start); the sum of each
-    reward term and of the reward, gathered by a wrapper that reads each step's info."""
-    import gymnasium as gym
-
+    reward term and of the reward."""
     from hexpipe.analysis.rollout import run_episode
-
-    class SumTerms(gym.Wrapper):
-        def __init__(self, inner):
-            super().__init__(inner)
-            self.sums: dict[str, float] = defaultdict(float)
-
-        def step(self, action):
-            obs, reward, term, trunc, info = self.env.step(action)
-            for name, value in info["reward_terms"].items():
-                self.sums[name] += float(value)
-            self.sums["total"] += float(reward)
-            return obs, reward, term, trunc, info
 
     summed = SumTerms(env)
     run_episode(summed, loaded, seed=seed, terrain_seed=terrain_seed, start="walking")
@@ -49,8 +51,6 @@ def episode_terms(env, loaded, seed: int, terrain_seed: int) -> dict[str, float]
 
 
 def driver_terms(terrain: str, driver: str, episodes: int) -> dict:
-    import gymnasium as gym
-
     import hexpipe.sim  # noqa: F401  (registers the envs)
     from hexpipe.analysis.rollout import load_policy
     from hexpipe.config import load_yaml
